@@ -1,0 +1,12 @@
+//! clothlab: a terminal lab for mass-spring cloth simulation.
+//!
+//! Data flows one way: `lab` (config) → `sim` (scene, cloth, step pipeline, statistics) →
+//! `render` (offscreen wgpu frames) → `out` (sinks: half-block text, PNG, GIF, JSON) and `tui`.
+//! `cmd` holds one module per subcommand of the binary.
+
+pub mod cmd;
+pub mod lab;
+pub mod out;
+pub mod render;
+pub mod sim;
+pub mod tui;

@@ -1,0 +1,45 @@
+//! The `clothlab` command line: parses arguments and dispatches to `clothlab::cmd`; no logic here.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use clothlab::cmd;
+
+/// A terminal lab for cloth simulation. With no subcommand, opens LAB (or the built-in default
+/// lab) in the terminal UI.
+#[derive(Parser, Debug)]
+#[command(name = "clothlab", version, args_conflicts_with_subcommands = true)]
+struct Cli {
+    /// Lab to open in the terminal UI (TOML lab or CS184 JSON scene)
+    lab: Option<PathBuf>,
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a lab headless and print a summary (or JSON)
+    Run(cmd::run::Args),
+    /// Render a frame of a lab offscreen to PNG, GIF or the terminal
+    Render(cmd::render::Args),
+    /// Print a CS184 JSON scene as a TOML lab
+    Convert(cmd::convert::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Run(a)) => cmd::run::main(a),
+        Some(Command::Render(a)) => cmd::render::main(a),
+        Some(Command::Convert(a)) => cmd::convert::main(a),
+        None => clothlab::tui::main(cli.lab),
+    };
+    match result {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("clothlab: {e}");
+            ExitCode::from(cmd::exit::ERROR)
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! Sinks: half-block terminal images, PNG/GIF files, JSON; every file is written atomically.
+
+pub mod atomic;

@@ -1,0 +1,82 @@
+//! Structure-of-arrays cloth state: point positions and springs, grouped for parallel work.
+
+use glam::DVec3;
+
+/// Which of the three spring families a spring belongs to (PHYSICS.md, "Springs").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum SpringKind {
+    Structural = 0,
+    Shearing = 1,
+    Bending = 2,
+}
+
+impl SpringKind {
+    pub const ALL: [SpringKind; 3] = [
+        SpringKind::Structural,
+        SpringKind::Shearing,
+        SpringKind::Bending,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            SpringKind::Structural => "structural",
+            SpringKind::Shearing => "shearing",
+            SpringKind::Bending => "bending",
+        }
+    }
+}
+
+/// All springs as parallel arrays. `colors` splits `0..len()` into ranges whose springs share no
+/// point, so each range can be processed in parallel without atomics, in a fixed order.
+#[derive(Clone, Debug, Default)]
+pub struct Springs {
+    pub a: Vec<u32>,
+    pub b: Vec<u32>,
+    pub rest: Vec<f64>,
+    pub kind: Vec<SpringKind>,
+    pub alive: Vec<bool>,
+    pub colors: Vec<std::ops::Range<usize>>,
+}
+
+impl Springs {
+    pub fn len(&self) -> usize {
+        self.a.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+    pub fn alive_count(&self) -> usize {
+        self.alive.iter().filter(|&&a| a).count()
+    }
+}
+
+/// The cloth: an nx × ny grid, row-major with x fastest (index = j·nx + i).
+#[derive(Clone, Debug)]
+pub struct Cloth {
+    pub nx: usize,
+    pub ny: usize,
+    pub pos: Vec<DVec3>,
+    /// Verlet's previous positions
+    pub prev: Vec<DVec3>,
+    /// velocities, for velocity-based integrators
+    pub vel: Vec<DVec3>,
+    pub pinned: Vec<bool>,
+    /// initial positions (pinned points stay here; pinned drift is measured against it)
+    pub rest_pos: Vec<DVec3>,
+    pub springs: Springs,
+}
+
+impl Cloth {
+    pub fn index(&self, i: usize, j: usize) -> usize {
+        j * self.nx + i
+    }
+    pub fn point_count(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// The rendered triangles, two per grid cell, (i,j),(i+1,j),(i,j+1) and (i+1,j),(i+1,j+1),(i,j+1),
+    /// as point indices; a triangle is dropped once a spring along one of its edges has broken.
+    pub fn triangles(&self) -> Vec<[u32; 3]> {
+        crate::sim::build::alive_triangles(self)
+    }
+}

@@ -1,0 +1,13 @@
+//! The engine: cloth state, the scene it lives in, and the step pipeline. Knows nothing of
+//! terminals or GPUs; every sink reads `Cloth` positions and `Stats`.
+
+pub mod build;
+pub mod cloth;
+pub mod scene;
+pub mod stats;
+pub mod stepper;
+
+pub use cloth::{Cloth, SpringKind, Springs};
+pub use scene::{Collider, Scene};
+pub use stats::{Divergence, StageTimes, Stats};
+pub use stepper::Stepper;
