@@ -3,9 +3,16 @@
 //! Flow: file text → `raw` (serde types with spans) → `validate` → [`Lab`]. Nothing downstream
 //! re-checks a field. Units, defaults and limits of every field live in `schema` (one table).
 
+mod access;
+pub mod cs184;
+pub mod edit;
 mod error;
+mod raw;
 pub mod schema;
+mod validate;
+pub use access::FieldPath;
 pub use error::LabError;
+pub use validate::max_points;
 
 use std::path::{Path, PathBuf};
 
@@ -261,6 +268,12 @@ pub struct Lab {
 }
 
 impl Lab {
+    /// The same lab, marked as read from `source` (for comparing labs read from different files).
+    pub fn with_source(mut self, source: Option<PathBuf>) -> Lab {
+        self.source = source;
+        self
+    }
+
     /// Mass of each point in kg (PHYSICS.md: width·height·density·10 / (nx·ny)).
     pub fn point_mass(&self) -> f64 {
         let c = &self.cloth;
@@ -271,109 +284,41 @@ impl Lab {
 
 /// Reads a lab: `.json` files as CS184 scenes, anything else as a TOML lab.
 pub fn load(path: &Path) -> Result<Lab, LabError> {
-    let _ = path;
-    todo!("lab::load")
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| LabError {
+        file: file.clone(),
+        line: 0,
+        column: 0,
+        field: String::new(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let is_json = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+    let mut lab = if is_json {
+        cs184::parse_json(&text, &file)?
+    } else {
+        access::parse_with_base(&text, &file, Some(path.parent().unwrap_or(Path::new(""))))?
+    };
+    lab.source = Some(path.to_path_buf());
+    Ok(lab)
 }
 
-/// Parses TOML lab text; `file` names it in error messages.
+/// Parses TOML lab text; `file` names it in error messages. Relative paths stay as written.
 pub fn parse_toml(text: &str, file: &str) -> Result<Lab, LabError> {
-    let _ = (text, file);
-    todo!("lab::parse_toml")
+    access::parse_with_base(text, file, None)
+}
+
+/// The lab `clothlab` opens with no argument: `labs/pinned4.toml`, built in.
+pub fn builtin() -> Lab {
+    parse_toml(include_str!("../../labs/pinned4.toml"), "labs/pinned4.toml")
+        .expect("the built-in lab is valid (tested)")
 }
 
 impl Default for Lab {
-    /// The CS184 defaults (PHYSICS.md), a 50 × 50 vertical cloth pinned at its two top corners.
+    /// The CS184 defaults (PHYSICS.md), a 50 × 50 vertical cloth pinned at its two top corners:
+    /// an empty lab, so every value comes from the schema table.
     fn default() -> Self {
-        Lab {
-            source: None,
-            cloth: ClothSpec {
-                width: 1.0,
-                height: 1.0,
-                nx: 50,
-                ny: 50,
-                orientation: Orientation::Vertical,
-                pinned: vec![[0, 49], [49, 49]],
-                thickness: 0.0095,
-                ks: 5000.0,
-                bending_scale: 0.2,
-                density: 15.0,
-                point_mass: None,
-                damping: 0.2,
-                spring_damping: 0.0,
-                structural: true,
-                shearing: true,
-                bending: true,
-                offset: [0.0; 3],
-            },
-            sim: SimSpec {
-                fps: 90.0,
-                steps_per_frame: 30,
-                duration: 2.0,
-                gravity: [0.0, -9.8, 0.0],
-                integrator: Integrator::Verlet,
-                provot: true,
-                seed: 1,
-            },
-            spheres: vec![],
-            planes: vec![],
-            boxes: vec![],
-            self_collision: SelfCollisionSpec {
-                enabled: false,
-                thickness: 0.0095,
-            },
-            wind: WindSpec {
-                enabled: false,
-                strength: 500.0,
-            },
-            tear: TearSpec {
-                enabled: false,
-                threshold: 2.0,
-            },
-            view: ViewSpec {
-                shader: Shader::BlinnPhong,
-                yaw: 30.0,
-                pitch: 20.0,
-                distance: 2.2,
-                target: [0.5, 0.5, 0.0],
-                fov: 50.0,
-                light_position: [0.5, 2.0, 2.0],
-                light_intensity: [3.0, 3.0, 3.0],
-                cloth_color: [0.8, 0.3, 0.3],
-                background: [0.08, 0.08, 0.1],
-                collider_color: [0.6, 0.6, 0.65],
-                ka: 0.1,
-                ia: 1.0,
-                kd: 1.0,
-                ks: 0.8,
-                shininess: 32.0,
-                show_ambient: true,
-                show_diffuse: true,
-                show_specular: true,
-                normal_scale: 2.0,
-                height_scale: 0.1,
-                sphere_lat: 32,
-                sphere_lon: 32,
-                texture: None,
-                height_map: None,
-                cubemap: None,
-            },
-            checks: vec![],
-        }
-    }
-}
-
-impl Lab {
-    /// The value of a schema field as TOML text (`cloth.ks` → "5000.0"); `sphere.radius` style
-    /// paths take an index, `sphere[0].radius`. None for an unknown path.
-    pub fn get(&self, path: &str) -> Option<String> {
-        let _ = path;
-        todo!("Lab::get")
-    }
-
-    /// Sets a field from TOML text with the same validation as the file (`--set`, the TUI editor,
-    /// sweeps). On error the lab is unchanged.
-    pub fn set(&mut self, path: &str, value: &str) -> Result<(), LabError> {
-        let _ = (path, value);
-        todo!("Lab::set")
+        parse_toml("", "<defaults>").expect("schema defaults are valid (tested)")
     }
 }
