@@ -86,7 +86,13 @@ pub(crate) fn parse(src: &Source) -> Result<RawLab, LabError> {
     let doc = toml_edit::Document::parse(src.text).map_err(|e| {
         let span = e.span();
         // toml's message can span lines; one line keeps `file:line:col: message` greppable
-        let message = e.message().trim().replace('\n', "; ");
+        let mut message = e.message().trim().replace('\n', "; ");
+        if message == "duplicate key" {
+            // toml names no key; the span does
+            if let Some(key) = span.clone().and_then(|r| src.text.get(r)) {
+                message = format!("duplicate key `{}`", key.trim());
+            }
+        }
         src.error(&span, "", message)
     })?;
     let root = doc.as_table();
@@ -138,12 +144,23 @@ pub(crate) fn parse(src: &Source) -> Result<RawLab, LabError> {
                 Some(c) => format!("did you mean `{c}`?"),
                 None => format!("allowed: {}", allowed.collect::<Vec<_>>().join(", ")),
             };
-            let what = if item.is_table_like() || item.is_array_of_tables() {
-                "table"
+            if item.is_table_like() || item.is_array_of_tables() {
+                return Err(src.error(&key_span, name, format!("unknown table; {hint}")));
+            }
+            let homes: Vec<String> = schema::fields()
+                .iter()
+                .filter(|f| f.key() == name)
+                .map(|f| format!("[{}]", f.table()))
+                .collect();
+            let message = if homes.is_empty() {
+                format!("unknown top-level key; lab keys live in tables ({hint})")
             } else {
-                "top-level key"
+                format!(
+                    "unknown top-level key; `{name}` belongs in a table: {}",
+                    homes.join(" or ")
+                )
             };
-            return Err(src.error(&key_span, name, format!("unknown {what}; {hint}")));
+            return Err(src.error(&key_span, name, message));
         }
     }
     Ok(raw)
@@ -151,8 +168,8 @@ pub(crate) fn parse(src: &Source) -> Result<RawLab, LabError> {
 
 fn item_kind(item: &Item) -> &'static str {
     match item {
-        Item::Table(_) => "a table",
-        Item::ArrayOfTables(_) => "an array of tables",
+        Item::Table(_) => "table",
+        Item::ArrayOfTables(_) => "array of tables",
         Item::Value(v) => v.type_name(),
         Item::None => "nothing",
     }
@@ -274,7 +291,12 @@ pub(crate) fn convert(src: &Source, field: &Field, path: &str, v: &Value) -> Res
             }
             let mut out = [0.0; 3];
             for (o, c) in out.iter_mut().zip(a.iter()) {
-                let x = number(c).ok_or_else(wrong)?;
+                let x = number(c).ok_or_else(|| {
+                    bad(format!(
+                        "each component must be a number, found {}",
+                        c.type_name()
+                    ))
+                })?;
                 *o = check_number(x, &limits, "each component ").map_err(bad)?;
             }
             Ok(Val::Vec3(out))
@@ -314,6 +336,12 @@ pub(crate) fn convert(src: &Source, field: &Field, path: &str, v: &Value) -> Res
         }
         Kind::Cubemap => {
             let a = v.as_array().ok_or_else(wrong)?;
+            if a.len() != 6 {
+                return Err(bad(format!(
+                    "expected 6 file paths (+x, -x, +y, -y, +z, -z), found {}",
+                    a.len()
+                )));
+            }
             let names: Option<Vec<String>> = a
                 .iter()
                 .map(|s| {
@@ -322,7 +350,8 @@ pub(crate) fn convert(src: &Source, field: &Field, path: &str, v: &Value) -> Res
                         .map(String::from)
                 })
                 .collect();
-            let names = names.filter(|n| n.len() == 6).ok_or_else(wrong)?;
+            let names =
+                names.ok_or_else(|| bad("each image must be a non-empty path string".into()))?;
             Ok(Val::Cubemap(names.try_into().expect("six names")))
         }
         Kind::At => match v {
