@@ -101,3 +101,23 @@ fn json_errors_name_the_position() {
         format!("{}: cloth.ks: must be > 0, got -5", path.display())
     );
 }
+
+#[test]
+fn clothlab_convert_prints_the_lab() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .arg("convert")
+        .arg(scene("sphere.json"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert_eq!(
+        text,
+        clothlab::cmd::convert::convert(&scene("sphere.json")).unwrap()
+    );
+    let lab = lab::parse_toml(&text, "converted.toml").unwrap();
+    assert_eq!(
+        lab.with_source(None),
+        lab::load(&scene("sphere.json")).unwrap().with_source(None)
+    );
+}

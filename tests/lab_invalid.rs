@@ -58,3 +58,49 @@ fn an_unreadable_file_names_the_file_and_the_os_error() {
         "tests/invalid_labs: cannot read: Is a directory (os error 21)"
     );
 }
+
+/// The real binary refuses each invalid lab with exit code 2 and the same message on stderr.
+/// (`convert` reads labs exactly as `run` does; `run` joins this check once it exists.)
+#[test]
+fn the_binary_exits_2_with_the_message() {
+    for path in invalid_labs() {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_clothlab"))
+            .arg("convert")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let want = std::fs::read_to_string(path.with_extension("expected")).unwrap();
+        assert_eq!(out.status.code(), Some(2), "{}", path.display());
+        assert_eq!(
+            String::from_utf8_lossy(&out.stderr),
+            format!("clothlab: {want}")
+        );
+        assert!(
+            out.stdout.is_empty(),
+            "nothing printed for {}",
+            path.display()
+        );
+    }
+}
+
+#[test]
+fn clothlab_max_points_raises_the_grid_limit() {
+    let run = |limit: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_clothlab"))
+            .args(["convert", "tests/invalid_labs/grid_too_large.toml"])
+            .env("CLOTHLAB_MAX_POINTS", limit)
+            .output()
+            .unwrap()
+    };
+    let out = run("16000000");
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("nx = 4000"));
+    let out = run("15999999");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("over the limit of 15999999"));
+}
