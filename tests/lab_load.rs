@@ -198,3 +198,29 @@ fn to_toml_round_trips() {
         assert_eq!(back.with_source(lab.source.clone()), lab, "{name}");
     }
 }
+
+#[test]
+fn self_collision_thickness_follows_the_cloth_unless_given() {
+    let mut lab = Lab::default();
+    lab.set("cloth.thickness", "0.02").unwrap();
+    assert_eq!(lab.self_collision.thickness, 0.02);
+    let mut lab = lab::parse_toml("[self_collision]\nthickness = 0.005\n", "t.toml").unwrap();
+    lab.set("cloth.thickness", "0.02").unwrap();
+    assert_eq!(lab.self_collision.thickness, 0.005);
+}
+
+proptest::proptest! {
+    /// Any in-range value set through `--set` reads back through `get` and survives a TOML round trip.
+    #[test]
+    fn set_get_round_trip(ks in 1e-3f64..1e7, damping in 0.0f64..100.0, nx in 2usize..80) {
+        let mut lab = Lab::default();
+        lab.set("cloth.ks", &ks.to_string()).unwrap();
+        lab.set("cloth.damping", &format!("{damping:?}")).unwrap();
+        lab.set("cloth.nx", &nx.to_string()).unwrap();
+        proptest::prop_assert_eq!(lab.cloth.ks, ks);
+        proptest::prop_assert_eq!(lab.cloth.damping, damping);
+        proptest::prop_assert_eq!(lab.get("cloth.nx"), Some(nx.to_string()));
+        let back = lab::parse_toml(&lab.to_toml(), "back.toml").unwrap();
+        proptest::prop_assert_eq!(back, lab);
+    }
+}

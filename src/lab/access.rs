@@ -221,7 +221,8 @@ impl Lab {
     /// Sets a field from TOML text with the same validation as the file (`--set`, the TUI editor,
     /// sweeps). On error the lab is unchanged; errors are located at `--set PATH`. Strings of
     /// choice, path and text fields may be given without quotes (`--set view.shader=comic`).
-    /// Pins at the grid's default corners follow a change of nx or ny.
+    /// Values that follow others when absent keep following: pins at the grid's top corners follow
+    /// nx and ny, a self-collision thickness equal to the cloth's follows `cloth.thickness`.
     pub fn set(&mut self, path: &str, value: &str) -> Result<(), LabError> {
         let location = format!("--set {path}");
         let fail = |message: String| LabError {
@@ -242,6 +243,14 @@ impl Lab {
                     .expect("cloth table")
                     .remove("pinned");
             }
+        }
+        if p.field.path == "cloth.thickness"
+            && self.self_collision.thickness == self.cloth.thickness
+        {
+            doc["self_collision"]
+                .as_table_mut()
+                .expect("self_collision table")
+                .remove("thickness");
         }
         let table = p.field.table();
         let target = match p.index {
