@@ -4,6 +4,7 @@
 //! `render` (offscreen wgpu frames) → `out` (sinks: half-block text, PNG, GIF, JSON) and `tui`.
 //! `cmd` holds one module per subcommand of the binary.
 
+pub mod check;
 pub mod cmd;
 pub mod lab;
 pub mod out;
