@@ -466,7 +466,7 @@ impl Parser<'_> {
                 _ => break,
             }
         }
-        if !self.known.iter().any(|k| *k == path) {
+        if !self.known.contains(&path) {
             let hint =
                 match crate::lab::schema::closest(&path, self.known.iter().map(String::as_str)) {
                     Some(c) => format!("did you mean `{c}`?"),

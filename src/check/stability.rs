@@ -30,13 +30,13 @@ pub fn predicted_dt_limit(lab: &Lab, cloth: &Cloth) -> f64 {
         Integrator::Verlet => 0.0,
     };
     let mut limit = f64::INFINITY;
-    for i in 0..n {
-        if cloth.pinned[i] || k_sum[i] == 0.0 {
+    for (&k_i, &pinned) in k_sum.iter().zip(&cloth.pinned) {
+        if pinned || k_i == 0.0 {
             continue;
         }
-        let omega2 = 2.0 * k_sum[i] / m;
+        let omega2 = 2.0 * k_i / m;
         // every spring at i carries the same kd, so γ scales with the spring count like ω² with k
-        let springs_at_i = k_sum[i] / lab.cloth.ks.max(f64::MIN_POSITIVE);
+        let springs_at_i = k_i / lab.cloth.ks.max(f64::MIN_POSITIVE);
         let gamma = 2.0 * kd * springs_at_i / m;
         let dt = ((gamma * gamma + 4.0 * omega2).sqrt() - gamma) / omega2;
         limit = limit.min(dt);
