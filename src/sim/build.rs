@@ -1,9 +1,15 @@
-//! Building the grid and its springs from a `Lab`.
+//! Building the grid and its springs from a `Lab`: positions, pins, springs sorted into colours
+//! that share no point, and the per-point incidence lists the force gather walks.
 
 use glam::DVec3;
 
 use crate::lab::{Lab, Orientation};
 use crate::sim::{Cloth, SpringKind, Springs};
+
+/// Springs of one grid family share a point only with springs whose start point is one (or, for
+/// bending, two) grid steps away along one axis, so a parity bit per family separates them:
+/// 6 families × 2 parities = 12 colours for any grid.
+const COLOURS: usize = 12;
 
 /// Builds the cloth described by `lab.cloth` (PHYSICS.md, "The cloth" and "Springs").
 pub fn build_cloth(lab: &Lab) -> Cloth {
@@ -28,44 +34,69 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
         pinned[j * nx + i] = true;
     }
 
-    let mut springs = Springs::default();
-    let mut add = |a: usize, b: usize, kind: SpringKind| {
-        springs.a.push(a as u32);
-        springs.b.push(b as u32);
-        springs.rest.push(pos[a].distance(pos[b]));
-        springs.kind.push(kind);
-        springs.alive.push(true);
-    };
+    // (colour, a, b, kind) in grid order; sorted by colour below (stable, so each colour stays in
+    // grid order and its memory accesses stay close together).
+    let mut list: Vec<(u8, u32, u32, SpringKind, u32)> = Vec::new();
     for j in 0..ny {
         for i in 0..nx {
             let p = j * nx + i;
+            let mut add = |family: usize, bit: usize, b: usize, kind: SpringKind| {
+                let grid_index = list.len() as u32;
+                list.push((
+                    (2 * family + bit) as u8,
+                    p as u32,
+                    b as u32,
+                    kind,
+                    grid_index,
+                ));
+            };
             if c.structural {
                 if i >= 1 {
-                    add(p, p - 1, SpringKind::Structural);
+                    add(0, i % 2, p - 1, SpringKind::Structural);
                 }
                 if j >= 1 {
-                    add(p, p - nx, SpringKind::Structural);
+                    add(1, j % 2, p - nx, SpringKind::Structural);
                 }
             }
             if c.shearing && j >= 1 {
                 if i >= 1 {
-                    add(p, p - nx - 1, SpringKind::Shearing);
+                    add(2, i % 2, p - nx - 1, SpringKind::Shearing);
                 }
                 if i + 1 < nx {
-                    add(p, p - nx + 1, SpringKind::Shearing);
+                    add(3, i % 2, p - nx + 1, SpringKind::Shearing);
                 }
             }
             if c.bending {
                 if i >= 2 {
-                    add(p, p - 2, SpringKind::Bending);
+                    add(4, (i / 2) % 2, p - 2, SpringKind::Bending);
                 }
                 if j >= 2 {
-                    add(p, p - 2 * nx, SpringKind::Bending);
+                    add(5, (j / 2) % 2, p - 2 * nx, SpringKind::Bending);
                 }
             }
         }
     }
-    springs.colors = vec![0..springs.len()];
+    list.sort_by_key(|s| s.0);
+
+    let mut springs = Springs::default();
+    let mut start = 0;
+    for colour in 0..COLOURS as u8 {
+        let end = start + list[start..].iter().take_while(|s| s.0 == colour).count();
+        if end > start {
+            springs.colors.push(start..end);
+        }
+        start = end;
+    }
+    springs.grid_order = vec![0; list.len()];
+    for (k, &(_, a, b, kind, grid_index)) in list.iter().enumerate() {
+        springs.grid_order[grid_index as usize] = k as u32;
+        springs.a.push(a);
+        springs.b.push(b);
+        springs.rest.push(pos[a as usize].distance(pos[b as usize]));
+        springs.kind.push(kind);
+        springs.alive.push(true);
+    }
+    springs.build_incidence(nx * ny);
 
     Cloth {
         nx,
@@ -79,31 +110,73 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
     }
 }
 
-pub(crate) fn alive_triangles(cloth: &Cloth) -> Vec<[u32; 3]> {
-    // A triangle is gone once any spring along one of its edges has broken.
-    let nx = cloth.nx;
-    let mut broken = std::collections::HashSet::new();
+/// Number of rendered triangles of an nx × ny grid (two per cell).
+pub fn triangle_count(nx: usize, ny: usize) -> usize {
+    2 * nx.saturating_sub(1) * ny.saturating_sub(1)
+}
+
+/// The three point indices of grid triangle `t` (cell = t / 2; even t is (i,j),(i+1,j),(i,j+1),
+/// odd t is (i+1,j),(i+1,j+1),(i,j+1)).
+pub fn triangle_points(nx: usize, t: usize) -> [usize; 3] {
+    let cell = t / 2;
+    let (i, j) = (cell % (nx - 1), cell / (nx - 1));
+    let p00 = j * nx + i;
+    let (p10, p01, p11) = (p00 + 1, p00 + nx, p00 + nx + 1);
+    if t % 2 == 0 {
+        [p00, p10, p01]
+    } else {
+        [p10, p11, p01]
+    }
+}
+
+/// The grid triangles having the segment a–b as an edge (at most two; none for springs that are
+/// not triangle edges, such as bending springs or the (i,j)–(i−1,j−1) shear diagonal).
+pub fn edge_triangles(nx: usize, ny: usize, a: usize, b: usize) -> [Option<usize>; 2] {
+    let (lo, hi) = (a.min(b), a.max(b));
+    let (i, j) = (lo % nx, lo / nx);
+    let (hi_i, hi_j) = (hi % nx, hi / nx);
+    let tri = |ci: usize, cj: usize, t: usize| -> Option<usize> {
+        (ci + 1 < nx && cj + 1 < ny).then(|| 2 * (cj * (nx - 1) + ci) + t)
+    };
+    if hi_j == j && hi_i == i + 1 {
+        // horizontal edge (i,j)-(i+1,j): bottom of cell (i,j) (even), top of cell (i,j-1) (odd)
+        [tri(i, j, 0), j.checked_sub(1).and_then(|cj| tri(i, cj, 1))]
+    } else if hi_j == j + 1 && hi_i == i {
+        // vertical edge (i,j)-(i,j+1): left of cell (i,j) (even), right of cell (i-1,j) (odd)
+        [tri(i, j, 0), i.checked_sub(1).and_then(|ci| tri(ci, j, 1))]
+    } else if hi_j == j + 1 && hi_i + 1 == i {
+        // anti-diagonal (i,j)-(i-1,j+1): shared by both triangles of cell (i-1,j)
+        [tri(i - 1, j, 0), tri(i - 1, j, 1)]
+    } else {
+        [None, None]
+    }
+}
+
+/// Marks in `alive` (one flag per grid triangle) which triangles still have all their edges.
+pub fn mark_alive_triangles(cloth: &Cloth, alive: &mut Vec<bool>) {
+    alive.clear();
+    alive.resize(triangle_count(cloth.nx, cloth.ny), true);
     let s = &cloth.springs;
     for k in 0..s.len() {
         if !s.alive[k] {
-            let (a, b) = (s.a[k], s.b[k]);
-            broken.insert((a.min(b), a.max(b)));
-        }
-    }
-    let edge_ok = |a: usize, b: usize| !broken.contains(&(a.min(b) as u32, a.max(b) as u32));
-    let mut tris = Vec::with_capacity(2 * (cloth.nx - 1) * (cloth.ny - 1));
-    for j in 0..cloth.ny.saturating_sub(1) {
-        for i in 0..nx.saturating_sub(1) {
-            let p00 = j * nx + i;
-            let (p10, p01, p11) = (p00 + 1, p00 + nx, p00 + nx + 1);
-            for t in [[p00, p10, p01], [p10, p11, p01]] {
-                if edge_ok(t[0], t[1]) && edge_ok(t[1], t[2]) && edge_ok(t[2], t[0]) {
-                    tris.push([t[0] as u32, t[1] as u32, t[2] as u32]);
-                }
+            for t in edge_triangles(cloth.nx, cloth.ny, s.a[k] as usize, s.b[k] as usize)
+                .into_iter()
+                .flatten()
+            {
+                alive[t] = false;
             }
         }
     }
-    tris
+}
+
+pub(crate) fn alive_triangles(cloth: &Cloth) -> Vec<[u32; 3]> {
+    // A triangle is gone once any spring along one of its edges has broken.
+    let mut alive = Vec::new();
+    mark_alive_triangles(cloth, &mut alive);
+    (0..alive.len())
+        .filter(|&t| alive[t])
+        .map(|t| triangle_points(cloth.nx, t).map(|p| p as u32))
+        .collect()
 }
 
 /// A tiny seeded generator (SplitMix64) so jitter is reproducible from `sim.seed` on every platform.
@@ -121,5 +194,74 @@ impl SplitMix64 {
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
         let u = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         lo + (hi - lo) * u
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colours_share_no_point_and_cover_every_spring() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (13, 9);
+        let cloth = build_cloth(&lab);
+        let s = &cloth.springs;
+        assert!(s.colors.len() <= COLOURS);
+        let mut covered = 0;
+        for range in &s.colors {
+            let mut seen = vec![false; cloth.point_count()];
+            for k in range.clone() {
+                for p in [s.a[k], s.b[k]] {
+                    assert!(
+                        !seen[p as usize],
+                        "colour {range:?} touches point {p} twice"
+                    );
+                    seen[p as usize] = true;
+                }
+            }
+            covered += range.len();
+        }
+        assert_eq!(covered, s.len());
+    }
+
+    #[test]
+    fn incidence_lists_every_spring_at_both_ends() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (7, 5);
+        let cloth = build_cloth(&lab);
+        let s = &cloth.springs;
+        let mut ends = 0;
+        for p in 0..cloth.point_count() {
+            for &e in s.incident(p) {
+                let (k, side) = ((e >> 1) as usize, e & 1);
+                let end = if side == 0 { s.a[k] } else { s.b[k] };
+                assert_eq!(end as usize, p);
+                ends += 1;
+            }
+        }
+        assert_eq!(ends, 2 * s.len());
+    }
+
+    #[test]
+    fn a_broken_structural_spring_removes_the_two_triangles_along_it() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (4, 4);
+        let mut cloth = build_cloth(&lab);
+        assert_eq!(cloth.triangles().len(), 18);
+        let s = &mut cloth.springs;
+        // the horizontal structural spring between (1,1) and (2,1): interior, so two triangles
+        let k = (0..s.len())
+            .find(|&k| (s.a[k].min(s.b[k]), s.a[k].max(s.b[k])) == (5, 6))
+            .unwrap();
+        s.alive[k] = false;
+        let tris = cloth.triangles();
+        assert_eq!(tris.len(), 16);
+        for t in &tris {
+            assert!(
+                !(t.contains(&5) && t.contains(&6)),
+                "{t:?} still uses the torn edge"
+            );
+        }
     }
 }

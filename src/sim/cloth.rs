@@ -36,6 +36,13 @@ pub struct Springs {
     pub kind: Vec<SpringKind>,
     pub alive: Vec<bool>,
     pub colors: Vec<std::ops::Range<usize>>,
+    /// CSR offsets into `incidence`, one more than there are points (empty until built)
+    pub incidence_offsets: Vec<u32>,
+    /// per point, its springs in ascending order, each as `spring << 1 | side` (0 = a end, 1 = b)
+    pub incidence: Vec<u32>,
+    /// spring indices in grid order (by point, then family): the Provot pass sweeps along it, forward
+    /// and backward, so a correction travels the whole grid in one sweep
+    pub grid_order: Vec<u32>,
 }
 
 impl Springs {
@@ -47,6 +54,36 @@ impl Springs {
     }
     pub fn alive_count(&self) -> usize {
         self.alive.iter().filter(|&&a| a).count()
+    }
+
+    /// Builds the per-point incidence lists (the force gather reads them so that each point sums
+    /// its spring forces itself, in a fixed order, without atomics).
+    pub fn build_incidence(&mut self, points: usize) {
+        let mut counts = vec![0u32; points + 1];
+        for k in 0..self.len() {
+            counts[self.a[k] as usize + 1] += 1;
+            counts[self.b[k] as usize + 1] += 1;
+        }
+        for p in 0..points {
+            counts[p + 1] += counts[p];
+        }
+        let mut fill = counts.clone();
+        let mut incidence = vec![0u32; 2 * self.len()];
+        for k in 0..self.len() {
+            for (side, p) in [(0, self.a[k]), (1, self.b[k])] {
+                let slot = &mut fill[p as usize];
+                incidence[*slot as usize] = (k as u32) << 1 | side;
+                *slot += 1;
+            }
+        }
+        self.incidence_offsets = counts;
+        self.incidence = incidence;
+    }
+
+    /// The springs at point `p`, encoded as in `incidence`.
+    pub fn incident(&self, p: usize) -> &[u32] {
+        let (lo, hi) = (self.incidence_offsets[p], self.incidence_offsets[p + 1]);
+        &self.incidence[lo as usize..hi as usize]
     }
 }
 

@@ -3,9 +3,16 @@
 
 pub mod build;
 pub mod cloth;
+pub mod collide;
+pub mod constraints;
+pub mod forces;
+pub mod integrate;
+pub mod par;
+pub mod run;
 pub mod scene;
 pub mod stats;
 pub mod stepper;
+pub mod tear;
 
 pub use cloth::{Cloth, SpringKind, Springs};
 pub use scene::{Collider, Scene};

@@ -5,6 +5,12 @@ use glam::{DMat3, DVec3};
 
 use crate::lab::{Integrator, Lab};
 
+/// Provot's limit: a spring may stretch at most 10 % over its rest length (PHYSICS.md).
+pub const PROVOT_LIMIT: f64 = 0.1;
+
+/// How far collision responses keep a point off a surface, metres (the course's SURFACE_OFFSET).
+pub const SURFACE_OFFSET: f64 = 0.0001;
+
 /// A solid object the cloth collides with.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Collider {
@@ -55,8 +61,64 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Resolves the lab's physics; parts the lab switches off become `None` or stay out of
+    /// `colliders`, so the stepper skips them entirely.
     pub fn from_lab(lab: &Lab) -> Scene {
-        let _ = lab;
-        todo!("Scene::from_lab")
+        let v = DVec3::from_array;
+        let mut colliders = Vec::new();
+        for s in &lab.spheres {
+            colliders.push(Collider::Sphere {
+                origin: v(s.origin),
+                radius: s.radius,
+                friction: s.friction,
+            });
+        }
+        for p in &lab.planes {
+            colliders.push(Collider::Plane {
+                point: v(p.point),
+                normal: v(p.normal).normalize(),
+                friction: p.friction,
+            });
+        }
+        for b in &lab.boxes {
+            let [rx, ry, rz] = b.rotation.map(f64::to_radians);
+            // x first, then y, then z: world = Rz·Ry·Rx·local
+            let rotation = DMat3::from_rotation_z(rz)
+                * DMat3::from_rotation_y(ry)
+                * DMat3::from_rotation_x(rx);
+            colliders.push(Collider::Box {
+                center: v(b.center),
+                half_extents: v(b.half_extents),
+                rotation,
+                friction: b.friction,
+            });
+        }
+        Scene {
+            dt: lab.sim.dt(),
+            steps_per_frame: lab.sim.steps_per_frame,
+            integrator: lab.sim.integrator,
+            gravity: v(lab.sim.gravity),
+            point_mass: lab.point_mass(),
+            ks: lab.cloth.ks,
+            bending_scale: lab.cloth.bending_scale,
+            damping_percent: lab.cloth.damping,
+            spring_damping: lab.cloth.spring_damping,
+            provot: lab.sim.provot.then_some(PROVOT_LIMIT),
+            colliders,
+            self_collision: lab
+                .self_collision
+                .enabled
+                .then_some(lab.self_collision.thickness),
+            wind: lab.wind.enabled.then_some(lab.wind.strength),
+            tear: lab.tear.enabled.then_some(lab.tear.threshold),
+        }
+    }
+
+    /// Spring constant of a spring of `kind` (bending springs are softer by `bending_scale`).
+    pub fn spring_k(&self, kind: crate::sim::SpringKind) -> f64 {
+        match kind {
+            crate::sim::SpringKind::Bending => self.ks * self.bending_scale,
+            _ => self.ks,
+        }
     }
 }

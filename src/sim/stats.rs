@@ -1,6 +1,14 @@
 //! One `Stats` record per step: the side panel, `--json`, checks and charts all read it.
+//!
+//! Counters (steps, times, breaks, self-collision pairs, Provot sweeps) are updated every step.
+//! The whole-cloth measures (strain, energies, speed, min y, pinned drift) cost a pass over every
+//! point and spring, so `Stepper` computes them with [`measure`] once per frame (every
+//! `steps_per_frame` steps, where it also checks for divergence) and a caller wanting them fresh at
+//! another publish point calls [`measure`] itself.
 
 use serde::Serialize;
+
+use crate::sim::{Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
@@ -53,4 +61,130 @@ pub struct Stats {
     /// m, max distance of a pinned point from where it was pinned
     pub pinned_drift: f64,
     pub diverged: Option<Divergence>,
+    /// J, the elastic part of `potential_energy`
+    pub elastic_energy: f64,
+    /// Provot sweeps in the latest step, and the most in any step
+    pub provot_sweeps: u32,
+    pub provot_sweeps_max: u32,
+    /// steps whose Provot pass hit the sweep cap before meeting its tolerance
+    pub provot_cap_hits: u64,
+    /// J: the most kinetic energy the run may reach at its current time before it counts as
+    /// diverged (set from the initial state at the first step)
+    pub energy_bound: f64,
+    #[serde(skip)]
+    pub(crate) budget: EnergyBudget,
+}
+
+/// What can feed kinetic energy: the initial energy, gravity's drop over the cloth's extent, and a
+/// bound on the external force (weight + wind) acting for the elapsed time.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub(crate) struct EnergyBudget {
+    pub base_j: f64,
+    pub force_n: f64,
+    pub mass_kg: f64,
+}
+
+/// How far above the budget kinetic energy may go: explicit blow-ups grow exponentially and pass
+/// any such margin within a few frames, honest runs stay far below it.
+const DIVERGENCE_MARGIN: f64 = 100.0;
+
+impl EnergyBudget {
+    pub fn at_start(cloth: &Cloth, scene: &Scene, stats: &Stats) -> Self {
+        let mass_kg = scene.point_mass * cloth.point_count() as f64;
+        let (lo, hi) = cloth.pos.iter().fold(
+            (
+                glam::DVec3::splat(f64::INFINITY),
+                glam::DVec3::splat(f64::NEG_INFINITY),
+            ),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        );
+        let extent = if cloth.pos.is_empty() {
+            0.0
+        } else {
+            (hi - lo).length()
+        };
+        // wind on a triangle is at most strength · |n| = strength · 2 · area; allow the cloth to
+        // stretch to twice its size in each direction
+        let area = cloth.triangles().len() as f64 * 0.5 * extent * extent
+            / (cloth.nx * cloth.ny).max(1) as f64;
+        let wind = scene.wind.unwrap_or(0.0).abs() * 2.0 * area * 4.0;
+        let weight = mass_kg * scene.gravity.length();
+        EnergyBudget {
+            base_j: stats.kinetic_energy + stats.elastic_energy + weight * (extent + 1.0) + 1.0,
+            force_n: weight + wind,
+            mass_kg,
+        }
+    }
+
+    /// The largest kinetic energy explainable after `t` seconds.
+    pub fn bound(&self, t: f64) -> f64 {
+        let pushed = if self.mass_kg > 0.0 {
+            (self.force_n * t).powi(2) / (2.0 * self.mass_kg)
+        } else {
+            0.0
+        };
+        DIVERGENCE_MARGIN * (self.base_j + pushed)
+    }
+}
+
+/// Fills the whole-cloth measures of `stats` from the current state (one pass over points and
+/// springs, no allocation).
+pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
+    let m = scene.point_mass;
+    let (mut ke, mut grav, mut max_v2, mut min_y, mut drift) =
+        (0.0, 0.0, 0.0f64, f64::INFINITY, 0.0f64);
+    for k in 0..cloth.point_count() {
+        let (x, v) = (cloth.pos[k], cloth.vel[k]);
+        let v2 = v.length_squared();
+        ke += 0.5 * m * v2;
+        grav -= m * scene.gravity.dot(x);
+        max_v2 = max_v2.max(v2);
+        min_y = min_y.min(x.y);
+        if cloth.pinned[k] {
+            drift = drift.max(x.distance(cloth.rest_pos[k]));
+        }
+    }
+    let s = &cloth.springs;
+    let (mut elastic, mut max_strain, mut active) = (0.0, 0.0f64, 0);
+    for k in 0..s.len() {
+        if !s.alive[k] {
+            continue;
+        }
+        active += 1;
+        let l = cloth.pos[s.a[k] as usize].distance(cloth.pos[s.b[k] as usize]);
+        let stretch = l - s.rest[k];
+        elastic += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;
+        if s.rest[k] > 0.0 {
+            max_strain = max_strain.max(stretch / s.rest[k]);
+        }
+    }
+    stats.points = cloth.point_count();
+    stats.springs = s.len();
+    stats.active_springs = active;
+    stats.kinetic_energy = ke;
+    stats.elastic_energy = elastic;
+    stats.potential_energy = grav + elastic;
+    stats.max_speed = max_v2.sqrt();
+    stats.min_y = if min_y.is_finite() { min_y } else { 0.0 };
+    stats.pinned_drift = drift;
+    stats.max_strain = max_strain;
+    stats.energy_bound = stats.budget.bound(stats.sim_time_s);
+}
+
+/// Why the current state makes no sense, if it does not: a non-finite position or velocity, or
+/// kinetic energy beyond the budget (needs `measure` first).
+pub fn divergence(cloth: &Cloth, stats: &Stats) -> Option<String> {
+    if let Some(k) =
+        (0..cloth.point_count()).find(|&k| !cloth.pos[k].is_finite() || !cloth.vel[k].is_finite())
+    {
+        return Some(format!("non-finite position or velocity at point {k}"));
+    }
+    if !stats.kinetic_energy.is_finite() || stats.kinetic_energy > stats.energy_bound {
+        return Some(format!(
+            "kinetic energy {:.3e} J exceeds {:.3e} J, more than gravity, wind and the initial \
+             energy can explain",
+            stats.kinetic_energy, stats.energy_bound
+        ));
+    }
+    None
 }

@@ -1,20 +1,162 @@
 //! The step pipeline: forces → integrate → self-collision → colliders → tear → Provot, with
-//! reusable scratch buffers so no step allocates.
+//! reusable scratch buffers so no step allocates once warm.
+//!
+//! Only the stages the scene has run: no hash without self-collision, no collider pass without
+//! colliders, no wind pass without wind, no tear check without tearing.
 
-use crate::sim::{Cloth, Scene, Stats};
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::sim::build::{mark_alive_triangles, triangle_count};
+use crate::sim::collide::{self, self_collision, SpatialHash};
+use crate::sim::stats::{self, EnergyBudget};
+use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};
 
 /// Owns only scratch buffers; all state comes in as arguments, so one stepper can run many cloths.
 #[derive(Default)]
-pub struct Stepper {}
+pub struct Stepper {
+    spring_force: Vec<DVec3>,
+    force: Vec<DVec3>,
+    wind_share: Vec<DVec3>,
+    triangle_alive: Vec<bool>,
+    /// positions right after integration (symplectic Euler turns later corrections into velocity)
+    integrated: Vec<DVec3>,
+    provot: Vec<DVec3>,
+    hash: SpatialHash,
+    pushes: Vec<self_collision::Push>,
+}
 
 impl Stepper {
     pub fn new() -> Self {
         Stepper::default()
     }
 
-    /// Advances `cloth` by one `scene.dt` and updates `stats` for that step.
+    /// Advances `cloth` by one `scene.dt` and updates `stats` for that step. Does nothing once
+    /// `stats.diverged` is set.
     pub fn step(&mut self, cloth: &mut Cloth, scene: &Scene, stats: &mut Stats) {
-        let _ = (cloth, scene, stats);
-        todo!("Stepper::step")
+        if stats.diverged.is_some() {
+            return;
+        }
+        if stats.steps == 0 {
+            stats::measure(cloth, scene, stats);
+            stats.budget = EnergyBudget::at_start(cloth, scene, stats);
+        }
+        let n = cloth.point_count();
+        let started = Instant::now();
+
+        // 1. forces
+        let mut t = Instant::now();
+        self.spring_force.resize(cloth.springs.len(), DVec3::ZERO);
+        self.force.resize(n, DVec3::ZERO);
+        forces::spring_forces(cloth, scene, &mut self.spring_force);
+        let wind = match scene.wind {
+            Some(strength) if cloth.nx > 1 && cloth.ny > 1 => {
+                mark_alive_triangles(cloth, &mut self.triangle_alive);
+                self.wind_share
+                    .resize(triangle_count(cloth.nx, cloth.ny), DVec3::ZERO);
+                let w = forces::wind_at(stats.sim_time_s, strength);
+                forces::wind_triangle_forces(cloth, &self.triangle_alive, w, &mut self.wind_share);
+                Some(&self.wind_share[..])
+            }
+            _ => None,
+        };
+        forces::gather(cloth, scene, &self.spring_force, wind, &mut self.force);
+        stats.stage.forces += lap(&mut t);
+
+        // 2. integrate
+        integrate::advance(cloth, scene, &self.force);
+        let velocity_state = integrate::has_velocity_state(scene.integrator);
+        let corrects =
+            scene.self_collision.is_some() || !scene.colliders.is_empty() || scene.provot.is_some();
+        if velocity_state && corrects {
+            self.integrated.clear();
+            self.integrated.extend_from_slice(&cloth.pos);
+        }
+        stats.stage.integrate += lap(&mut t);
+
+        // 3. self-collision
+        if let Some(thickness) = scene.self_collision {
+            self.hash
+                .build(&cloth.pos, self_collision::cell_size(thickness));
+            stats.stage.hash += lap(&mut t);
+            let pairs =
+                self_collision::compute_pushes(cloth, &self.hash, thickness, &mut self.pushes);
+            self_collision::apply_pushes(cloth, &self.pushes, scene.steps_per_frame);
+            stats.self_collision_pairs = pairs;
+            stats.self_collision_pairs_peak = stats.self_collision_pairs_peak.max(pairs);
+            stats.stage.self_collide += lap(&mut t);
+        }
+
+        // 4. colliders
+        if !scene.colliders.is_empty() {
+            collide::collide_all(cloth, &scene.colliders);
+            stats.stage.collide += lap(&mut t);
+        }
+
+        // 5. tearing, before Provot so a torn spring is not first pulled back
+        if let Some(threshold) = scene.tear {
+            tear::tear(cloth, threshold, stats.steps + 1, stats);
+            stats.stage.tear += lap(&mut t);
+        }
+
+        // 6. Provot
+        if let Some(limit) = scene.provot {
+            let r = constraints::provot(cloth, limit, &mut self.provot);
+            stats.provot_sweeps = r.sweeps;
+            stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
+            if !r.converged {
+                stats.provot_cap_hits += 1;
+            }
+            stats.stage.constraints += lap(&mut t);
+        }
+
+        // velocities after the corrections
+        let inv_dt = 1.0 / scene.dt;
+        if velocity_state {
+            if corrects {
+                for k in 0..n {
+                    let moved = cloth.pos[k] - self.integrated[k];
+                    if moved != DVec3::ZERO {
+                        cloth.vel[k] += moved * inv_dt;
+                    }
+                }
+            }
+        } else {
+            for k in 0..n {
+                cloth.vel[k] = (cloth.pos[k] - cloth.prev[k]) * inv_dt;
+            }
+        }
+        stats.stage.integrate += lap(&mut t);
+
+        stats.steps += 1;
+        stats.sim_time_s = stats.steps as f64 * scene.dt;
+        stats.wall_time_s += started.elapsed().as_secs_f64();
+        if stats.steps % scene.steps_per_frame.max(1) as u64 == 0 {
+            self.publish(cloth, scene, stats);
+        }
     }
+
+    /// Refreshes the whole-cloth measures of `stats` and checks for divergence (done every frame by
+    /// `step`; call it at any other publish point).
+    pub fn publish(&mut self, cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
+        stats::measure(cloth, scene, stats);
+        if stats.diverged.is_none() && stats.steps > 0 {
+            if let Some(reason) = stats::divergence(cloth, stats) {
+                stats.diverged = Some(Divergence {
+                    step: stats.steps,
+                    time_s: stats.sim_time_s,
+                    reason,
+                });
+            }
+        }
+    }
+}
+
+/// Seconds since `t`, restarting it.
+fn lap(t: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let s = now.duration_since(*t).as_secs_f64();
+    *t = now;
+    s
 }

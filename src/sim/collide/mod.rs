@@ -1,0 +1,65 @@
+//! Collisions: solid objects (sphere, plane, oriented box) and the cloth with itself.
+//!
+//! Every solid-object response moves a point that ended inside back to the surface and blends its
+//! motion against its pre-step position (`cloth.prev`) by (1 − friction), the course's model.
+
+pub mod oriented_box;
+pub mod plane;
+pub mod self_collision;
+pub mod spatial_hash;
+pub mod sphere;
+
+pub use spatial_hash::SpatialHash;
+
+use crate::sim::{par, Cloth, Collider};
+
+/// Collides every free point with every collider, in the scene's order.
+pub fn collide_all(cloth: &mut Cloth, colliders: &[Collider]) {
+    let (pinned, prev) = (&cloth.pinned, &cloth.prev);
+    let pos = &mut cloth.pos;
+    par::fill_in_place(pos, |k, x| {
+        if pinned[k] {
+            return;
+        }
+        let last = prev[k];
+        for c in colliders {
+            match *c {
+                Collider::Sphere {
+                    origin,
+                    radius,
+                    friction,
+                } => sphere::collide(x, last, origin, radius, friction),
+                Collider::Plane {
+                    point,
+                    normal,
+                    friction,
+                } => plane::collide(x, last, point, normal, friction),
+                Collider::Box {
+                    center,
+                    half_extents,
+                    rotation,
+                    friction,
+                } => oriented_box::collide(x, last, center, half_extents, rotation, friction),
+            }
+        }
+    });
+}
+
+/// How deep `p` is inside `collider` (0 when outside or on the surface), metres. Tests and checks
+/// use it to state "no point inside".
+pub fn penetration(collider: &Collider, p: glam::DVec3) -> f64 {
+    match *collider {
+        Collider::Sphere { origin, radius, .. } => (radius - p.distance(origin)).max(0.0),
+        Collider::Plane { point, normal, .. } => (-(p - point).dot(normal)).max(0.0),
+        Collider::Box {
+            center,
+            half_extents,
+            rotation,
+            ..
+        } => {
+            let l = rotation.transpose() * (p - center);
+            let depth = half_extents - l.abs();
+            depth.min_element().max(0.0)
+        }
+    }
+}

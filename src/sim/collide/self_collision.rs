@@ -1,0 +1,62 @@
+//! Self-collision (PHYSICS.md step 3): every other point within 2·thickness pushes a point so the
+//! pair would be 2·thickness apart; a point moves by the average of its pushes divided by the
+//! steps per frame. Pushes are computed for all points from the same positions, then applied.
+
+use glam::DVec3;
+
+use crate::sim::collide::SpatialHash;
+use crate::sim::{par, Cloth};
+
+/// One point's summed pushes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Push {
+    pub sum: DVec3,
+    /// pushes with a direction (coincident points give none)
+    pub pushes: u32,
+    /// points within 2·thickness
+    pub near: u32,
+}
+
+/// Hash cell side for a thickness: the smallest cell that still keeps every pair within
+/// 2·thickness in the 27 neighbouring cells, so each query tests the fewest candidates.
+pub fn cell_size(thickness: f64) -> f64 {
+    2.0 * thickness
+}
+
+/// Computes the pushes of every point (hash already built over `cloth.pos`) and returns the number
+/// of pairs closer than 2·thickness.
+pub fn compute_pushes(
+    cloth: &Cloth,
+    hash: &SpatialHash,
+    thickness: f64,
+    pushes: &mut Vec<Push>,
+) -> usize {
+    let reach = 2.0 * thickness;
+    pushes.resize(cloth.point_count(), Push::default());
+    let pos = &cloth.pos;
+    par::fill(pushes, 0, |i| {
+        let mut p = Push::default();
+        hash.for_each_near(pos, i, reach, |_, d, d2| {
+            p.near += 1;
+            if d2 > 0.0 {
+                let dist = d2.sqrt();
+                p.sum += d * ((reach - dist) / dist);
+                p.pushes += 1;
+            }
+        });
+        p
+    });
+    pushes.iter().map(|p| p.near as usize).sum::<usize>() / 2
+}
+
+/// Moves each free point by its average push / steps_per_frame.
+pub fn apply_pushes(cloth: &mut Cloth, pushes: &[Push], steps_per_frame: u32) {
+    let pinned = &cloth.pinned;
+    let scale = 1.0 / steps_per_frame as f64;
+    par::fill_in_place(&mut cloth.pos, |i, x| {
+        let p = pushes[i];
+        if !pinned[i] && p.pushes > 0 {
+            *x += p.sum * (scale / p.pushes as f64);
+        }
+    });
+}
