@@ -30,8 +30,11 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
         }
     }
     let mut pinned = vec![false; nx * ny];
+    // validation keeps pins on the grid; one off it (a hand-built lab) pins nothing
     for &[i, j] in &c.pinned {
-        pinned[j * nx + i] = true;
+        if i < nx && j < ny {
+            pinned[j * nx + i] = true;
+        }
     }
 
     // (colour, a, b, kind) in grid order; sorted by colour below (stable, so each colour stays in
