@@ -12,11 +12,9 @@
 use crate::sim::Cloth;
 use glam::DVec3;
 
-/// A sweep that finds no spring more than this strain over its limit ends the pass. A quarter of
-/// the promised 1e-4 leaves room for the small corrections made in that last sweep.
-pub const SWEEP_TOLERANCE: f64 = 0.25e-4;
-
 /// After every step no spring's strain exceeds the limit by more than this (unless the cap hit).
+/// Springs within it are left alone, so the sweep that finds none beyond it moved nothing and
+/// the bound holds exactly when the pass ends.
 pub const GUARANTEED_TOLERANCE: f64 = 1e-4;
 
 /// A corrected spring ends this strain below its limit.
@@ -94,10 +92,10 @@ pub fn provot_sweeps(
     let mut report = ProvotReport::default();
     let fix = |cloth: &mut Cloth, k: usize, max_excess: &mut f64| {
         let (v, e) = correction(cloth, k, limit);
-        if e > 0.0 {
+        if e > GUARANTEED_TOLERANCE {
             apply(cloth, k, v);
-            *max_excess = max_excess.max(e);
         }
+        *max_excess = max_excess.max(e);
     };
     for sweep in 1..=max_sweeps {
         let mut max_excess = 0.0f64;
@@ -124,7 +122,7 @@ pub fn provot_sweeps(
         report = ProvotReport {
             sweeps: sweep,
             max_excess,
-            converged: max_excess <= SWEEP_TOLERANCE,
+            converged: max_excess <= GUARANTEED_TOLERANCE,
         };
         if report.converged {
             break;

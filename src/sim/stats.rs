@@ -75,18 +75,20 @@ pub struct Stats {
     pub(crate) budget: EnergyBudget,
 }
 
-/// What can feed kinetic energy: the initial energy, gravity's drop over the cloth's extent, and a
-/// bound on the external force (weight + wind) acting for the elapsed time.
+/// What can feed kinetic energy: the initial total energy (kinetic + gravity + elastic), plus
+/// what wind may have added. Damping, friction and Provot only remove energy, so an honest run has
+/// KE ≤ E0 − gravity PE(now) + wind work; an explicit blow-up passes any such margin.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct EnergyBudget {
-    pub base_j: f64,
-    pub force_n: f64,
+    pub e0_j: f64,
+    pub wind_force_n: f64,
     pub mass_kg: f64,
+    /// J: a floor so rounding on tiny cloths is never a divergence
+    pub floor_j: f64,
 }
 
-/// How far above the budget kinetic energy may go: explicit blow-ups grow exponentially and pass
-/// any such margin within a few frames, honest runs stay far below it.
-const DIVERGENCE_MARGIN: f64 = 100.0;
+/// How far above the budget kinetic energy may go before the run counts as diverged.
+const DIVERGENCE_MARGIN: f64 = 2.0;
 
 impl EnergyBudget {
     pub fn at_start(cloth: &Cloth, scene: &Scene, stats: &Stats) -> Self {
@@ -105,25 +107,25 @@ impl EnergyBudget {
         };
         // wind on a triangle is at most strength · |n| = strength · 2 · area; allow the cloth to
         // stretch to twice its size in each direction
-        let area = cloth.triangles().len() as f64 * 0.5 * extent * extent
-            / (cloth.nx * cloth.ny).max(1) as f64;
-        let wind = scene.wind.unwrap_or(0.0).abs() * 2.0 * area * 4.0;
-        let weight = mass_kg * scene.gravity.length();
+        let tri_area = 0.5 * extent * extent / (cloth.nx * cloth.ny).max(1) as f64;
+        let area = cloth.triangles().len() as f64 * tri_area;
+        let wind_force_n = scene.wind.unwrap_or(0.0).abs() * 2.0 * area * 4.0;
         EnergyBudget {
-            base_j: stats.kinetic_energy + stats.elastic_energy + weight * (extent + 1.0) + 1.0,
-            force_n: weight + wind,
+            e0_j: stats.kinetic_energy + stats.potential_energy,
+            wind_force_n,
             mass_kg,
+            floor_j: 0.01 + 1e-3 * mass_kg * scene.gravity.length(),
         }
     }
 
-    /// The largest kinetic energy explainable after `t` seconds.
-    pub fn bound(&self, t: f64) -> f64 {
-        let pushed = if self.mass_kg > 0.0 {
-            (self.force_n * t).powi(2) / (2.0 * self.mass_kg)
+    /// The largest kinetic energy explainable after `t` seconds with gravity PE `gravity_pe` now.
+    pub fn bound(&self, t: f64, gravity_pe: f64) -> f64 {
+        let wind = if self.mass_kg > 0.0 {
+            (self.wind_force_n * t).powi(2) / (2.0 * self.mass_kg)
         } else {
             0.0
         };
-        DIVERGENCE_MARGIN * (self.base_j + pushed)
+        DIVERGENCE_MARGIN * (self.e0_j - gravity_pe + wind).max(0.0) + self.floor_j
     }
 }
 
@@ -168,7 +170,7 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     stats.min_y = if min_y.is_finite() { min_y } else { 0.0 };
     stats.pinned_drift = drift;
     stats.max_strain = max_strain;
-    stats.energy_bound = stats.budget.bound(stats.sim_time_s);
+    stats.energy_bound = stats.budget.bound(stats.sim_time_s, grav);
 }
 
 /// Why the current state makes no sense, if it does not: a non-finite position or velocity, or

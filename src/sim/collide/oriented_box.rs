@@ -22,7 +22,11 @@ pub fn collide(
 ) {
     let to_local = rotation.transpose();
     let l = to_local * (*x - center);
-    if !(l.x.abs() < half.x && l.y.abs() < half.y && l.z.abs() < half.z) {
+    // contact starts at the offset skin, not at the faces: a point held SURFACE_OFFSET out by a
+    // pressing force would otherwise fly free for a step, hit, and bounce back up, a buzz that
+    // keeps a draped cloth from ever coming to rest
+    let skin = half + DVec3::splat(SURFACE_OFFSET);
+    if !(l.x.abs() < skin.x && l.y.abs() < skin.y && l.z.abs() < skin.z) {
         return;
     }
     let lp = to_local * (last - center);
@@ -31,7 +35,7 @@ pub fn collide(
     for k in 0..3 {
         if lp[k].abs() >= half[k] {
             let sign = lp[k].signum();
-            let depth = half[k] - sign * l[k];
+            let depth = skin[k] - sign * l[k];
             if best.is_none_or(|b| depth < b.2) {
                 best = Some((k, sign, depth));
             }
@@ -41,7 +45,7 @@ pub fn collide(
         // already inside before the step: the nearest face
         let mut nearest = (0, 1.0, f64::INFINITY);
         for k in 0..3 {
-            let depth = half[k] - l[k].abs();
+            let depth = skin[k] - l[k].abs();
             if depth < nearest.2 {
                 let sign = if l[k] >= 0.0 { 1.0 } else { -1.0 };
                 nearest = (k, sign, depth);
