@@ -1,0 +1,93 @@
+//! The spatial hash finds exactly the brute-force pairs, and the engine gives the same bits on one
+//! and two threads.
+
+use clothlab::lab::{Lab, Orientation, PlaneSpec, SphereSpec};
+use clothlab::sim::collide::spatial_hash::brute_force_pairs;
+use clothlab::sim::collide::SpatialHash;
+use clothlab::sim::run::{simulate, Duration, Run};
+use glam::DVec3;
+use proptest::prelude::*;
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    #[test]
+    fn hash_pairs_equal_brute_force_on_random_points(
+        pts in prop::collection::vec((-0.3f64..0.3, -0.3f64..0.3, -0.3f64..0.3), 2..300),
+        radius in 0.005f64..0.12,
+        cell_scale in 1.0f64..3.0,
+    ) {
+        let pos: Vec<DVec3> = pts.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+        let mut hash = SpatialHash::new();
+        hash.build(&pos, radius * cell_scale);
+        prop_assert_eq!(hash.pairs(&pos, radius), brute_force_pairs(&pos, radius));
+    }
+}
+
+/// A cloth dropped in a heap on the floor with self-collision on.
+fn crumpled_lab(n: usize) -> Lab {
+    let mut lab = Lab::default();
+    lab.cloth.nx = n;
+    lab.cloth.ny = n;
+    lab.cloth.pinned.clear();
+    lab.cloth.point_mass = Some(0.06);
+    lab.cloth.orientation = Orientation::Vertical;
+    lab.cloth.offset = [0.0, 0.05, 0.0];
+    lab.planes.push(PlaneSpec {
+        point: [0.0; 3],
+        normal: [0.0, 1.0, 0.0],
+        friction: 0.5,
+    });
+    lab.self_collision.enabled = true;
+    lab
+}
+
+#[test]
+fn hash_pairs_equal_brute_force_on_a_crumpled_cloth() {
+    let run = simulate(&crumpled_lab(24), Duration::Seconds(0.6));
+    assert!(
+        run.stats.self_collision_pairs_peak > 0,
+        "the cloth never touched itself"
+    );
+    let reach = 2.0 * run.scene.self_collision.unwrap();
+    let mut hash = SpatialHash::new();
+    hash.build(&run.cloth.pos, reach);
+    let pairs = hash.pairs(&run.cloth.pos, reach);
+    assert!(!pairs.is_empty());
+    assert_eq!(pairs, brute_force_pairs(&run.cloth.pos, reach));
+}
+
+/// Runs `lab` for `steps` in a pool of `threads` threads; returns positions and the stats.
+fn run_on(threads: usize, lab: &Lab, steps: u64) -> (Vec<DVec3>, clothlab::sim::Stats) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut run = Run::new(lab);
+        run.run_for(steps, |_, _| std::ops::ControlFlow::Continue(()));
+        (run.cloth.pos.clone(), run.stats.clone())
+    })
+}
+
+#[test]
+fn one_and_two_threads_give_bitwise_equal_positions() {
+    // 72 × 72 points: above the size where the loops go parallel
+    let mut lab = crumpled_lab(72);
+    lab.wind.enabled = true;
+    lab.spheres.push(SphereSpec {
+        origin: [0.5, 0.2, 0.3],
+        radius: 0.2,
+        friction: 0.3,
+    });
+    lab.tear.enabled = true;
+    let (a, sa) = run_on(1, &lab, 60);
+    let (b, sb) = run_on(2, &lab, 60);
+    assert!(a
+        .iter()
+        .zip(&b)
+        .all(|(p, q)| p.to_array().map(f64::to_bits) == q.to_array().map(f64::to_bits)));
+    assert_eq!(sa.kinetic_energy.to_bits(), sb.kinetic_energy.to_bits());
+    assert_eq!(sa.self_collision_pairs, sb.self_collision_pairs);
+    // and the run did something
+    assert!(sa.kinetic_energy > 0.0);
+}
