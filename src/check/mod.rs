@@ -45,12 +45,12 @@ pub struct ParsedCheck {
     pub text: String,
 }
 
-/// Every statistic path an expectation may name: the numeric leaves of `Stats` as JSON (nested
-/// objects by `.`, arrays by `[k]`) and [`DERIVED_STATS`].
+/// Every statistic path an expectation may name: the numeric leaves of `clothlab run --json`
+/// (nested objects by `.`, arrays by `[k]`) and [`DERIVED_STATS`].
 pub fn known_stats() -> Vec<String> {
     let mut out = Vec::new();
-    let stats = serde_json::to_value(Stats::default()).expect("Stats serialises");
-    flatten("", &stats, &mut out);
+    let json = crate::cmd::run::to_json(&Lab::default(), &Stats::default(), 1);
+    flatten("", &json, &mut out);
     out.extend(DERIVED_STATS.iter().map(|s| s.to_string()));
     out
 }
@@ -194,9 +194,9 @@ pub fn points_inside(cloth: &Cloth, colliders: &[Collider]) -> usize {
         .count()
 }
 
-/// The record expectations read: `Stats` as JSON plus the derived statistics.
-pub fn record(stats: &Stats, cloth: &Cloth, colliders: &[Collider]) -> Value {
-    let mut v = serde_json::to_value(stats).expect("Stats serialises");
+/// The record expectations read: what `clothlab run --json` prints plus the derived statistics.
+pub fn record(lab: &Lab, stats: &Stats, cloth: &Cloth, colliders: &[Collider]) -> Value {
+    let mut v = crate::cmd::run::to_json(lab, stats, rayon::current_num_threads());
     if let Value::Object(map) = &mut v {
         map.insert(
             "points_inside".into(),
@@ -242,8 +242,9 @@ mod tests {
             "max_strain",
             "spring_breaks",
             "kinetic_energy",
-            "stage.forces",
-            "spring_breaks_by_kind[2]",
+            "stage_times_s.forces",
+            "spring_breaks_by_kind.bending",
+            "dt_s",
             "points_inside",
             "min_y",
         ] {

@@ -6,7 +6,8 @@ use serde::Serialize;
 use super::stability::{likely_cause, predicted_dt_limit};
 use super::{fmt_num, lookup, record, rest_threshold, Expectation, ParsedCheck, REST_WINDOW};
 use crate::lab::Lab;
-use crate::sim::{build::build_cloth, Cloth, Divergence, Scene, Stats, Stepper};
+use crate::sim::run::Run;
+use crate::sim::{Cloth, Divergence, Stats};
 
 /// Default most steps one lab's checks may run; `CLOTHLAB_MAX_STEPS` raises it.
 pub const DEFAULT_MAX_STEPS: u64 = 2_000_000;
@@ -88,10 +89,8 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
         ));
     }
 
-    let scene = Scene::from_lab(lab);
-    let mut cloth = build_cloth(lab);
-    let mut stepper = Stepper::new();
-    let mut stats = Stats::default();
+    let mut run = Run::new(lab);
+    let spf = run.scene.steps_per_frame.max(1) as u64;
     let default_threshold = rest_threshold(lab);
     // each check watches for rest at its own threshold
     let mut rest: Vec<RestTracker> = checks
@@ -119,10 +118,14 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
                 None => rest[k].rest_at.is_some() || t + 0.5 * dt >= deadline(lab, c),
             };
             if outcomes[k].is_none() && (due || over || diverged.is_some()) {
-                let rec = record(&stats, &cloth, &scene.colliders);
+                if run.stats.steps % spf != 0 {
+                    // whole-cloth measures are fresh once a frame; a check between frames refreshes them
+                    run.stepper.publish(&run.cloth, &run.scene, &mut run.stats);
+                }
+                let rec = record(lab, &run.stats, &run.cloth, &run.scene.colliders);
                 let ctx = Context {
                     rec: &rec,
-                    cloth: &cloth,
+                    cloth: &run.cloth,
                     t,
                     rest: &rest[k],
                     diverged: diverged.as_ref(),
@@ -133,20 +136,21 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
         if outcomes.iter().all(Option::is_some) {
             break;
         }
-        stepper.step(&mut cloth, &scene, &mut stats);
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
         step += 1;
         t = step as f64 * dt;
-        diverged = divergence_of(&stats, &cloth);
-        if diverged.is_none() {
+        diverged = divergence_of(&run.stats, &run.cloth);
+        // kinetic energy is measured once a frame
+        if diverged.is_none() && step % spf == 0 {
             for r in &mut rest {
-                r.update(stats.kinetic_energy, t);
+                r.update(run.stats.kinetic_energy, t);
             }
         }
     }
 
     let likely = diverged
         .as_ref()
-        .map(|_| likely_cause(dt, predicted_dt_limit(lab, &cloth)));
+        .map(|_| likely_cause(dt, predicted_dt_limit(lab, &run.cloth)));
     let summary = RunSummary {
         steps: step,
         sim_time_s: t,
