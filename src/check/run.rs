@@ -118,7 +118,7 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
                 None => rest[k].rest_at.is_some() || t + 0.5 * dt >= deadline(lab, c),
             };
             if outcomes[k].is_none() && (due || over || diverged.is_some()) {
-                if run.stats.steps % spf != 0 {
+                if !run.stats.steps.is_multiple_of(spf) {
                     // whole-cloth measures are fresh once a frame; a check between frames refreshes them
                     run.stepper.publish(&run.cloth, &run.scene, &mut run.stats);
                 }
@@ -141,7 +141,7 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
         t = step as f64 * dt;
         diverged = divergence_of(&run.stats, &run.cloth);
         // kinetic energy is measured once a frame
-        if diverged.is_none() && step % spf == 0 {
+        if diverged.is_none() && step.is_multiple_of(spf) {
             for r in &mut rest {
                 r.update(run.stats.kinetic_energy, t);
             }
