@@ -1,0 +1,9 @@
+// The `normal` look: the surface normal as a colour, rgb = n · 0.5 + 0.5 (no lighting).
+
+@fragment
+fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
+    if obj.flags.x < 0.5 {
+        return plain_color(in);
+    }
+    return vec4<f32>(normalize(in.normal) * 0.5 + vec3<f32>(0.5), 1.0);
+}

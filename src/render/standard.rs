@@ -1,0 +1,78 @@
+//! The standard scene of the render tests, goldens and frame timings: a cloth draped
+//! analytically over a sphere (so normals vary smoothly in every direction), a bare second sphere
+//! (so sphere looks and silhouettes show) and a floor plane. No simulation is needed to build it.
+
+use glam::DVec3;
+
+use crate::lab::{Lab, Orientation, Shader, ViewSpec};
+use crate::sim::build::build_cloth;
+use crate::sim::{Cloth, Collider};
+
+/// The sphere the cloth is draped over.
+pub const DRAPE_CENTER: DVec3 = DVec3::new(0.5, 0.0, 0.5);
+pub const DRAPE_RADIUS: f64 = 0.25;
+/// The bare sphere beside it.
+pub const BARE_CENTER: DVec3 = DVec3::new(1.2, -0.12, 0.45);
+pub const BARE_RADIUS: f64 = 0.22;
+/// Height of the floor.
+pub const FLOOR_Y: f64 = -0.4;
+
+/// A horizontal `n` × `n` cloth of 1 m laid over the drape sphere: a point at planar distance d
+/// from the top keeps its geodesic distance on the sphere until the equator, then hangs straight
+/// down; the result is smooth and has no spring stretched.
+pub fn draped_cloth(n: usize) -> Cloth {
+    let mut lab = Lab::default();
+    lab.cloth.nx = n;
+    lab.cloth.ny = n;
+    lab.cloth.orientation = Orientation::Horizontal;
+    lab.cloth.pinned.clear();
+    let mut cloth = build_cloth(&lab);
+    // Lie a hair above the sphere so the surfaces do not fight in the depth buffer.
+    let r = DRAPE_RADIUS * 1.02;
+    for p in cloth.pos.iter_mut() {
+        let planar = DVec3::new(p.x - DRAPE_CENTER.x, 0.0, p.z - DRAPE_CENTER.z);
+        let d = planar.length();
+        let dir = planar.try_normalize().unwrap_or(DVec3::X);
+        let theta = d / r;
+        *p = if theta < std::f64::consts::FRAC_PI_2 {
+            DRAPE_CENTER + dir * (r * theta.sin()) + DVec3::Y * (r * theta.cos())
+        } else {
+            DRAPE_CENTER + dir * r - DVec3::Y * (d - r * std::f64::consts::FRAC_PI_2)
+        };
+    }
+    cloth.prev = cloth.pos.clone();
+    cloth
+}
+
+/// The colliders of the standard scene.
+pub fn colliders() -> Vec<Collider> {
+    vec![
+        Collider::Sphere {
+            origin: DRAPE_CENTER,
+            radius: DRAPE_RADIUS,
+            friction: 0.3,
+        },
+        Collider::Sphere {
+            origin: BARE_CENTER,
+            radius: BARE_RADIUS,
+            friction: 0.3,
+        },
+        Collider::Plane {
+            point: DVec3::new(0.0, FLOOR_Y, 0.0),
+            normal: DVec3::Y,
+            friction: 0.5,
+        },
+    ]
+}
+
+/// The `[view]` of the standard scene with the given look; everything else at the lab defaults.
+pub fn view(shader: Shader) -> ViewSpec {
+    let mut v = Lab::default().view;
+    v.shader = shader;
+    v.target = [0.85, -0.08, 0.5];
+    v.yaw = 20.0;
+    v.pitch = 25.0;
+    v.distance = 1.6;
+    v.light_position = [0.5, 2.0, 2.0];
+    v
+}
