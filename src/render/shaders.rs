@@ -72,8 +72,14 @@ pub fn compile(
 ) -> Result<wgpu::ShaderModule, RenderError> {
     let (common, common_path) = source.read(COMMON_FILE)?;
     let (look, look_path) = source.read(&file_name(shader))?;
+    // The look starts on the line after common's last: map reported lines back by that count.
+    let common = if common.ends_with('\n') {
+        common
+    } else {
+        common + "\n"
+    };
     let common_lines = common.lines().count() as u32;
-    let text = format!("{common}\n{look}");
+    let text = format!("{common}{look}");
     let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some(shader.name()),
@@ -100,7 +106,7 @@ pub fn compile(
             file,
             line: line as usize,
             column: column as usize,
-            message: m.message.clone(),
+            message: first_error_line(&m.message),
         });
     }
     if let Some(e) = scoped {
@@ -112,4 +118,37 @@ pub fn compile(
         });
     }
     Ok(module)
+}
+
+/// naga's message repeats the location against the combined text ("┌─ wgsl:132:35") and quotes
+/// the source: keep only the sentence saying what is wrong.
+fn first_error_line(message: &str) -> String {
+    let line = message
+        .lines()
+        .map(str::trim)
+        .find(|l| !l.is_empty())
+        .unwrap_or("");
+    match line.find("error: ") {
+        Some(k) => line[k + "error: ".len()..].to_string(),
+        None => line.to_string(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_text_keeps_only_what_is_wrong() {
+        let naga = "\nShader 'diffuse' parsing error: expected expression, found \";\"\n    ┌─ wgsl:132:35\n";
+        assert_eq!(first_error_line(naga), "expected expression, found \";\"");
+    }
+
+    #[test]
+    fn every_look_has_a_built_in_file() {
+        for &s in Shader::ALL {
+            let (text, shown) = ShaderSource::Embedded.read(&file_name(s)).unwrap();
+            assert!(text.contains("fn fs_main"), "{shown}");
+        }
+    }
 }
