@@ -4,8 +4,6 @@
 //! `truecolor` or `24bit`), the xterm 256-colour palette otherwise. An escape is only written when
 //! a colour changes along the row, and every line ends with a reset.
 
-use std::fmt::Write;
-
 use image::RgbaImage;
 
 /// The upper half block.
@@ -67,15 +65,32 @@ pub fn xterm256(rgb: [u8; 3]) -> u8 {
     }
 }
 
+/// Appends a byte in decimal (the encoder's hot path: avoids `fmt` machinery per cell).
+fn push_u8(out: &mut String, v: u8) {
+    if v >= 100 {
+        out.push((b'0' + v / 100) as char);
+    }
+    if v >= 10 {
+        out.push((b'0' + v / 10 % 10) as char);
+    }
+    out.push((b'0' + v % 10) as char);
+}
+
 /// The SGR parameters selecting `rgb` as foreground (`fg`) or background.
 fn color_params(out: &mut String, rgb: [u8; 3], fg: bool, mode: ColorMode) {
-    let base = if fg { 38 } else { 48 };
+    out.push_str(if fg { "38;" } else { "48;" });
     match mode {
         ColorMode::TrueColor => {
-            let _ = write!(out, "{base};2;{};{};{}", rgb[0], rgb[1], rgb[2]);
+            out.push_str("2;");
+            push_u8(out, rgb[0]);
+            out.push(';');
+            push_u8(out, rgb[1]);
+            out.push(';');
+            push_u8(out, rgb[2]);
         }
         ColorMode::Palette256 => {
-            let _ = write!(out, "{base};5;{}", xterm256(rgb));
+            out.push_str("5;");
+            push_u8(out, xterm256(rgb));
         }
     }
 }
@@ -89,6 +104,7 @@ pub fn encode(img: &RgbaImage, mode: ColorMode) -> String {
         let p = img.get_pixel(x, y).0;
         [p[0], p[1], p[2]]
     };
+    let mut params = String::with_capacity(40);
     for row in 0..h.div_ceil(2) {
         let (top_y, bottom_y) = (2 * row, 2 * row + 1);
         let mut fg: Option<[u8; 3]> = None;
@@ -97,7 +113,7 @@ pub fn encode(img: &RgbaImage, mode: ColorMode) -> String {
         for x in 0..w {
             let top = rgb(x, top_y);
             let bottom = (bottom_y < h).then(|| rgb(x, bottom_y));
-            let mut params = String::new();
+            params.clear();
             if fg != Some(top) {
                 color_params(&mut params, top, true, mode);
                 fg = Some(top);
@@ -113,7 +129,9 @@ pub fn encode(img: &RgbaImage, mode: ColorMode) -> String {
                 bg = Some(bottom);
             }
             if !params.is_empty() {
-                let _ = write!(out, "\x1b[{params}m");
+                out.push_str("\x1b[");
+                out.push_str(&params);
+                out.push('m');
             }
             out.push(UPPER_HALF);
         }
@@ -194,6 +212,12 @@ mod tests {
         // mid grey is nearer the ramp (128 → 232 + 12 = 244 with value 128) than cube 102/145.
         assert_eq!(xterm256([128, 128, 128]), 244);
         assert_eq!(xterm256([95, 135, 175]), 16 + 36 + 12 + 3);
+        let mut s = String::new();
+        for v in [0, 7, 10, 99, 100, 255] {
+            push_u8(&mut s, v);
+            s.push(',');
+        }
+        assert_eq!(s, "0,7,10,99,100,255,");
     }
 
     #[test]

@@ -28,14 +28,19 @@ impl std::error::Error for ImageOutError {}
 /// PNG bytes of an RGBA image.
 pub fn encode_png(img: &RgbaImage) -> Result<Vec<u8>, ImageOutError> {
     let mut bytes = Vec::new();
-    image::codecs::png::PngEncoder::new(&mut bytes)
-        .write_image(
-            img.as_raw(),
-            img.width(),
-            img.height(),
-            image::ExtendedColorType::Rgba8,
-        )
-        .map_err(ImageOutError::Encode)?;
+    // Fast compression: frames are large and written often; size matters less than time.
+    image::codecs::png::PngEncoder::new_with_quality(
+        &mut bytes,
+        image::codecs::png::CompressionType::Fast,
+        image::codecs::png::FilterType::Adaptive,
+    )
+    .write_image(
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        image::ExtendedColorType::Rgba8,
+    )
+    .map_err(ImageOutError::Encode)?;
     Ok(bytes)
 }
 

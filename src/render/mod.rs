@@ -339,6 +339,10 @@ impl Renderer {
                         fs: &str,
                         buffers: &[Option<wgpu::VertexBufferLayout>],
                         topology| {
+            // Springs are tested against the solids' depth but do not write it: a bending spring
+            // and the two structural ones along it rasterise to slightly different depths, so
+            // draw order (structural last) must decide which colour shows, not depth.
+            let lines = topology == wgpu::PrimitiveTopology::LineList;
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some(fs),
                 layout: Some(&layout),
@@ -356,7 +360,7 @@ impl Renderer {
                 },
                 depth_stencil: Some(wgpu::DepthStencilState {
                     format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(true),
+                    depth_write_enabled: Some(!lines),
                     depth_compare: Some(wgpu::CompareFunction::LessEqual),
                     stencil: Default::default(),
                     bias: Default::default(),
