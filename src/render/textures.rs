@@ -127,7 +127,7 @@ fn srgb(c: [f32; 3]) -> Rgba<u8> {
 pub fn fabric_texture(size: u32) -> RgbaImage {
     let cell = size / 8;
     RgbaImage::from_fn(size, size, |x, y| {
-        let check = ((x / cell) + (y / cell)) % 2 == 0;
+        let check = ((x / cell) + (y / cell)).is_multiple_of(2);
         let base = if check {
             [0.75, 0.62, 0.4]
         } else {
@@ -169,7 +169,7 @@ pub fn room_face(face: usize, size: u32) -> RgbaImage {
     let base = CUBE_FACE_COLORS[face];
     let tile = (size / 4).max(2);
     RgbaImage::from_fn(size, size, |x, y| {
-        let joint = (x + tile / 2) % tile == 0 || (y + tile / 2) % tile == 0;
+        let joint = (x + tile / 2).is_multiple_of(tile) || (y + tile / 2).is_multiple_of(tile);
         let k = if joint { 0.45 } else { 1.0 };
         srgb(base.map(|c| c * k))
     })
