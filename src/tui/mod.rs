@@ -1,9 +1,183 @@
 //! The terminal lab: preview, statistics panel, live editing and file watching.
+//!
+//! Threads: the UI thread (this module's loop) owns the terminal and the renderer; the simulation
+//! thread (`sim_thread`) owns the cloth; the input thread reads keys; the watcher reports settled
+//! file changes. All of them feed one channel of `event::Event`.
+
+pub mod app;
+pub mod editor;
+pub mod event;
+pub mod keymap;
+pub mod labfile;
+pub mod preview;
+pub mod sim_thread;
+pub mod stability;
+pub mod ui;
+pub mod watch;
 
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use crate::cmd::{exit, CmdError, CmdResult};
+use crate::lab::{self, Lab};
+use crate::render::{FrameInput, Renderer};
+use crate::sim::Scene;
+use app::{App, PreviewMode};
+use event::Event;
+use sim_thread::{RealEngine, SimHandle};
+
+/// The UI redraws at most this often.
+const FRAME: Duration = Duration::from_millis(33);
+/// Quiet time after a file change before it is reloaded.
+const DEBOUNCE: Duration = Duration::from_millis(150);
+
+/// Restores the terminal when the UI ends, however it ends (ratatui's panic hook covers panics).
+struct TerminalGuard;
+
+impl Drop for TerminalGuard {
+    fn drop(&mut self) {
+        ratatui::restore();
+    }
+}
 
 /// Opens `lab` (or the built-in default lab) in the terminal UI until the user quits.
-pub fn main(lab: Option<PathBuf>) -> crate::cmd::CmdResult {
-    let _ = lab;
-    todo!("tui::main")
+pub fn main(lab_path: Option<PathBuf>) -> CmdResult {
+    let (lab, text) = match &lab_path {
+        Some(p) => {
+            let lab = lab::load(p).map_err(|e| CmdError(e.to_string()))?;
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| CmdError(format!("{}: {e}", p.display())))?;
+            (lab, Some(text))
+        }
+        None => (Lab::default(), None),
+    };
+    let scene = Scene::from_lab(&lab);
+    let mut app = App::new(
+        lab.clone(),
+        lab_path.clone(),
+        text,
+        scene,
+        lab::schema::fields().to_vec(),
+    );
+
+    let (tx, rx) = mpsc::channel::<Event>();
+    let wake = tx.clone();
+    let sim = SimHandle::spawn(RealEngine::default(), lab, move || {
+        let _ = wake.send(Event::FrameReady);
+    });
+    let _watcher = match &lab_path {
+        Some(p) => {
+            let t = tx.clone();
+            match watch::LabWatcher::start(p, DEBOUNCE, move |ev| {
+                let _ = t.send(Event::LabFile(ev));
+            }) {
+                Ok(w) => Some(w),
+                Err(e) => {
+                    app.status = Some(format!("not watching the lab: {e}"));
+                    None
+                }
+            }
+        }
+        None => None,
+    };
+    let mut renderer = match Renderer::new() {
+        Ok(r) => Some(r),
+        Err(e) => {
+            app.preview = PreviewMode::Wireframe(format!("no graphics adapter ({e})"));
+            None
+        }
+    };
+
+    let mut terminal = ratatui::try_init()?;
+    let _guard = TerminalGuard;
+    let stop_input = Arc::new(AtomicBool::new(false));
+    event::spawn_input(tx.clone(), stop_input.clone());
+
+    let result = run_loop(&mut terminal, &mut app, &sim, &mut renderer, &rx);
+    stop_input.store(true, Ordering::Relaxed);
+    result?;
+    Ok(exit::OK)
+}
+
+fn run_loop(
+    terminal: &mut ratatui::DefaultTerminal,
+    app: &mut App,
+    sim: &SimHandle,
+    renderer: &mut Option<Renderer>,
+    rx: &mpsc::Receiver<Event>,
+) -> Result<(), CmdError> {
+    let mut draws: std::collections::VecDeque<Instant> = Default::default();
+    loop {
+        if let Some(snap) = sim.take_latest() {
+            app.accept_snapshot(snap);
+        }
+        if sim.is_finished() && app.banner.is_none() {
+            app.banner =
+                Some("the simulation thread stopped (a bug: see stderr after exit)".into());
+        }
+        let size = terminal.size()?;
+        let area = ratatui::layout::Rect::new(0, 0, size.width, size.height);
+        if let (Some(areas), Some(r), Some(cloth)) =
+            (ui::areas(area), renderer.as_mut(), &app.cloth)
+        {
+            if app.needs_render {
+                let (width, height) = preview::frame_size(areas.preview_inner);
+                let input = FrameInput {
+                    cloth,
+                    colliders: &app.scene.colliders,
+                    view: &app.lab.view,
+                    width: width.max(1),
+                    height: height.max(1),
+                };
+                match r.render(&input) {
+                    Ok(img) => app.frame = Some(img),
+                    Err(e) => {
+                        app.preview = PreviewMode::Wireframe(format!("rendering failed ({e})"));
+                        *renderer = None;
+                    }
+                }
+                app.needs_render = false;
+            }
+        }
+        terminal.draw(|f| ui::draw(f, app))?;
+        let now = Instant::now();
+        draws.push_back(now);
+        while draws.len() > 2 && now - draws[0] > Duration::from_secs(1) {
+            draws.pop_front();
+        }
+        let span = (now - draws[0]).as_secs_f64();
+        app.ui_fps = if span > 0.0 {
+            (draws.len() - 1) as f64 / span
+        } else {
+            0.0
+        };
+
+        // Handle events until the next frame is due; the simulation never makes us wait.
+        let due = now + FRAME;
+        loop {
+            let left = due.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(left) {
+                Ok(Event::Key(k)) => {
+                    if let Some(action) = keymap::action_for(app.mode(), k) {
+                        app.status = None;
+                        app.apply(action);
+                    }
+                }
+                Ok(Event::LabFile(ev)) => app.on_file_changed(ev),
+                Ok(Event::Resize) => app.needs_render = true,
+                Ok(Event::FrameReady) => {}
+                Err(RecvTimeoutError::Timeout) => break,
+                Err(RecvTimeoutError::Disconnected) => return Ok(()),
+            }
+            for msg in app.outbox.drain(..) {
+                sim.send(msg);
+            }
+            if app.quit {
+                return Ok(());
+            }
+        }
+    }
 }

@@ -1,0 +1,400 @@
+//! The terminal lab's state and everything that changes it: actions from keys, snapshots from the
+//! simulation thread, settled file changes from the watcher. Side effects on the simulation are
+//! queued in `outbox` for the event loop to send, so all of this is testable without threads.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+
+use crate::lab::schema::{Effect, Field};
+use crate::lab::{Lab, Shader};
+use crate::sim::{Cloth, Scene, Stats};
+use crate::tui::editor::{self, Editor};
+use crate::tui::keymap::{Action, InputMode};
+use crate::tui::labfile;
+use crate::tui::sim_thread::{SimMsg, Snapshot};
+use crate::tui::stability;
+use crate::tui::watch::WatchEvent;
+
+/// How many samples the energy and steps/s charts keep.
+pub const HISTORY: usize = 120;
+
+/// How the preview is drawn.
+#[derive(Clone, Debug, PartialEq)]
+pub enum PreviewMode {
+    /// wgpu frames as half blocks
+    Rendered,
+    /// no renderer: a projected wireframe, with the reason
+    Wireframe(String),
+}
+
+/// The file changed on disk while the UI holds unsaved edits.
+#[derive(Clone, Debug)]
+pub struct Conflict {
+    pub text: String,
+    pub lab: Lab,
+}
+
+pub struct App {
+    pub lab: Lab,
+    pub lab_path: Option<PathBuf>,
+    /// the file's text as last loaded or saved: the base for write-back
+    pub base_text: Option<String>,
+    pub scene: Scene,
+    pub fields: Vec<Field>,
+    /// unsaved edits, (path, value as TOML text), latest per path
+    pub edits: Vec<(String, String)>,
+    /// how a lab becomes a scene (the engine's `Scene::from_lab`; tests may stand in)
+    pub scene_of: fn(&Lab) -> Scene,
+
+    pub running: bool,
+    pub stats: Stats,
+    pub cloth: Option<Cloth>,
+    pub generation: u64,
+    pub steps_per_s: f64,
+    pub ui_fps: f64,
+    /// dt / critical dt (the cheap bound)
+    pub margin: f64,
+    pub energy_history: VecDeque<f64>,
+    pub rate_history: VecDeque<f64>,
+
+    pub preview: PreviewMode,
+    pub frame: Option<image::RgbaImage>,
+    /// the preview must be rendered again (new snapshot or view change)
+    pub needs_render: bool,
+
+    pub editor: Option<Editor>,
+    pub help: bool,
+    pub conflict: Option<Conflict>,
+    /// an error to show until the next successful change
+    pub banner: Option<String>,
+    /// a passing message for the status line
+    pub status: Option<String>,
+
+    pub outbox: Vec<SimMsg>,
+    pub quit: bool,
+}
+
+impl App {
+    pub fn new(
+        lab: Lab,
+        lab_path: Option<PathBuf>,
+        base_text: Option<String>,
+        scene: Scene,
+        fields: Vec<Field>,
+    ) -> App {
+        App {
+            lab,
+            lab_path,
+            base_text,
+            scene,
+            fields,
+            edits: vec![],
+            scene_of: Scene::from_lab,
+            running: true,
+            stats: Stats::default(),
+            cloth: None,
+            generation: 0,
+            steps_per_s: 0.0,
+            ui_fps: 0.0,
+            margin: 0.0,
+            energy_history: VecDeque::new(),
+            rate_history: VecDeque::new(),
+            preview: PreviewMode::Rendered,
+            frame: None,
+            needs_render: true,
+            editor: None,
+            help: false,
+            conflict: None,
+            banner: None,
+            status: None,
+            outbox: vec![],
+            quit: false,
+        }
+    }
+
+    /// The file name used in messages.
+    pub fn file_label(&self) -> String {
+        match &self.lab_path {
+            Some(p) => p.display().to_string(),
+            None => "built-in lab".to_string(),
+        }
+    }
+
+    pub fn mode(&self) -> InputMode {
+        if self.conflict.is_some() {
+            InputMode::Conflict
+        } else if let Some(e) = &self.editor {
+            if e.input.is_some() {
+                InputMode::EditorInput
+            } else {
+                InputMode::EditorList
+            }
+        } else if self.help {
+            InputMode::Help
+        } else {
+            InputMode::Normal
+        }
+    }
+
+    pub fn apply(&mut self, action: Action) {
+        match action {
+            Action::Quit => self.quit = true,
+            Action::TogglePause => {
+                self.running = !self.running;
+                self.outbox.push(SimMsg::Pause(!self.running));
+            }
+            Action::StepFrame => {
+                if self.running {
+                    self.status = Some("n steps one frame while paused (space pauses)".into());
+                } else {
+                    self.outbox.push(SimMsg::StepFrame);
+                }
+            }
+            Action::Reset => {
+                self.outbox.push(SimMsg::Reset);
+                self.status = Some("reset".into());
+            }
+            Action::ToggleWind => {
+                let on = !self.lab.wind.enabled;
+                self.apply_edit("wind.enabled", if on { "true" } else { "false" });
+            }
+            Action::CycleShader => {
+                let all = Shader::ALL;
+                let i = all
+                    .iter()
+                    .position(|&s| s == self.lab.view.shader)
+                    .unwrap_or(0);
+                let next = all[(i + 1) % all.len()];
+                self.apply_edit("view.shader", &format!("\"{}\"", next.name()));
+            }
+            Action::Orbit { yaw, pitch } => {
+                let v = &mut self.lab.view;
+                v.yaw = (v.yaw + 5.0 * yaw as f64).rem_euclid(360.0);
+                v.pitch = (v.pitch + 5.0 * pitch as f64).clamp(-85.0, 85.0);
+                self.needs_render = true;
+            }
+            Action::Zoom { closer } => {
+                let v = &mut self.lab.view;
+                v.distance = if closer {
+                    v.distance / 1.1
+                } else {
+                    v.distance * 1.1
+                }
+                .clamp(0.05, 1e3);
+                self.needs_render = true;
+            }
+            Action::OpenEditor => {
+                self.editor = Some(Editor::with_rows(editor::rows_for(&self.lab, &self.fields)));
+            }
+            Action::ToggleHelp => self.help = !self.help,
+            Action::Save => self.save(),
+            Action::Close => {
+                if let Some(e) = &mut self.editor {
+                    if e.input.is_some() {
+                        e.input = None;
+                    } else {
+                        self.editor = None;
+                    }
+                } else {
+                    self.help = false;
+                }
+            }
+            Action::EditorMove(d) => {
+                if let Some(e) = &mut self.editor {
+                    e.move_by(d);
+                }
+            }
+            Action::EditorBeginInput => {
+                if let Some(e) = &mut self.editor {
+                    e.begin_input();
+                }
+            }
+            Action::EditorType(c) => {
+                if let Some(s) = self.editor.as_mut().and_then(|e| e.input.as_mut()) {
+                    s.push(c);
+                }
+            }
+            Action::EditorBackspace => {
+                if let Some(s) = self.editor.as_mut().and_then(|e| e.input.as_mut()) {
+                    s.pop();
+                }
+            }
+            Action::EditorCommit => {
+                let Some(e) = &mut self.editor else { return };
+                let (Some(row), Some(value)) = (e.selected_row().cloned(), e.input.take()) else {
+                    return;
+                };
+                self.apply_edit(&row.path, value.trim());
+            }
+            Action::KeepMine => {
+                if let Some(c) = self.conflict.take() {
+                    // Saving now applies my edits onto what is on disk, keeping their other changes.
+                    self.base_text = Some(c.text);
+                    self.status = Some("kept your edits; Ctrl-S writes them into the file".into());
+                }
+            }
+            Action::TakeTheirs => {
+                if let Some(c) = self.conflict.take() {
+                    self.edits.clear();
+                    self.adopt(c.lab, c.text);
+                    self.status = Some("took the file's version; your edits are dropped".into());
+                }
+            }
+        }
+    }
+
+    /// Sets one field through `Lab::set` (same validation as the file). On error the lab is
+    /// unchanged and the error is shown; on success the change goes live or rebuilds the cloth.
+    pub fn apply_edit(&mut self, path: &str, value: &str) {
+        let mut next = self.lab.clone();
+        if let Err(e) = next.set(path, value) {
+            self.banner = Some(e.to_string());
+            return;
+        }
+        let effect = editor::effect_of(&self.fields, path).unwrap_or(Effect::Rebuild);
+        self.edits.retain(|(p, _)| p != path);
+        // Record the value as the lab now reports it, so the file gets canonical TOML.
+        let stored = next.get(path).unwrap_or_else(|| value.to_string());
+        self.edits.push((path.to_string(), stored));
+        self.lab = next;
+        self.banner = None;
+        self.status = Some(format!(
+            "{path} = {value} ({})",
+            match effect {
+                Effect::Live => "live",
+                Effect::Rebuild => "cloth rebuilt",
+            }
+        ));
+        self.push_change(Some(effect));
+        if let Some(e) = &mut self.editor {
+            e.refresh(&self.lab);
+        }
+    }
+
+    fn push_change(&mut self, effect: Option<Effect>) {
+        match effect {
+            None => {}
+            Some(Effect::Live) => {
+                self.scene = (self.scene_of)(&self.lab);
+                self.outbox.push(SimMsg::Live(Box::new(self.scene.clone())));
+            }
+            Some(Effect::Rebuild) => {
+                self.scene = (self.scene_of)(&self.lab);
+                self.outbox
+                    .push(SimMsg::Rebuild(Box::new(self.lab.clone())));
+            }
+        }
+        self.needs_render = true;
+    }
+
+    /// Runs a lab read from disk: live fields live, structural ones rebuild.
+    fn adopt(&mut self, mut lab: Lab, text: String) {
+        lab.source = self.lab.source.clone().or(lab.source);
+        let effect = editor::classify_change(&self.lab, &lab, &self.fields);
+        self.lab = lab;
+        self.base_text = Some(text);
+        self.banner = None;
+        self.push_change(effect);
+        if let Some(e) = &mut self.editor {
+            e.refresh(&self.lab);
+        }
+    }
+
+    /// Writes the unsaved edits into the lab file, comments kept, atomically.
+    pub fn save(&mut self) {
+        let Some(path) = self.lab_path.clone() else {
+            self.banner = Some("built-in lab: no file to save to (open a lab file to save)".into());
+            return;
+        };
+        if path.extension().is_some_and(|e| e == "json") {
+            self.banner = Some(format!(
+                "{}: CS184 JSON scenes are read-only here; convert it to TOML with `clothlab convert`",
+                path.display()
+            ));
+            return;
+        }
+        if self.edits.is_empty() {
+            self.status = Some("nothing to save".into());
+            return;
+        }
+        let base = self.base_text.clone().unwrap_or_default();
+        let file = self.file_label();
+        let text = match labfile::apply_edits(&base, &file, &self.edits) {
+            Ok(t) => t,
+            Err(e) => {
+                self.banner = Some(e.to_string());
+                return;
+            }
+        };
+        if let Err(e) = labfile::save(&path, &text) {
+            self.banner = Some(format!("{file}: cannot save: {e}"));
+            return;
+        }
+        self.status = Some(format!("saved {} edit(s) to {file}", self.edits.len()));
+        self.edits.clear();
+        self.base_text = Some(text);
+    }
+
+    /// A settled change of the lab file on disk.
+    pub fn on_file_changed(&mut self, ev: WatchEvent) {
+        let text = match ev {
+            WatchEvent::Error(e) => {
+                self.status = Some(e);
+                return;
+            }
+            WatchEvent::Changed(t) => t,
+        };
+        if self.base_text.as_deref() == Some(text.as_str()) {
+            return; // our own save, or a touch without change
+        }
+        let file = self.file_label();
+        let parsed = match &self.lab_path {
+            Some(p) if p.extension().is_some_and(|e| e == "json") => crate::lab::load(p),
+            _ => crate::lab::parse_toml(&text, &file),
+        };
+        match parsed {
+            Err(e) => {
+                // The last good lab keeps running; the error says where the file is wrong.
+                self.banner = Some(format!("{e} (still running the last good lab)"));
+            }
+            Ok(lab) if !self.edits.is_empty() => {
+                self.conflict = Some(Conflict { text, lab });
+            }
+            Ok(lab) => {
+                self.adopt(lab, text);
+                self.status = Some(format!("reloaded {file}"));
+            }
+        }
+    }
+
+    /// Takes the simulation thread's latest snapshot into the drawn state.
+    pub fn accept_snapshot(&mut self, snap: Snapshot) {
+        if snap.generation != self.generation {
+            self.energy_history.clear();
+            self.rate_history.clear();
+            self.generation = snap.generation;
+        }
+        self.running = snap.running;
+        if snap.running || self.energy_history.is_empty() || snap.stats != self.stats {
+            push_capped(&mut self.energy_history, snap.stats.kinetic_energy);
+            push_capped(&mut self.rate_history, snap.steps_per_s);
+        }
+        self.margin = stability::stability_margin(&snap.cloth, &self.scene);
+        self.steps_per_s = snap.steps_per_s;
+        self.stats = snap.stats;
+        self.cloth = Some(snap.cloth);
+        self.needs_render = true;
+    }
+
+    /// Simulated seconds per real second right now.
+    pub fn real_time_factor(&self) -> f64 {
+        self.steps_per_s * self.scene.dt
+    }
+}
+
+fn push_capped(v: &mut VecDeque<f64>, x: f64) {
+    if v.len() == HISTORY {
+        v.pop_front();
+    }
+    v.push_back(x);
+}

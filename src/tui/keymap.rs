@@ -1,0 +1,216 @@
+//! Keys to actions, per input mode: the one place that says which key does what.
+
+use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
+
+/// What the UI is listening for right now; overlays take keys before the main view.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputMode {
+    Normal,
+    Help,
+    /// browsing the parameter list
+    EditorList,
+    /// typing a new value for the selected parameter
+    EditorInput,
+    /// the file changed on disk while edits are unsaved
+    Conflict,
+}
+
+/// Everything a key can ask for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Action {
+    Quit,
+    TogglePause,
+    StepFrame,
+    Reset,
+    ToggleWind,
+    CycleShader,
+    Orbit {
+        yaw: i32,
+        pitch: i32,
+    },
+    Zoom {
+        closer: bool,
+    },
+    OpenEditor,
+    ToggleHelp,
+    Save,
+    /// close the topmost overlay (help, editor) or cancel typing
+    Close,
+    EditorMove(i32),
+    EditorBeginInput,
+    EditorType(char),
+    EditorBackspace,
+    EditorCommit,
+    KeepMine,
+    TakeTheirs,
+}
+
+/// The action for `key` in `mode`, or None when the key means nothing there.
+pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
+    if key.kind == KeyEventKind::Release {
+        return None;
+    }
+    let ctrl = key.modifiers.contains(KeyModifiers::CONTROL);
+    // Ctrl-C always quits and Ctrl-S always saves, whatever overlay is open.
+    if ctrl && key.code == KeyCode::Char('c') {
+        return Some(Action::Quit);
+    }
+    if ctrl && key.code == KeyCode::Char('s') {
+        return Some(Action::Save);
+    }
+    match mode {
+        InputMode::Normal => match key.code {
+            KeyCode::Char('q') | KeyCode::Esc => Some(Action::Quit),
+            KeyCode::Char(' ') | KeyCode::Char('p') => Some(Action::TogglePause),
+            KeyCode::Char('n') => Some(Action::StepFrame),
+            KeyCode::Char('r') => Some(Action::Reset),
+            KeyCode::Char('w') => Some(Action::ToggleWind),
+            KeyCode::Char('s') => Some(Action::CycleShader),
+            KeyCode::Left => Some(Action::Orbit { yaw: -1, pitch: 0 }),
+            KeyCode::Right => Some(Action::Orbit { yaw: 1, pitch: 0 }),
+            KeyCode::Up => Some(Action::Orbit { yaw: 0, pitch: 1 }),
+            KeyCode::Down => Some(Action::Orbit { yaw: 0, pitch: -1 }),
+            KeyCode::Char('+') | KeyCode::Char('=') => Some(Action::Zoom { closer: true }),
+            KeyCode::Char('-') => Some(Action::Zoom { closer: false }),
+            KeyCode::Char('e') => Some(Action::OpenEditor),
+            KeyCode::Char('?') => Some(Action::ToggleHelp),
+            _ => None,
+        },
+        InputMode::Help => match key.code {
+            KeyCode::Char('q') => Some(Action::Quit),
+            KeyCode::Char('?') | KeyCode::Esc => Some(Action::Close),
+            _ => None,
+        },
+        InputMode::EditorList => match key.code {
+            KeyCode::Esc | KeyCode::Char('e') => Some(Action::Close),
+            KeyCode::Char('q') => Some(Action::Quit),
+            KeyCode::Up | KeyCode::Char('k') => Some(Action::EditorMove(-1)),
+            KeyCode::Down | KeyCode::Char('j') => Some(Action::EditorMove(1)),
+            KeyCode::PageUp => Some(Action::EditorMove(-10)),
+            KeyCode::PageDown => Some(Action::EditorMove(10)),
+            KeyCode::Enter => Some(Action::EditorBeginInput),
+            KeyCode::Char('S') => Some(Action::Save),
+            KeyCode::Char(' ') | KeyCode::Char('p') => Some(Action::TogglePause),
+            _ => None,
+        },
+        InputMode::EditorInput => match key.code {
+            KeyCode::Esc => Some(Action::Close),
+            KeyCode::Enter => Some(Action::EditorCommit),
+            KeyCode::Backspace => Some(Action::EditorBackspace),
+            KeyCode::Char(c) if !ctrl => Some(Action::EditorType(c)),
+            _ => None,
+        },
+        InputMode::Conflict => match key.code {
+            KeyCode::Char('m') => Some(Action::KeepMine),
+            KeyCode::Char('t') => Some(Action::TakeTheirs),
+            _ => None,
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn key(code: KeyCode) -> KeyEvent {
+        KeyEvent::new(code, KeyModifiers::NONE)
+    }
+    fn ctrl(c: char) -> KeyEvent {
+        KeyEvent::new(KeyCode::Char(c), KeyModifiers::CONTROL)
+    }
+
+    #[test]
+    fn main_view_keys() {
+        use InputMode::Normal as N;
+        let ch = |c| key(KeyCode::Char(c));
+        assert_eq!(action_for(N, ch(' ')), Some(Action::TogglePause));
+        assert_eq!(action_for(N, ch('p')), Some(Action::TogglePause));
+        assert_eq!(action_for(N, ch('n')), Some(Action::StepFrame));
+        assert_eq!(action_for(N, ch('r')), Some(Action::Reset));
+        assert_eq!(action_for(N, ch('w')), Some(Action::ToggleWind));
+        assert_eq!(action_for(N, ch('s')), Some(Action::CycleShader));
+        assert_eq!(action_for(N, ch('e')), Some(Action::OpenEditor));
+        assert_eq!(action_for(N, ch('?')), Some(Action::ToggleHelp));
+        assert_eq!(action_for(N, ch('+')), Some(Action::Zoom { closer: true }));
+        assert_eq!(action_for(N, ch('-')), Some(Action::Zoom { closer: false }));
+        assert_eq!(
+            action_for(N, key(KeyCode::Left)),
+            Some(Action::Orbit { yaw: -1, pitch: 0 })
+        );
+        assert_eq!(
+            action_for(N, key(KeyCode::Up)),
+            Some(Action::Orbit { yaw: 0, pitch: 1 })
+        );
+        for quit in [ch('q'), key(KeyCode::Esc), ctrl('c')] {
+            assert_eq!(action_for(N, quit), Some(Action::Quit));
+        }
+        assert_eq!(action_for(N, ch('x')), None);
+    }
+
+    #[test]
+    fn typing_a_value_does_not_trigger_commands() {
+        // In the value prompt, 'q', 'p' and digits are text, not quit/pause.
+        for c in ['q', 'p', 'w', '5', '.', 'e'] {
+            assert_eq!(
+                action_for(InputMode::EditorInput, key(KeyCode::Char(c))),
+                Some(Action::EditorType(c))
+            );
+        }
+        assert_eq!(
+            action_for(InputMode::EditorInput, key(KeyCode::Esc)),
+            Some(Action::Close)
+        );
+        assert_eq!(
+            action_for(InputMode::EditorInput, key(KeyCode::Enter)),
+            Some(Action::EditorCommit)
+        );
+        // Ctrl-C still gets out of anything.
+        assert_eq!(
+            action_for(InputMode::EditorInput, ctrl('c')),
+            Some(Action::Quit)
+        );
+    }
+
+    #[test]
+    fn esc_closes_overlays_instead_of_quitting() {
+        assert_eq!(
+            action_for(InputMode::Help, key(KeyCode::Esc)),
+            Some(Action::Close)
+        );
+        assert_eq!(
+            action_for(InputMode::EditorList, key(KeyCode::Esc)),
+            Some(Action::Close)
+        );
+    }
+
+    #[test]
+    fn save_works_everywhere_and_conflict_takes_only_its_answers() {
+        for mode in [
+            InputMode::Normal,
+            InputMode::Help,
+            InputMode::EditorList,
+            InputMode::EditorInput,
+            InputMode::Conflict,
+        ] {
+            assert_eq!(action_for(mode, ctrl('s')), Some(Action::Save));
+        }
+        let c = InputMode::Conflict;
+        assert_eq!(
+            action_for(c, key(KeyCode::Char('m'))),
+            Some(Action::KeepMine)
+        );
+        assert_eq!(
+            action_for(c, key(KeyCode::Char('t'))),
+            Some(Action::TakeTheirs)
+        );
+        assert_eq!(action_for(c, key(KeyCode::Char('q'))), None);
+        assert_eq!(action_for(c, key(KeyCode::Esc)), None);
+    }
+
+    #[test]
+    fn key_releases_are_ignored() {
+        let mut k = key(KeyCode::Char('q'));
+        k.kind = KeyEventKind::Release;
+        assert_eq!(action_for(InputMode::Normal, k), None);
+    }
+}

@@ -1,0 +1,430 @@
+//! Drawing only: the whole screen from `App`, never changing it.
+
+use ratatui::layout::{Constraint, Layout, Rect};
+use ratatui::style::{Color, Modifier, Style, Stylize};
+use ratatui::text::{Line, Span};
+use ratatui::widgets::{
+    Block, Borders, Cell, Clear, Paragraph, Row, Sparkline, Table, TableState, Wrap,
+};
+use ratatui::Frame;
+
+use crate::lab::schema::Effect;
+use crate::tui::app::{App, PreviewMode};
+use crate::tui::preview::{self, Wireframe};
+
+/// Smallest screen the layout fits.
+pub const MIN_WIDTH: u16 = 80;
+pub const MIN_HEIGHT: u16 = 24;
+const PANEL_WIDTH: u16 = 40;
+const CHART_HEIGHT: u16 = 8;
+
+/// Where each part of the screen goes.
+pub struct Areas {
+    pub preview: Rect,
+    /// the preview's inside, where the frame's pixels go
+    pub preview_inner: Rect,
+    pub stats: Rect,
+    pub chart: Rect,
+    pub status: Rect,
+}
+
+/// The layout of a screen of `area`, or None when it is too small for one.
+pub fn areas(area: Rect) -> Option<Areas> {
+    if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
+        return None;
+    }
+    let [main, status] = Layout::vertical([Constraint::Min(1), Constraint::Length(1)]).areas(area);
+    let [preview, side] =
+        Layout::horizontal([Constraint::Min(1), Constraint::Length(PANEL_WIDTH)]).areas(main);
+    let [stats, chart] =
+        Layout::vertical([Constraint::Min(1), Constraint::Length(CHART_HEIGHT)]).areas(side);
+    Some(Areas {
+        preview,
+        preview_inner: Block::bordered().inner(preview),
+        stats,
+        chart,
+        status,
+    })
+}
+
+pub fn draw(f: &mut Frame, app: &App) {
+    let area = f.area();
+    let Some(a) = areas(area) else {
+        let msg = format!(
+            "terminal too small: {}×{}, clothlab needs at least {MIN_WIDTH}×{MIN_HEIGHT} (q quits)",
+            area.width, area.height
+        );
+        f.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }).yellow(), area);
+        return;
+    };
+    draw_preview(f, app, &a);
+    draw_stats(f, app, a.stats);
+    draw_chart(f, app, a.chart);
+    draw_status(f, app, a.status);
+    if let Some(msg) = &app.banner {
+        let h = 4.min(a.preview_inner.height);
+        let r = Rect::new(
+            a.preview_inner.x,
+            a.preview_inner.y,
+            a.preview_inner.width,
+            h,
+        );
+        f.render_widget(Clear, r);
+        f.render_widget(
+            Paragraph::new(msg.as_str())
+                .wrap(Wrap { trim: true })
+                .block(Block::bordered().title(" error ").red())
+                .white(),
+            r,
+        );
+    }
+    if app.editor.is_some() {
+        draw_editor(f, app, centered(area, 84, 80));
+    } else if app.help {
+        draw_help(f, centered(area, 60, 70));
+    }
+    if let Some(c) = &app.conflict {
+        let r = centered(area, 60, 30);
+        f.render_widget(Clear, r);
+        let text = vec![
+            Line::from(format!("{} changed on disk", app.file_label())),
+            Line::from(format!(
+                "while you have {} unsaved edit(s). Its version is valid ({}×{} cloth).",
+                app.edits.len(),
+                c.lab.cloth.nx,
+                c.lab.cloth.ny
+            )),
+            Line::from(""),
+            Line::from(vec![
+                Span::styled(" m ", Style::new().reversed()),
+                Span::raw(" keep mine    "),
+                Span::styled(" t ", Style::new().reversed()),
+                Span::raw(" take theirs"),
+            ]),
+        ];
+        f.render_widget(
+            Paragraph::new(text)
+                .wrap(Wrap { trim: true })
+                .block(Block::bordered().title(" conflict ").yellow()),
+            r,
+        );
+    }
+}
+
+/// A rectangle of `pw` % × `ph` % of `area`, centred.
+fn centered(area: Rect, pw: u16, ph: u16) -> Rect {
+    let w = area.width * pw / 100;
+    let h = area.height * ph / 100;
+    Rect::new(
+        area.x + (area.width - w) / 2,
+        area.y + (area.height - h) / 2,
+        w,
+        h,
+    )
+}
+
+fn draw_preview(f: &mut Frame, app: &App, a: &Areas) {
+    let (w, h) = preview::frame_size(a.preview_inner);
+    let title = match &app.preview {
+        PreviewMode::Rendered => format!(" {} · {}×{} px ", app.lab.view.shader.name(), w, h),
+        PreviewMode::Wireframe(why) => format!(" wireframe: {why} "),
+    };
+    let state = if app.stats.diverged.is_some() {
+        " DIVERGED ".to_string()
+    } else if app.running {
+        " running ".to_string()
+    } else {
+        " paused ".to_string()
+    };
+    let block = Block::bordered()
+        .title(Line::from(title).left_aligned())
+        .title(Line::from(state).right_aligned().bold());
+    match (&app.preview, &app.frame, &app.cloth) {
+        (PreviewMode::Rendered, Some(img), _) => {
+            f.render_widget(block, a.preview);
+            preview::draw_half_blocks(img, a.preview_inner, f.buffer_mut());
+        }
+        (PreviewMode::Wireframe(_), _, Some(cloth)) => f.render_widget(
+            Wireframe {
+                cloth,
+                view: &app.lab.view,
+                block,
+            },
+            a.preview,
+        ),
+        _ => f.render_widget(
+            Paragraph::new("waiting for the first frame…").block(block),
+            a.preview,
+        ),
+    }
+}
+
+/// Seconds with a unit that keeps 3-4 significant digits.
+fn fmt_dt(s: f64) -> String {
+    if !s.is_finite() {
+        "∞".into()
+    } else if s >= 1e-3 {
+        format!("{:.3} ms", s * 1e3)
+    } else {
+        format!("{:.1} µs", s * 1e6)
+    }
+}
+
+fn kv(k: &str, v: String) -> Line<'static> {
+    Line::from(vec![
+        Span::styled(format!(" {k:<12}"), Style::new().fg(Color::Gray)),
+        Span::raw(v),
+    ])
+}
+
+fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
+    let s = &app.stats;
+    let [st, sh, be] = s.spring_breaks_by_kind;
+    let margin_style = if app.margin >= 1.0 {
+        Style::new().red().bold()
+    } else if app.margin >= 0.5 {
+        Style::new().yellow()
+    } else {
+        Style::new().green()
+    };
+    let mut lines = vec![
+        kv("sim time", format!("{:.3} s", s.sim_time_s)),
+        kv("steps", format!("{}", s.steps)),
+        kv(
+            "steps/s",
+            format!(
+                "{:.0} ({:.2}× real time)",
+                app.steps_per_s,
+                app.real_time_factor()
+            ),
+        ),
+        kv("UI", format!("{:.1} fps", app.ui_fps)),
+        kv("kinetic E", format!("{:.4e} J", s.kinetic_energy)),
+        kv("max strain", format!("{:.2} %", s.max_strain * 100.0)),
+        kv("integrator", app.scene.integrator.name().to_string()),
+        kv("dt", fmt_dt(app.scene.dt)),
+        Line::from(vec![
+            Span::styled(
+                format!(" {:<12}", "stability"),
+                Style::new().fg(Color::Gray),
+            ),
+            Span::styled(format!("{:.3} dt/dt_crit", app.margin), margin_style),
+        ]),
+        kv(
+            "springs",
+            format!("{} / {} alive", s.active_springs, s.springs),
+        ),
+        kv(
+            "breaks",
+            format!("{} (st {st} · sh {sh} · be {be})", s.spring_breaks),
+        ),
+        kv(
+            "last break",
+            match s.last_break {
+                Some((step, k)) => format!("step {step}, spring {k}"),
+                None => "none".into(),
+            },
+        ),
+        kv(
+            "self pairs",
+            format!(
+                "{} now · {} peak",
+                s.self_collision_pairs, s.self_collision_pairs_peak
+            ),
+        ),
+        kv(
+            "wind",
+            if app.lab.wind.enabled {
+                format!("on ({})", app.lab.wind.strength)
+            } else {
+                "off".into()
+            },
+        ),
+        kv("shader", app.lab.view.shader.name().to_string()),
+        kv(
+            "camera",
+            format!(
+                "yaw {:.0}° pitch {:.0}° {:.2} m",
+                app.lab.view.yaw, app.lab.view.pitch, app.lab.view.distance
+            ),
+        ),
+        kv("edits", format!("{} unsaved", app.edits.len())),
+    ];
+    if let Some(d) = &s.diverged {
+        lines.push(Line::from(
+            format!(" diverged at {:.3} s: {}", d.time_s, d.reason).red(),
+        ));
+    }
+    f.render_widget(
+        Paragraph::new(lines)
+            .wrap(Wrap { trim: false })
+            .block(Block::bordered().title(format!(" {} ", app.file_label()))),
+        area,
+    );
+}
+
+/// Scales a series to the sparkline's integer bars (relative to its own maximum).
+fn bars(v: &std::collections::VecDeque<f64>, width: usize) -> Vec<u64> {
+    let tail: Vec<f64> = v.iter().rev().take(width).rev().copied().collect();
+    let max = tail
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite())
+        .fold(0.0, f64::max);
+    tail.iter()
+        .map(|&x| {
+            if max > 0.0 && x.is_finite() {
+                (x / max * 100.0).round() as u64
+            } else {
+                0
+            }
+        })
+        .collect()
+}
+
+fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
+    let [e, r] = Layout::vertical([Constraint::Fill(1), Constraint::Fill(1)]).areas(area);
+    let peak = |v: &std::collections::VecDeque<f64>| v.iter().copied().fold(0.0, f64::max);
+    let w = area.width.saturating_sub(2) as usize;
+    f.render_widget(
+        Sparkline::default()
+            .block(
+                Block::new()
+                    .borders(Borders::TOP | Borders::LEFT | Borders::RIGHT)
+                    .title(format!(
+                        " kinetic energy (peak {:.3e} J) ",
+                        peak(&app.energy_history)
+                    )),
+            )
+            .data(bars(&app.energy_history, w))
+            .max(100)
+            .style(Style::new().fg(Color::LightYellow)),
+        e,
+    );
+    f.render_widget(
+        Sparkline::default()
+            .block(
+                Block::bordered().title(format!(" steps/s (peak {:.0}) ", peak(&app.rate_history))),
+            )
+            .data(bars(&app.rate_history, w))
+            .max(100)
+            .style(Style::new().fg(Color::LightCyan)),
+        r,
+    );
+}
+
+fn draw_status(f: &mut Frame, app: &App, area: Rect) {
+    let line = match &app.status {
+        Some(msg) => Line::from(format!(" {msg}")),
+        None => {
+            let hints = [
+                ("space", "pause"),
+                ("n", "step"),
+                ("r", "reset"),
+                ("w", "wind"),
+                ("s", "shader"),
+                ("←→↑↓", "orbit"),
+                ("+-", "zoom"),
+                ("e", "edit"),
+                ("^S", "save"),
+                ("?", "help"),
+                ("q", "quit"),
+            ];
+            let mut spans = vec![];
+            for (k, what) in hints {
+                spans.push(Span::styled(format!(" {k} "), Style::new().reversed()));
+                spans.push(Span::raw(format!(" {what} ")));
+            }
+            Line::from(spans)
+        }
+    };
+    f.render_widget(Paragraph::new(line), area);
+}
+
+fn draw_editor(f: &mut Frame, app: &App, area: Rect) {
+    let Some(ed) = &app.editor else { return };
+    f.render_widget(Clear, area);
+    let block = Block::bordered().title(" parameters · Enter edit · S save · Esc close ");
+    let inner = block.inner(area);
+    f.render_widget(block, area);
+    let [list, prompt] = Layout::vertical([Constraint::Min(1), Constraint::Length(2)]).areas(inner);
+    let rows = ed.rows.iter().map(|r| {
+        let edited = app.edits.iter().any(|(p, _)| *p == r.path);
+        Row::new(vec![
+            Cell::from(r.path.clone()),
+            Cell::from(if edited {
+                format!("{} *", r.value)
+            } else {
+                r.value.clone()
+            }),
+            Cell::from(r.unit.clone()),
+            Cell::from(match r.effect {
+                Effect::Live => "live",
+                Effect::Rebuild => "rebuild",
+            }),
+        ])
+    });
+    let table = Table::new(
+        rows,
+        [
+            Constraint::Percentage(40),
+            Constraint::Percentage(30),
+            Constraint::Percentage(15),
+            Constraint::Percentage(15),
+        ],
+    )
+    .header(
+        Row::new(["field", "value", "unit", "effect"])
+            .bold()
+            .underlined(),
+    )
+    .row_highlight_style(Style::new().add_modifier(Modifier::REVERSED));
+    // A local selection state: drawing never changes the app.
+    let mut state = TableState::default().with_selected(Some(ed.selected));
+    f.render_stateful_widget(table, list, &mut state);
+    let prompt_line = match (&ed.input, ed.selected_row()) {
+        (Some(text), Some(row)) => Line::from(vec![
+            Span::raw(format!(" {} = ", row.path)),
+            Span::styled(format!("{text}█"), Style::new().bold()),
+        ]),
+        (None, Some(row)) => Line::from(format!(" {}", row.doc)).italic(),
+        _ => Line::from(" (no fields)"),
+    };
+    f.render_widget(
+        Paragraph::new(prompt_line).block(Block::new().borders(Borders::TOP)),
+        prompt,
+    );
+}
+
+fn draw_help(f: &mut Frame, area: Rect) {
+    f.render_widget(Clear, area);
+    let keys = [
+        ("space, p", "pause / resume"),
+        ("n", "one frame (while paused)"),
+        ("r", "reset the cloth"),
+        ("w", "wind on / off"),
+        ("s", "next shader"),
+        ("← →", "orbit around the target"),
+        ("↑ ↓", "camera up / down"),
+        ("+ -", "zoom in / out"),
+        ("e", "parameter editor"),
+        ("Ctrl-S", "save edits to the lab file"),
+        ("?", "this help"),
+        ("q, Esc, Ctrl-C", "quit"),
+    ];
+    let mut lines: Vec<Line> = keys
+        .iter()
+        .map(|(k, v)| {
+            Line::from(vec![
+                Span::styled(format!(" {k:<16}"), Style::new().bold()),
+                Span::raw(*v),
+            ])
+        })
+        .collect();
+    lines.push(Line::from(""));
+    lines.push(Line::from(" Saving the lab file elsewhere reloads it here.").italic());
+    f.render_widget(
+        Paragraph::new(lines).block(Block::bordered().title(" keys · ? or Esc closes ")),
+        area,
+    );
+}
