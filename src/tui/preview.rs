@@ -89,8 +89,22 @@ impl Widget for Wireframe<'_> {
             .y_bounds([-1.0, 1.0])
             .paint(move |ctx| {
                 let s = &cloth.springs;
+                // Every grid line of a fine cloth fills the canvas solid: draw about 16 per side.
+                let nx = cloth.nx.max(1);
+                let (si, sj) = ((cloth.nx / 16).max(1), (cloth.ny / 16).max(1));
                 for k in 0..s.len() {
                     if !s.alive[k] || s.kind[k] != SpringKind::Structural {
+                        continue;
+                    }
+                    let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+                    let (ia, ja, ib) = (a % nx, a / nx, b % nx);
+                    let along_row = ia != ib;
+                    let on_line = if along_row {
+                        ja % sj == 0 || ja + 1 == cloth.ny
+                    } else {
+                        ia % si == 0 || ia + 1 == nx
+                    };
+                    if !on_line {
                         continue;
                     }
                     let (a, b) = (cloth.pos[s.a[k] as usize], cloth.pos[s.b[k] as usize]);

@@ -317,7 +317,10 @@ fn draw_status(f: &mut Frame, app: &App, area: Rect) {
     let line = match &app.status {
         Some(msg) => Line::from(format!(" {msg}")),
         None => {
+            // Help and quit first, so they survive a narrow terminal.
             let hints = [
+                ("?", "help"),
+                ("q", "quit"),
                 ("space", "pause"),
                 ("n", "step"),
                 ("r", "reset"),
@@ -327,13 +330,11 @@ fn draw_status(f: &mut Frame, app: &App, area: Rect) {
                 ("+-", "zoom"),
                 ("e", "edit"),
                 ("^S", "save"),
-                ("?", "help"),
-                ("q", "quit"),
             ];
-            let mut spans = vec![];
+            let mut spans = vec![Span::raw(" ")];
             for (k, what) in hints {
-                spans.push(Span::styled(format!(" {k} "), Style::new().reversed()));
-                spans.push(Span::raw(format!(" {what} ")));
+                spans.push(Span::styled(k, Style::new().bold().fg(Color::LightCyan)));
+                spans.push(Span::raw(format!(" {what}  ")));
             }
             Line::from(spans)
         }

@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use notify_debouncer_full::notify::event::{AccessKind, AccessMode, EventKind};
 use notify_debouncer_full::notify::{RecommendedWatcher, RecursiveMode};
 use notify_debouncer_full::{new_debouncer, DebounceEventResult, Debouncer, RecommendedCache};
 
@@ -40,17 +41,24 @@ impl LabWatcher {
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."));
         let target = file.clone();
+        // The text last reported (initially what is on disk): a touch or a rewrite with the same
+        // bytes is no change.
+        let mut last = std::fs::read_to_string(&file).unwrap_or_default();
         let mut debouncer =
             new_debouncer(debounce, None, move |res: DebounceEventResult| match res {
                 Ok(events) => {
-                    let ours = events
-                        .iter()
-                        .any(|ev| ev.paths.iter().any(|p| p.file_name() == Some(&name)));
+                    // Our own read of the file raises open/close events: only writes count.
+                    let ours = events.iter().any(|ev| {
+                        is_write(&ev.kind) && ev.paths.iter().any(|p| p.file_name() == Some(&name))
+                    });
                     if !ours {
                         return;
                     }
                     match std::fs::read_to_string(&target) {
-                        Ok(text) if !text.trim().is_empty() => send(WatchEvent::Changed(text)),
+                        Ok(text) if !text.trim().is_empty() && text != last => {
+                            last = text.clone();
+                            send(WatchEvent::Changed(text));
+                        }
                         _ => {}
                     }
                 }
@@ -70,5 +78,15 @@ impl LabWatcher {
         Ok(LabWatcher {
             _debouncer: debouncer,
         })
+    }
+}
+
+/// Whether an event can have changed the file's content (creation, modification, removal,
+/// rename, or closing after a write); reads and opens cannot.
+fn is_write(kind: &EventKind) -> bool {
+    match kind {
+        EventKind::Access(AccessKind::Close(AccessMode::Write)) => true,
+        EventKind::Access(_) => false,
+        _ => true,
     }
 }
