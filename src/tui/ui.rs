@@ -388,7 +388,7 @@ fn draw_editor(f: &mut Frame, app: &App, area: Rect) {
             Span::raw(format!(" {} = ", row.path)),
             Span::styled(format!("{text}█"), Style::new().bold()),
         ]),
-        (None, Some(row)) => Line::from(format!(" {}", row.doc)).italic(),
+        (None, Some(row)) => Line::from(format!(" {}: {}", row.path, row.doc)).italic(),
         _ => Line::from(" (no fields)"),
     };
     f.render_widget(

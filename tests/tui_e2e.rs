@@ -1,0 +1,153 @@
+//! End to end: the real binary in a 200 × 60 tmux pane; keys in, the captured screen out.
+//! Skips (saying why) when tmux or the shipped labs are missing.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+struct Tmux {
+    session: String,
+}
+
+impl Tmux {
+    fn run(args: &[&str]) -> String {
+        let out = Command::new("tmux").args(args).output().expect("run tmux");
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    }
+    fn keys(&self, keys: &[&str]) {
+        let mut args = vec!["send-keys", "-t", &self.session];
+        args.extend_from_slice(keys);
+        Tmux::run(&args);
+    }
+    fn capture(&self) -> String {
+        Tmux::run(&["capture-pane", "-p", "-t", &self.session])
+    }
+    /// Polls the pane until `ok` holds (bounded; the machine is slow and shared).
+    fn wait_for(&self, what: &str, ok: impl Fn(&str) -> bool) -> String {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        loop {
+            let screen = self.capture();
+            if ok(&screen) {
+                return screen;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "waited 60 s for {what}; screen:\n{screen}"
+            );
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+}
+
+impl Drop for Tmux {
+    fn drop(&mut self) {
+        Tmux::run(&["kill-session", "-t", &self.session]);
+    }
+}
+
+/// The number after `label` on the side panel, e.g. "sim time    1.234 s" → 1.234.
+fn panel_number(screen: &str, label: &str) -> Option<f64> {
+    let line = screen.lines().find(|l| l.contains(label))?;
+    let rest = &line[line.find(label)? + label.len()..];
+    rest.split_whitespace().next()?.parse().ok()
+}
+
+#[test]
+fn keys_drive_the_lab_and_the_terminal_is_restored() {
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("SKIPPED tui_e2e: tmux is not installed");
+        return;
+    }
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("labs/pinned2.toml");
+    if !shipped.exists() {
+        eprintln!("SKIPPED tui_e2e: labs/pinned2.toml is missing");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let lab = dir.path().join("pinned2.toml");
+    std::fs::copy(&shipped, &lab).unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir_all(&xdg).unwrap();
+    let session = format!("clothlab-e2e-{}", std::process::id());
+    let cmd = format!(
+        "env XDG_RUNTIME_DIR={} {} {}; echo CLOTHLAB-EXITED:$?; sleep 60",
+        xdg.display(),
+        env!("CARGO_BIN_EXE_clothlab"),
+        lab.display()
+    );
+    Tmux::run(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "200",
+        "-y",
+        "60",
+        &cmd,
+    ]);
+    let t = Tmux { session };
+
+    // Running: simulated time advances.
+    let s0 = t.wait_for("the side panel", |s| {
+        panel_number(s, "sim time").is_some_and(|x| x > 0.0)
+    });
+    assert!(s0.contains(" running "), "{s0}");
+    let first = panel_number(&s0, "sim time").unwrap();
+    t.wait_for("time to advance", |s| {
+        panel_number(s, "sim time").is_some_and(|x| x > first)
+    });
+
+    // Pause: time stands still.
+    t.keys(&["Space"]);
+    let p = t.wait_for("pause", |s| s.contains(" paused "));
+    let frozen = panel_number(&p, "sim time").unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    let later = t.capture();
+    assert_eq!(panel_number(&later, "sim time"), Some(frozen), "{later}");
+    // One frame: exactly steps_per_frame more steps.
+    let steps = panel_number(&later, "steps ").unwrap();
+    t.keys(&["n"]);
+    let stepped = t.wait_for("one frame", |s| {
+        panel_number(s, "steps ").is_some_and(|x| x > steps)
+    });
+    assert!(stepped.contains(" paused "));
+
+    // Wind on.
+    assert!(later.contains("wind        off"), "{later}");
+    t.keys(&["w"]);
+    t.wait_for("wind on", |s| s.contains("wind        on"));
+
+    // Edit ks: open the editor, walk down to cloth.ks, type a value.
+    t.keys(&["e"]);
+    t.wait_for("the editor", |s| s.contains(" parameters "));
+    for _ in 0..200 {
+        if t.capture().contains(" cloth.ks: ") {
+            break;
+        }
+        t.keys(&["Down"]);
+        std::thread::sleep(Duration::from_millis(30));
+    }
+    t.wait_for("cloth.ks selected", |s| s.contains(" cloth.ks: "));
+    t.keys(&["Enter"]);
+    t.wait_for("the value prompt", |s| s.contains("cloth.ks = "));
+    for _ in 0..24 {
+        t.keys(&["BSpace"]);
+    }
+    t.keys(&["8", "0", "0", "Enter"]);
+    let edited = t.wait_for("the edit applied", |s| s.contains("2 unsaved"));
+    assert!(edited.contains("cloth.ks = 800"), "{edited}");
+    t.keys(&["Escape"]);
+    t.keys(&["C-s"]);
+    t.wait_for("the save", |s| s.contains("saved 2 edit(s)"));
+    let text = std::fs::read_to_string(&lab).unwrap();
+    assert!(text.contains("ks = 800"), "{text}");
+
+    // Quit: exit code 0 and the alternate screen is gone.
+    t.keys(&["q"]);
+    let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
+    assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
+    assert!(!done.contains("sim time"), "UI left on screen:\n{done}");
+    let alt = Tmux::run(&["display-message", "-p", "-t", &t.session, "#{alternate_on}"]);
+    assert_eq!(alt.trim(), "0");
+}
