@@ -10,4 +10,5 @@ pub mod lab;
 pub mod out;
 pub mod render;
 pub mod sim;
+pub mod sweep;
 pub mod tui;

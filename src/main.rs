@@ -27,6 +27,8 @@ enum Command {
     Convert(cmd::convert::Args),
     /// Run every lab's [[check]]s headless; exit 1 when one fails
     Check(cmd::check::Args),
+    /// Render every combination of --vary values onto a captioned contact sheet
+    Sweep(cmd::sweep::Args),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Some(Command::Render(a)) => cmd::render::main(a),
         Some(Command::Convert(a)) => cmd::convert::main(a),
         Some(Command::Check(a)) => cmd::check::main(a),
+        Some(Command::Sweep(a)) => cmd::sweep::main(a),
         None => clothlab::tui::main(cli.lab),
     };
     match result {

@@ -4,6 +4,7 @@ pub mod check;
 pub mod convert;
 pub mod render;
 pub mod run;
+pub mod sweep;
 
 use std::fmt;
 
