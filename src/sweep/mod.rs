@@ -52,14 +52,18 @@ pub fn parse_vary(s: &str) -> Result<Vary, String> {
 pub struct Combination {
     pub settings: Vec<(String, String)>,
     pub lab: Lab,
+    /// fields given a single value: the same in every panel, so left out of captions
+    pub constant: Vec<bool>,
 }
 
 impl Combination {
-    /// `ks=100 density=15`: the last part of each field path, for captions.
+    /// `ks=100 density=15`: the last part of each varying field's path, for captions.
     pub fn caption(&self) -> String {
         self.settings
             .iter()
-            .map(|(f, v)| format!("{}={v}", f.rsplit('.').next().unwrap_or(f)))
+            .zip(&self.constant)
+            .filter(|(_, &constant)| !constant)
+            .map(|((f, v), _)| format!("{}={v}", f.rsplit('.').next().unwrap_or(f)))
             .collect::<Vec<_>>()
             .join(" ")
     }
@@ -67,9 +71,11 @@ impl Combination {
 
 /// Every combination, the last `--vary` fastest; each value validated by `Lab::set`.
 pub fn combinations(base: &Lab, varies: &[Vary]) -> Result<Vec<Combination>, String> {
+    let constant: Vec<bool> = varies.iter().map(|v| v.values.len() == 1).collect();
     let mut out = vec![Combination {
         settings: Vec::new(),
         lab: base.clone(),
+        constant: constant.clone(),
     }];
     for v in varies {
         let mut next = Vec::with_capacity(out.len() * v.values.len());
@@ -80,7 +86,11 @@ pub fn combinations(base: &Lab, varies: &[Vary]) -> Result<Vec<Combination>, Str
                     .map_err(|e| format!("--vary {}={value}: {e}", v.field))?;
                 let mut settings = c.settings.clone();
                 settings.push((v.field.clone(), value.clone()));
-                next.push(Combination { settings, lab });
+                next.push(Combination {
+                    settings,
+                    lab,
+                    constant: constant.clone(),
+                });
             }
         }
         out = next;
@@ -185,6 +195,17 @@ mod tests {
         let combos = combinations(&lab, &v).unwrap();
         assert_eq!(combos.len(), 4);
         assert_eq!(combos[1].caption(), "ks=100 damping=0.8");
+        // a single-valued --vary acts as a setting and stays out of captions
+        let one = [
+            parse_vary("cloth.orientation=horizontal").unwrap(),
+            v[1].clone(),
+        ];
+        let combos = combinations(&lab, &one).unwrap();
+        assert_eq!(combos[0].caption(), "damping=0");
+        assert_eq!(
+            combos[0].lab.cloth.orientation,
+            crate::lab::Orientation::Horizontal
+        );
         assert_eq!(
             (combos[2].lab.cloth.ks, combos[2].lab.cloth.damping),
             (5000.0, 0.0)
