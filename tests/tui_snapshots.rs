@@ -13,22 +13,14 @@ use ratatui::backend::TestBackend;
 use ratatui::style::Color;
 use ratatui::Terminal;
 
-const FIELDS: &[Field] = &[
-    Field {
-        path: "cloth.nx",
-        unit: "",
-        default: "50",
-        doc: "points along width",
-        effect: Effect::Rebuild,
-    },
-    Field {
-        path: "cloth.ks",
-        unit: "N/m",
-        default: "5000.0",
-        doc: "spring constant",
-        effect: Effect::Live,
-    },
-];
+/// Two real schema fields, one live and one rebuild, keep the editor snapshot small.
+fn fields() -> Vec<Field> {
+    clothlab::lab::schema::fields()
+        .iter()
+        .filter(|f| matches!(f.path, "cloth.nx" | "cloth.ks"))
+        .copied()
+        .collect()
+}
 
 fn scene(lab: &Lab) -> Scene {
     Scene {
@@ -68,25 +60,24 @@ fn app() -> App {
         Some("labs/pinned2.toml".into()),
         Some(String::new()),
         sc,
-        FIELDS.to_vec(),
+        fields(),
     );
     app.cloth = Some(build_cloth(&lab));
     app.frame = Some(image(58, 54));
-    app.stats = Stats {
-        steps: 2700,
-        sim_time_s: 1.0,
-        points: 2500,
-        springs: 14602,
-        active_springs: 14590,
-        spring_breaks: 12,
-        spring_breaks_by_kind: [7, 4, 1],
-        last_break: Some((2650, 4711)),
-        self_collision_pairs: 3,
-        self_collision_pairs_peak: 41,
-        max_strain: 0.0321,
-        kinetic_energy: 0.125,
-        ..Stats::default()
-    };
+    let mut stats = Stats::default();
+    stats.steps = 2700;
+    stats.sim_time_s = 1.0;
+    stats.points = 2500;
+    stats.springs = 14602;
+    stats.active_springs = 14590;
+    stats.spring_breaks = 12;
+    stats.spring_breaks_by_kind = [7, 4, 1];
+    stats.last_break = Some((2650, 4711));
+    stats.self_collision_pairs = 3;
+    stats.self_collision_pairs_peak = 41;
+    stats.max_strain = 0.0321;
+    stats.kinetic_energy = 0.125;
+    app.stats = stats;
     app.steps_per_s = 2700.0;
     app.ui_fps = 30.0;
     app.margin = 0.42;

@@ -151,67 +151,45 @@ pub fn classify_change(old: &Lab, new: &Lab, fields: &[Field]) -> Option<Effect>
 mod tests {
     use super::*;
 
-    const FIELDS: &[Field] = &[
-        Field {
-            path: "cloth.nx",
-            unit: "",
-            default: "50",
-            doc: "points along width",
-            effect: Effect::Rebuild,
-        },
-        Field {
-            path: "cloth.ks",
-            unit: "N/m",
-            default: "5000.0",
-            doc: "spring constant",
-            effect: Effect::Live,
-        },
-        Field {
-            path: "sphere.radius",
-            unit: "m",
-            default: "0.5",
-            doc: "sphere radius",
-            effect: Effect::Live,
-        },
-    ];
-
     #[test]
     fn live_and_rebuild_fields_are_told_apart() {
-        assert_eq!(effect_of(FIELDS, "cloth.ks"), Some(Effect::Live));
-        assert_eq!(effect_of(FIELDS, "cloth.nx"), Some(Effect::Rebuild));
-        assert_eq!(effect_of(FIELDS, "sphere[3].radius"), Some(Effect::Live));
-        assert_eq!(effect_of(FIELDS, "cloth.nope"), None);
+        assert_eq!(
+            effect_of(crate::lab::schema::fields(), "cloth.ks"),
+            Some(Effect::Live)
+        );
+        assert_eq!(
+            effect_of(crate::lab::schema::fields(), "cloth.nx"),
+            Some(Effect::Rebuild)
+        );
+        assert_eq!(
+            effect_of(crate::lab::schema::fields(), "sphere[3].radius"),
+            Some(Effect::Live)
+        );
+        assert_eq!(effect_of(crate::lab::schema::fields(), "cloth.nope"), None);
     }
 
     #[test]
     fn array_tables_expand_per_entry() {
+        let fields = crate::lab::schema::fields();
         let mut lab = Lab::default();
-        assert_eq!(
-            concrete_paths(&lab, FIELDS)
-                .iter()
-                .map(|(p, _)| p.as_str())
-                .collect::<Vec<_>>(),
-            ["cloth.nx", "cloth.ks"]
-        );
+        let paths = |lab: &Lab| -> Vec<String> {
+            concrete_paths(lab, fields)
+                .into_iter()
+                .map(|(p, _)| p)
+                .collect()
+        };
+        assert!(paths(&lab).iter().any(|p| p == "cloth.ks"));
+        assert!(!paths(&lab).iter().any(|p| p.starts_with("sphere")));
         let s = crate::lab::SphereSpec {
             origin: [0.0; 3],
             radius: 0.2,
             friction: 0.3,
         };
         lab.spheres = vec![s.clone(), s];
-        let paths: Vec<String> = concrete_paths(&lab, FIELDS)
-            .into_iter()
-            .map(|(p, _)| p)
-            .collect();
-        assert_eq!(
-            paths,
-            [
-                "cloth.nx",
-                "cloth.ks",
-                "sphere[0].radius",
-                "sphere[1].radius"
-            ]
-        );
+        let with_spheres = paths(&lab);
+        assert!(with_spheres.iter().any(|p| p == "sphere[0].radius"));
+        assert!(with_spheres.iter().any(|p| p == "sphere[1].radius"));
+        assert!(!with_spheres.iter().any(|p| p == "sphere[2].radius"));
     }
 
     #[test]
