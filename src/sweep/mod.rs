@@ -200,10 +200,10 @@ mod tests {
             parse_vary("cloth.orientation=horizontal").unwrap(),
             v[1].clone(),
         ];
-        let combos = combinations(&lab, &one).unwrap();
-        assert_eq!(combos[0].caption(), "damping=0");
+        let set = combinations(&lab, &one).unwrap();
+        assert_eq!(set[0].caption(), "damping=0");
         assert_eq!(
-            combos[0].lab.cloth.orientation,
+            set[0].lab.cloth.orientation,
             crate::lab::Orientation::Horizontal
         );
         assert_eq!(
