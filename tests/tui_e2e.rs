@@ -52,6 +52,15 @@ fn panel_number(screen: &str, label: &str) -> Option<f64> {
     rest.split_whitespace().next()?.parse().ok()
 }
 
+/// The editor's selected field, from its prompt line (the line under the editor's inner rule):
+/// "│ cloth.ks: spring constant │" → "cloth.ks".
+fn selected_field(screen: &str) -> Option<String> {
+    let mut lines = screen.lines();
+    lines.find(|l| l.starts_with("│──"))?;
+    let prompt = lines.next()?.trim_start_matches('│').trim_start();
+    Some(prompt.split(':').next()?.trim().to_string())
+}
+
 #[test]
 fn keys_drive_the_lab_and_the_terminal_is_restored() {
     if Command::new("tmux").arg("-V").output().is_err() {
@@ -105,13 +114,16 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     std::thread::sleep(Duration::from_millis(500));
     let later = t.capture();
     assert_eq!(panel_number(&later, "sim time"), Some(frozen), "{later}");
-    // One frame: exactly steps_per_frame more steps.
+    // One frame: exactly steps_per_frame (30 in pinned2) more steps.
     let steps = panel_number(&later, "steps ").unwrap();
     t.keys(&["n"]);
     let stepped = t.wait_for("one frame", |s| {
         panel_number(s, "steps ").is_some_and(|x| x > steps)
     });
+    assert_eq!(panel_number(&stepped, "steps "), Some(steps + 30.0));
     assert!(stepped.contains(" paused "));
+    let margin = panel_number(&stepped, "stability").unwrap();
+    assert!(margin > 0.0 && margin < 1.0, "{stepped}");
 
     // Wind on.
     assert!(later.contains("wind        off"), "{later}");
@@ -121,27 +133,46 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     // Edit ks: open the editor, walk down to cloth.ks, type a value.
     t.keys(&["e"]);
     t.wait_for("the editor", |s| s.contains(" parameters "));
+    // One Down at a time, each waiting for the selection to move, so none is lost or extra.
+    let mut at = selected_field(&t.capture());
     for _ in 0..200 {
-        if t.capture().contains(" cloth.ks: ") {
+        if at.as_deref() == Some("cloth.ks") {
             break;
         }
         t.keys(&["Down"]);
-        std::thread::sleep(Duration::from_millis(30));
+        let moved = t.wait_for("the selection to move", |s| selected_field(s) != at);
+        at = selected_field(&moved);
     }
-    t.wait_for("cloth.ks selected", |s| s.contains(" cloth.ks: "));
+    assert_eq!(at.as_deref(), Some("cloth.ks"));
     t.keys(&["Enter"]);
     t.wait_for("the value prompt", |s| s.contains("cloth.ks = "));
     for _ in 0..24 {
         t.keys(&["BSpace"]);
     }
     t.keys(&["8", "0", "0", "Enter"]);
-    let edited = t.wait_for("the edit applied", |s| s.contains("2 unsaved"));
-    assert!(edited.contains("cloth.ks = 800"), "{edited}");
+    // The editor covers the preview only: the side panel shows the edit count meanwhile.
+    let edited = t.wait_for("the edit applied", |s| {
+        s.contains("cloth.ks = 800 (live)") && s.contains("2 unsaved")
+    });
+    assert!(edited.contains("800.0 *"), "{edited}");
+    // A live edit keeps the cloth (same step count) and the stability margin follows √ks:
+    // dt/dt_crit scales with ω_max ∝ √ks, so 5000 → 800 N/m multiplies it by 0.4.
+    let after = t.wait_for("the new stability margin", |s| {
+        panel_number(s, "stability").is_some_and(|m| (m - 0.4 * margin).abs() <= 0.002)
+    });
+    assert_eq!(
+        panel_number(&after, "steps "),
+        panel_number(&stepped, "steps ")
+    );
     t.keys(&["Escape"]);
     t.keys(&["C-s"]);
     t.wait_for("the save", |s| s.contains("saved 2 edit(s)"));
     let text = std::fs::read_to_string(&lab).unwrap();
-    assert!(text.contains("ks = 800"), "{text}");
+    let saved = clothlab::lab::load(&lab).unwrap_or_else(|e| panic!("{e}\n{text}"));
+    assert_eq!(saved.cloth.ks, 800.0, "{text}");
+    assert!(saved.wind.enabled, "{text}");
+    // The rest of the file (its comment first) is kept.
+    assert!(text.starts_with("# The course's first scene"), "{text}");
 
     // Quit: exit code 0 and the alternate screen is gone.
     t.keys(&["q"]);

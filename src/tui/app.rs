@@ -10,7 +10,6 @@ use crate::lab::{Lab, Shader};
 use crate::sim::{Cloth, Scene, Stats};
 use crate::tui::editor::{self, Editor};
 use crate::tui::keymap::{Action, InputMode};
-use crate::tui::labfile;
 use crate::tui::sim_thread::{SimMsg, Snapshot};
 use crate::tui::stability;
 use crate::tui::watch::WatchEvent;
@@ -70,9 +69,18 @@ pub struct App {
     /// a passing message for the status line
     pub status: Option<String>,
 
+    /// the real-time factor the simulation aims for (`[` halves it, `]` doubles it)
+    pub speed: f64,
+
     pub outbox: Vec<SimMsg>,
+    /// messages sent to the simulation thread, and how many of them it has confirmed
+    pub sent: u64,
+    pub acked: u64,
     pub quit: bool,
 }
+
+/// Slowest and fastest real-time factor the speed keys reach.
+pub const SPEED_RANGE: (f64, f64) = (1.0 / 64.0, 64.0);
 
 impl App {
     pub fn new(
@@ -107,7 +115,10 @@ impl App {
             conflict: None,
             banner: None,
             status: None,
+            speed: 1.0,
             outbox: vec![],
+            sent: 0,
+            acked: 0,
             quit: false,
         }
     }
@@ -182,6 +193,16 @@ impl App {
                 }
                 .clamp(0.05, 1e3);
                 self.needs_render = true;
+            }
+            Action::Speed { faster } => {
+                let next = if faster {
+                    self.speed * 2.0
+                } else {
+                    self.speed / 2.0
+                };
+                self.speed = next.clamp(SPEED_RANGE.0, SPEED_RANGE.1);
+                self.outbox.push(SimMsg::Speed(self.speed));
+                self.status = Some(format!("target speed {}× real time", fmt_speed(self.speed)));
             }
             Action::OpenEditor => {
                 self.editor = Some(Editor::with_rows(editor::rows_for(&self.lab, &self.fields)));
@@ -319,14 +340,14 @@ impl App {
         }
         let base = self.base_text.clone().unwrap_or_default();
         let file = self.file_label();
-        let text = match labfile::apply_edits(&base, &file, &self.edits) {
+        let text = match crate::lab::edit::apply_edits(&base, &file, &self.edits) {
             Ok(t) => t,
             Err(e) => {
                 self.banner = Some(e.to_string());
                 return;
             }
         };
-        if let Err(e) = labfile::save(&path, &text) {
+        if let Err(e) = crate::lab::edit::save(&path, &text) {
             self.banner = Some(format!("{file}: cannot save: {e}"));
             return;
         }
@@ -367,6 +388,17 @@ impl App {
         }
     }
 
+    /// The queued messages for the simulation thread, counted as sent.
+    pub fn take_outbox(&mut self) -> Vec<SimMsg> {
+        self.sent += self.outbox.len() as u64;
+        std::mem::take(&mut self.outbox)
+    }
+
+    /// Whether the simulation thread has caught up with everything the UI asked of it.
+    pub fn settled(&self) -> bool {
+        self.acked >= self.sent
+    }
+
     /// Takes the simulation thread's latest snapshot into the drawn state.
     pub fn accept_snapshot(&mut self, snap: Snapshot) {
         if snap.generation != self.generation {
@@ -374,7 +406,12 @@ impl App {
             self.rate_history.clear();
             self.generation = snap.generation;
         }
-        self.running = snap.running;
+        self.acked = snap.handled;
+        // The thread's own word on running counts only once it has seen our last request (it
+        // also stops by itself on divergence); until then the user's latest wish stands.
+        if self.settled() {
+            self.running = snap.running;
+        }
         if snap.running || self.energy_history.is_empty() || snap.stats != self.stats {
             push_capped(&mut self.energy_history, snap.stats.kinetic_energy);
             push_capped(&mut self.rate_history, snap.steps_per_s);
@@ -389,6 +426,15 @@ impl App {
     /// Simulated seconds per real second right now.
     pub fn real_time_factor(&self) -> f64 {
         self.steps_per_s * self.scene.dt
+    }
+}
+
+/// A speed factor as people write it: 2, 1, 1/2, 1/4.
+pub fn fmt_speed(speed: f64) -> String {
+    if speed >= 1.0 {
+        format!("{speed:.0}")
+    } else {
+        format!("1/{:.0}", 1.0 / speed)
     }
 }
 

@@ -31,6 +31,10 @@ pub enum Action {
     Zoom {
         closer: bool,
     },
+    /// double or halve the real-time factor
+    Speed {
+        faster: bool,
+    },
     OpenEditor,
     ToggleHelp,
     Save,
@@ -72,6 +76,8 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
             KeyCode::Down => Some(Action::Orbit { yaw: 0, pitch: -1 }),
             KeyCode::Char('+') | KeyCode::Char('=') => Some(Action::Zoom { closer: true }),
             KeyCode::Char('-') => Some(Action::Zoom { closer: false }),
+            KeyCode::Char(']') => Some(Action::Speed { faster: true }),
+            KeyCode::Char('[') => Some(Action::Speed { faster: false }),
             KeyCode::Char('e') => Some(Action::OpenEditor),
             KeyCode::Char('?') => Some(Action::ToggleHelp),
             _ => None,
@@ -144,6 +150,11 @@ mod tests {
         for quit in [ch('q'), key(KeyCode::Esc), ctrl('c')] {
             assert_eq!(action_for(N, quit), Some(Action::Quit));
         }
+        assert_eq!(action_for(N, ch(']')), Some(Action::Speed { faster: true }));
+        assert_eq!(
+            action_for(N, ch('[')),
+            Some(Action::Speed { faster: false })
+        );
         assert_eq!(action_for(N, ch('x')), None);
     }
 

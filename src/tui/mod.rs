@@ -8,7 +8,6 @@ pub mod app;
 pub mod editor;
 pub mod event;
 pub mod keymap;
-pub mod labfile;
 pub mod preview;
 pub mod sim_thread;
 pub mod stability;
@@ -172,7 +171,7 @@ fn run_loop(
                 Err(RecvTimeoutError::Timeout) => break,
                 Err(RecvTimeoutError::Disconnected) => return Ok(()),
             }
-            for msg in app.outbox.drain(..) {
+            for msg in app.take_outbox() {
                 sim.send(msg);
             }
             if app.quit {

@@ -62,6 +62,9 @@ pub struct Snapshot {
     pub running: bool,
     /// counts rebuilds and resets, so the UI can tell a restarted run
     pub generation: u64,
+    /// how many UI messages the thread had handled when it took this snapshot: a snapshot taken
+    /// before a pause arrived must not flip the UI back to "running"
+    pub handled: u64,
 }
 
 struct Shared {
@@ -168,6 +171,7 @@ struct Run<E: Engine> {
     meter: RateMeter,
     steps_per_s: f64,
     changed: bool,
+    handled: u64,
 }
 
 impl<E: Engine> Run<E> {
@@ -202,6 +206,9 @@ impl<E: Engine> Run<E> {
     }
 
     fn handle(&mut self, msg: SimMsg) -> bool {
+        self.handled += 1;
+        // Every message gets a snapshot, so the UI learns it was handled even when nothing moved.
+        self.changed = true;
         match msg {
             SimMsg::Live(scene) => {
                 self.scene = *scene;
@@ -272,6 +279,7 @@ fn run<E: Engine>(
         },
         steps_per_s: 0.0,
         changed: true,
+        handled: 0,
     };
     loop {
         // Take every pending message first, so a burst of edits costs one frame.
@@ -293,6 +301,7 @@ fn run<E: Engine>(
                 steps_per_s: if r.running { r.steps_per_s } else { 0.0 },
                 running: r.running,
                 generation: r.generation,
+                handled: r.handled,
             };
             if let Ok(mut slot) = shared.slot.lock() {
                 *slot = Some(snap);

@@ -17,6 +17,10 @@ pub const MIN_WIDTH: u16 = 80;
 pub const MIN_HEIGHT: u16 = 24;
 const PANEL_WIDTH: u16 = 40;
 const CHART_HEIGHT: u16 = 8;
+/// The statistics lines plus the block's borders.
+const STATS_HEIGHT: u16 = 20;
+/// Height of the error banner (borders included).
+const BANNER_HEIGHT: u16 = 4;
 
 /// Where each part of the screen goes.
 pub struct Areas {
@@ -36,8 +40,10 @@ pub fn areas(area: Rect) -> Option<Areas> {
     let [main, status] = Layout::vertical([Constraint::Min(1), Constraint::Length(1)]).areas(area);
     let [preview, side] =
         Layout::horizontal([Constraint::Min(1), Constraint::Length(PANEL_WIDTH)]).areas(main);
+    // The numbers get the room they need; the charts take whatever is left, at least their minimum.
+    let stats_h = STATS_HEIGHT.min(side.height.saturating_sub(CHART_HEIGHT));
     let [stats, chart] =
-        Layout::vertical([Constraint::Min(1), Constraint::Length(CHART_HEIGHT)]).areas(side);
+        Layout::vertical([Constraint::Length(stats_h), Constraint::Min(1)]).areas(side);
     Some(Areas {
         preview,
         preview_inner: Block::bordered().inner(preview),
@@ -50,25 +56,19 @@ pub fn areas(area: Rect) -> Option<Areas> {
 pub fn draw(f: &mut Frame, app: &App) {
     let area = f.area();
     let Some(a) = areas(area) else {
-        let msg = format!(
-            "terminal too small: {}×{}, clothlab needs at least {MIN_WIDTH}×{MIN_HEIGHT} (q quits)",
-            area.width, area.height
-        );
-        f.render_widget(Paragraph::new(msg).wrap(Wrap { trim: true }).yellow(), area);
+        draw_too_small(f, area);
         return;
     };
     draw_preview(f, app, &a);
     draw_stats(f, app, a.stats);
     draw_chart(f, app, a.chart);
     draw_status(f, app, a.status);
+    // Overlays cover the preview only, so the numbers stay in sight while editing; the error
+    // banner stays on top of the editor, since an edit is what usually causes it.
+    let mut top = a.preview_inner.y;
     if let Some(msg) = &app.banner {
-        let h = 4.min(a.preview_inner.height);
-        let r = Rect::new(
-            a.preview_inner.x,
-            a.preview_inner.y,
-            a.preview_inner.width,
-            h,
-        );
+        let h = BANNER_HEIGHT.min(a.preview_inner.height);
+        let r = Rect::new(a.preview_inner.x, top, a.preview_inner.width, h);
         f.render_widget(Clear, r);
         f.render_widget(
             Paragraph::new(msg.as_str())
@@ -77,11 +77,26 @@ pub fn draw(f: &mut Frame, app: &App) {
                 .white(),
             r,
         );
+        top += h;
     }
+    let below = Rect::new(
+        a.preview.x,
+        top,
+        a.preview.width,
+        a.preview.bottom().saturating_sub(top),
+    );
     if app.editor.is_some() {
-        draw_editor(f, app, centered(area, 84, 80));
+        draw_editor(f, app, below);
     } else if app.help {
-        draw_help(f, centered(area, 60, 70));
+        // Sized to its text (longest line plus borders), centred in the preview.
+        let (w, h) = (50.min(below.width), 18.min(below.height));
+        let r = Rect::new(
+            below.x + (below.width - w) / 2,
+            below.y + (below.height - h) / 2,
+            w,
+            h,
+        );
+        draw_help(f, r);
     }
     if let Some(c) = &app.conflict {
         let r = centered(area, 60, 30);
@@ -111,6 +126,28 @@ pub fn draw(f: &mut Frame, app: &App) {
     }
 }
 
+/// What a terminal below the minimum size shows instead of a squashed layout.
+fn draw_too_small(f: &mut Frame, area: Rect) {
+    let lines = vec![
+        Line::from(format!(
+            "terminal too small: {}×{}",
+            area.width, area.height
+        ))
+        .bold(),
+        Line::from(format!("clothlab needs at least {MIN_WIDTH}×{MIN_HEIGHT}")),
+        Line::from("enlarge the window, or press q to quit"),
+    ];
+    let h = (lines.len() as u16).min(area.height);
+    let r = Rect::new(area.x, area.y + (area.height - h) / 2, area.width, h);
+    f.render_widget(
+        Paragraph::new(lines)
+            .centered()
+            .wrap(Wrap { trim: true })
+            .yellow(),
+        r,
+    );
+}
+
 /// A rectangle of `pw` % × `ph` % of `area`, centred.
 fn centered(area: Rect, pw: u16, ph: u16) -> Rect {
     let w = area.width * pw / 100;
@@ -129,12 +166,14 @@ fn draw_preview(f: &mut Frame, app: &App, a: &Areas) {
         PreviewMode::Rendered => format!(" {} · {}×{} px ", app.lab.view.shader.name(), w, h),
         PreviewMode::Wireframe(why) => format!(" wireframe: {why} "),
     };
+    // "…" while the simulation thread has not yet confirmed the last request.
+    let pending = if app.settled() { "" } else { "…" };
     let state = if app.stats.diverged.is_some() {
         " DIVERGED ".to_string()
     } else if app.running {
-        " running ".to_string()
+        format!(" running{pending} ")
     } else {
-        " paused ".to_string()
+        format!(" paused{pending} ")
     };
     let block = Block::bordered()
         .title(Line::from(title).left_aligned())
@@ -190,12 +229,13 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
     let mut lines = vec![
         kv("sim time", format!("{:.3} s", s.sim_time_s)),
         kv("steps", format!("{}", s.steps)),
+        kv("steps/s", format!("{:.0}", app.steps_per_s)),
         kv(
-            "steps/s",
+            "real time",
             format!(
-                "{:.0} ({:.2}× real time)",
-                app.steps_per_s,
-                app.real_time_factor()
+                "{:.3}× (target {}×)",
+                app.real_time_factor(),
+                crate::tui::app::fmt_speed(app.speed)
             ),
         ),
         kv("UI", format!("{:.1} fps", app.ui_fps)),
@@ -313,26 +353,43 @@ fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
     );
 }
 
+/// Key hints in order of importance; the status line shows as many as fit.
+pub const HINTS: [(&str, &str); 12] = [
+    ("?", "help"),
+    ("q", "quit"),
+    ("space", "pause"),
+    ("e", "edit"),
+    ("^S", "save"),
+    ("w", "wind"),
+    ("s", "shader"),
+    ("n", "step"),
+    ("r", "reset"),
+    ("[]", "speed"),
+    ("←→↑↓", "orbit"),
+    ("+-", "zoom"),
+];
+
+/// The hints that fit in `width` columns, most important first, whole hints only.
+pub fn hints_for(width: u16) -> Vec<(&'static str, &'static str)> {
+    let mut used = 1; // leading space
+    let mut out = vec![];
+    for (k, what) in HINTS {
+        let w = k.chars().count() + 1 + what.chars().count() + 2;
+        if used + w > width as usize + 2 {
+            break; // the last hint's trailing gap may fall off the edge
+        }
+        used += w;
+        out.push((k, what));
+    }
+    out
+}
+
 fn draw_status(f: &mut Frame, app: &App, area: Rect) {
     let line = match &app.status {
         Some(msg) => Line::from(format!(" {msg}")),
         None => {
-            // Help and quit first, so they survive a narrow terminal.
-            let hints = [
-                ("?", "help"),
-                ("q", "quit"),
-                ("space", "pause"),
-                ("n", "step"),
-                ("r", "reset"),
-                ("w", "wind"),
-                ("s", "shader"),
-                ("←→↑↓", "orbit"),
-                ("+-", "zoom"),
-                ("e", "edit"),
-                ("^S", "save"),
-            ];
             let mut spans = vec![Span::raw(" ")];
-            for (k, what) in hints {
+            for (k, what) in hints_for(area.width) {
                 spans.push(Span::styled(k, Style::new().bold().fg(Color::LightCyan)));
                 spans.push(Span::raw(format!(" {what}  ")));
             }
@@ -365,13 +422,15 @@ fn draw_editor(f: &mut Frame, app: &App, area: Rect) {
             }),
         ])
     });
+    // The field column fits the longest path, so `self_collision.thickness` is never cut.
+    let path_w = ed.rows.iter().map(|r| r.path.len()).max().unwrap_or(5) as u16;
     let table = Table::new(
         rows,
         [
-            Constraint::Percentage(40),
-            Constraint::Percentage(30),
-            Constraint::Percentage(15),
-            Constraint::Percentage(15),
+            Constraint::Length(path_w.min(list.width / 2)),
+            Constraint::Fill(1),
+            Constraint::Length(7),
+            Constraint::Length(7),
         ],
     )
     .header(
@@ -408,6 +467,7 @@ fn draw_help(f: &mut Frame, area: Rect) {
         ("← →", "orbit around the target"),
         ("↑ ↓", "camera up / down"),
         ("+ -", "zoom in / out"),
+        ("[ ]", "half / double speed"),
         ("e", "parameter editor"),
         ("Ctrl-S", "save edits to the lab file"),
         ("?", "this help"),
@@ -423,7 +483,7 @@ fn draw_help(f: &mut Frame, area: Rect) {
         })
         .collect();
     lines.push(Line::from(""));
-    lines.push(Line::from(" Saving the lab file elsewhere reloads it here.").italic());
+    lines.push(Line::from(" Saving the file in an editor reloads it here.").italic());
     f.render_widget(
         Paragraph::new(lines).block(Block::bordered().title(" keys · ? or Esc closes ")),
         area,
