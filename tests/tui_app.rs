@@ -1,0 +1,310 @@
+//! The terminal lab's state machine against the real lab format (`Lab::set`/`get`, `lab::edit`):
+//! an edit goes live or rebuilds, saving keeps comments and is atomic, external changes reload,
+//! a broken file keeps the last good lab, and a change under unsaved edits asks before it wins.
+
+use std::path::{Path, PathBuf};
+
+use clothlab::lab::{self, Lab};
+use clothlab::sim::{Scene, Stats};
+use clothlab::tui::app::{App, SPEED_RANGE};
+use clothlab::tui::keymap::{Action, InputMode};
+use clothlab::tui::sim_thread::{SimMsg, Snapshot};
+use clothlab::tui::ui;
+use clothlab::tui::watch::WatchEvent;
+
+const LAB: &str = "# my lab: comments must survive the editor\n\
+[cloth]  # the grid\n\
+nx = 12\n\
+ny = 12\n\
+ks = 5000.0   # stiff enough\n\
+\n\
+# wind off for now\n\
+[wind]\n\
+enabled = false\n";
+
+fn open(dir: &Path) -> (App, PathBuf) {
+    let path = dir.join("lab.toml");
+    std::fs::write(&path, LAB).unwrap();
+    let lab = lab::load(&path).unwrap();
+    let scene = Scene::from_lab(&lab);
+    let app = App::new(
+        lab,
+        Some(path.clone()),
+        Some(LAB.to_string()),
+        scene,
+        lab::schema::fields().to_vec(),
+    );
+    (app, path)
+}
+
+/// The messages the event loop would send to the simulation thread now.
+fn sent(app: &mut App) -> Vec<SimMsg> {
+    app.take_outbox()
+}
+
+#[test]
+fn a_live_edit_changes_the_scene_and_keeps_the_cloth() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    assert_eq!(app.lab.cloth.ks, 800.0);
+    assert_eq!(app.scene.ks, 800.0);
+    assert_eq!(
+        app.edits,
+        vec![("cloth.ks".to_string(), "800.0".to_string())]
+    );
+    assert_eq!(app.status.as_deref(), Some("cloth.ks = 800 (live)"));
+    let msgs = sent(&mut app);
+    assert_eq!(msgs.len(), 1);
+    match &msgs[0] {
+        SimMsg::Live(scene) => assert_eq!(scene.ks, 800.0),
+        other => panic!("expected a live change, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_structural_edit_rebuilds_the_cloth() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply_edit("cloth.nx", "20");
+    assert_eq!(app.status.as_deref(), Some("cloth.nx = 20 (cloth rebuilt)"));
+    match sent(&mut app).as_slice() {
+        [SimMsg::Rebuild(lab)] => {
+            assert_eq!(lab.cloth.nx, 20);
+            // The default pins follow the top corners of the new grid.
+            assert_eq!(lab.cloth.pinned, vec![[0, 11], [19, 11]]);
+        }
+        other => panic!("expected one rebuild, got {other:?}"),
+    }
+}
+
+#[test]
+fn an_invalid_edit_shows_the_error_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    let before = app.lab.clone();
+    app.apply_edit("cloth.ks", "-5");
+    assert_eq!(
+        app.banner.as_deref(),
+        Some("--set cloth.ks: must be > 0, got -5")
+    );
+    assert_eq!(app.lab, before);
+    assert!(app.edits.is_empty());
+    assert!(sent(&mut app).is_empty());
+    // The next good edit clears the banner.
+    app.apply_edit("cloth.ks", "4000");
+    assert_eq!(app.banner, None);
+}
+
+#[test]
+fn keys_edit_through_the_editor_and_wind_toggles() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply(Action::ToggleWind);
+    assert!(app.lab.wind.enabled);
+    app.apply(Action::OpenEditor);
+    assert_eq!(app.mode(), InputMode::EditorList);
+    let ed = app.editor.as_ref().unwrap();
+    let ks = ed.rows.iter().position(|r| r.path == "cloth.ks").unwrap();
+    app.apply(Action::EditorMove(ks as i32));
+    app.apply(Action::EditorBeginInput);
+    assert_eq!(app.mode(), InputMode::EditorInput);
+    assert_eq!(
+        app.editor.as_ref().unwrap().input.as_deref(),
+        Some("5000.0")
+    );
+    for _ in 0..6 {
+        app.apply(Action::EditorBackspace);
+    }
+    for c in "1200".chars() {
+        app.apply(Action::EditorType(c));
+    }
+    app.apply(Action::EditorCommit);
+    assert_eq!(app.lab.cloth.ks, 1200.0);
+    // The editor shows the value as the lab reports it now, and stays open on the same row.
+    let ed = app.editor.as_ref().unwrap();
+    assert_eq!(ed.rows[ks].value, "1200.0");
+    assert_eq!(ed.selected, ks);
+    assert_eq!(app.edits.len(), 2);
+}
+
+#[test]
+fn saving_keeps_comments_writes_atomically_and_ignores_its_own_echo() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    app.apply_edit("wind.enabled", "true");
+    app.save();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(
+        text,
+        LAB.replace("5000.0", "800.0")
+            .replace("enabled = false", "enabled = true")
+    );
+    assert_eq!(
+        app.status.as_deref(),
+        Some(&*format!("saved 2 edit(s) to {}", path.display()))
+    );
+    assert!(app.edits.is_empty());
+    // Atomic: the folder holds the lab and nothing else (no temp file left behind).
+    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+    assert_eq!(names.len(), 1);
+    // The watcher then reports our own write: not a reload, not a conflict.
+    let msgs_before = sent(&mut app).len();
+    assert_eq!(msgs_before, 2);
+    app.on_file_changed(WatchEvent::Changed(text));
+    assert!(app.conflict.is_none());
+    assert!(sent(&mut app).is_empty());
+    app.save();
+    assert_eq!(app.status.as_deref(), Some("nothing to save"));
+}
+
+#[test]
+fn the_built_in_lab_has_no_file_to_save_to() {
+    let lab = Lab::default();
+    let scene = Scene::from_lab(&lab);
+    let mut app = App::new(lab, None, None, scene, lab::schema::fields().to_vec());
+    app.apply_edit("cloth.ks", "800");
+    app.save();
+    assert_eq!(
+        app.banner.as_deref(),
+        Some("built-in lab: no file to save to (open a lab file to save)")
+    );
+}
+
+#[test]
+fn an_external_change_applies_live_or_rebuilds() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    let label = path.display().to_string();
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("5000.0", "900.0")));
+    assert_eq!(app.lab.cloth.ks, 900.0);
+    assert_eq!(app.status.as_deref(), Some(&*format!("reloaded {label}")));
+    assert!(matches!(sent(&mut app).as_slice(), [SimMsg::Live(s)] if s.ks == 900.0));
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("nx = 12", "nx = 16")));
+    assert_eq!(app.lab.cloth.nx, 16);
+    assert!(matches!(sent(&mut app).as_slice(), [SimMsg::Rebuild(l)] if l.cloth.nx == 16));
+}
+
+#[test]
+fn an_invalid_external_change_names_line_and_column_and_keeps_the_last_good_lab() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    let good = app.lab.clone();
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("5000.0", "-5.0")));
+    assert_eq!(
+        app.banner.as_deref(),
+        Some(&*format!(
+            "{}:5:6: cloth.ks: must be > 0, got -5 (still running the last good lab)",
+            path.display()
+        ))
+    );
+    assert_eq!(app.lab, good);
+    assert!(sent(&mut app).is_empty());
+    // Fixing the file clears the error and applies the fix.
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("5000.0", "700.0")));
+    assert_eq!(app.banner, None);
+    assert_eq!(app.lab.cloth.ks, 700.0);
+}
+
+#[test]
+fn a_change_under_unsaved_edits_asks_and_keep_mine_merges_into_theirs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    let theirs = LAB.replace("nx = 12", "nx = 14");
+    std::fs::write(&path, &theirs).unwrap();
+    app.on_file_changed(WatchEvent::Changed(theirs.clone()));
+    assert_eq!(app.mode(), InputMode::Conflict);
+    // Nothing was overwritten: my lab still runs, and no key but m/t answers.
+    assert_eq!(app.lab.cloth.nx, 12);
+    assert_eq!(app.lab.cloth.ks, 800.0);
+    app.apply(Action::KeepMine);
+    assert_eq!(app.mode(), InputMode::Normal);
+    assert_eq!(app.lab.cloth.ks, 800.0);
+    app.save();
+    // Saving applies my edit onto their version: both changes are in the file.
+    let saved = lab::load(&path).unwrap();
+    assert_eq!((saved.cloth.nx, saved.cloth.ks), (14, 800.0));
+    assert!(std::fs::read_to_string(&path)
+        .unwrap()
+        .starts_with("# my lab"));
+}
+
+#[test]
+fn take_theirs_drops_my_edits_and_runs_their_lab() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    sent(&mut app);
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("nx = 12", "nx = 14")));
+    app.apply(Action::TakeTheirs);
+    assert!(app.conflict.is_none());
+    assert!(app.edits.is_empty());
+    assert_eq!((app.lab.cloth.nx, app.lab.cloth.ks), (14, 5000.0));
+    assert!(matches!(sent(&mut app).as_slice(), [SimMsg::Rebuild(l)] if l.cloth.nx == 14));
+}
+
+#[test]
+fn speed_keys_halve_and_double_within_bounds() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply(Action::Speed { faster: false });
+    assert_eq!(app.speed, 0.5);
+    assert_eq!(app.status.as_deref(), Some("target speed 1/2× real time"));
+    assert!(matches!(sent(&mut app).as_slice(), [SimMsg::Speed(s)] if *s == 0.5));
+    for _ in 0..20 {
+        app.apply(Action::Speed { faster: true });
+    }
+    assert_eq!(app.speed, SPEED_RANGE.1);
+}
+
+fn snapshot(app: &App, running: bool, handled: u64, steps: u64) -> Snapshot {
+    let cloth = clothlab::sim::build::build_cloth(&app.lab);
+    let mut stats = Stats::default();
+    stats.steps = steps;
+    Snapshot {
+        cloth,
+        stats,
+        steps_per_s: 100.0,
+        running,
+        generation: 0,
+        handled,
+    }
+}
+
+#[test]
+fn a_snapshot_from_before_the_pause_does_not_resume_the_display() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply(Action::TogglePause);
+    assert!(!app.running);
+    sent(&mut app);
+    assert!(!app.settled());
+    // Taken before the thread saw the pause: its numbers count, its "running" does not.
+    let stale = snapshot(&app, true, 0, 30);
+    app.accept_snapshot(stale);
+    assert!(!app.running);
+    assert_eq!(app.stats.steps, 30);
+    let fresh = snapshot(&app, false, 1, 60);
+    app.accept_snapshot(fresh);
+    assert!(app.settled() && !app.running);
+    // The margin shown is the cheap stability bound for this lab's scene.
+    let expected =
+        clothlab::tui::stability::stability_margin(app.cloth.as_ref().unwrap(), &app.scene);
+    assert_eq!(app.margin, expected);
+}
+
+#[test]
+fn key_hints_fit_an_80_column_terminal_with_help_first() {
+    let hints = ui::hints_for(80);
+    let width: usize = 1 + hints
+        .iter()
+        .map(|(k, w)| k.chars().count() + 1 + w.chars().count() + 2)
+        .sum::<usize>()
+        - 2;
+    assert!(width <= 80, "{width}");
+    assert_eq!(hints[0], ("?", "help"));
+    assert!(hints.contains(&("q", "quit")) && hints.contains(&("^S", "save")));
+    assert_eq!(ui::hints_for(200).len(), ui::HINTS.len());
+}
