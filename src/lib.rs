@@ -9,4 +9,5 @@ pub mod lab;
 pub mod out;
 pub mod render;
 pub mod sim;
+pub mod study;
 pub mod tui;

@@ -25,21 +25,40 @@ pub enum Orientation {
     Vertical,
 }
 
-/// Time integration method (`sim.integrator`). More arrive with the methods study.
+/// Time integration method (`sim.integrator`). All share one force model (`sim::integrate`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Integrator {
     /// The course's position Verlet with per-step percentage damping.
     Verlet,
     /// v += a·dt; x += v·dt, with per-spring damping (NVIDIA Warp's benchmark cloth).
     SymplecticEuler,
+    /// Classic fourth-order Runge-Kutta (four force evaluations a step; for references).
+    Rk4,
+    /// Baraff & Witkin's linearly implicit Euler: one Newton step, preconditioned CG.
+    ImplicitEuler,
+    /// Extended position-based dynamics, one substep a step, one iteration a substep.
+    Xpbd,
+    /// Vertex Block Descent: per-point 3 × 3 Newton solves over a vertex colouring.
+    Vbd,
 }
 
 impl Integrator {
-    pub const ALL: &'static [Integrator] = &[Integrator::Verlet, Integrator::SymplecticEuler];
+    pub const ALL: &'static [Integrator] = &[
+        Integrator::Verlet,
+        Integrator::SymplecticEuler,
+        Integrator::Rk4,
+        Integrator::ImplicitEuler,
+        Integrator::Xpbd,
+        Integrator::Vbd,
+    ];
     pub fn name(self) -> &'static str {
         match self {
             Integrator::Verlet => "verlet",
             Integrator::SymplecticEuler => "symplectic_euler",
+            Integrator::Rk4 => "rk4",
+            Integrator::ImplicitEuler => "implicit_euler",
+            Integrator::Xpbd => "xpbd",
+            Integrator::Vbd => "vbd",
         }
     }
     pub fn from_name(name: &str) -> Option<Self> {
@@ -71,7 +90,8 @@ pub struct ClothSpec {
     pub density: f64,
     /// kg; when set, overrides density (Warp's benchmark gives mass per point)
     pub point_mass: Option<f64>,
-    /// percent of velocity removed per step (Verlet; the course's model)
+    /// percent of velocity removed per step at the lab's dt (the course's model); every method
+    /// applies it as the drag rate c = −ln(1 − damping/100)/dt (`sim::integrate::drag_rate`)
     pub damping: f64,
     /// N·s/m, damping along each spring (symplectic Euler; Warp's kd)
     pub spring_damping: f64,

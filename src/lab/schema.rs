@@ -163,7 +163,14 @@ pub const ARRAY_TABLES: &[&str] = &["sphere", "plane", "box", "check"];
 /// Names accepted for `cloth.orientation`.
 pub const ORIENTATIONS: &[&str] = &["horizontal", "vertical"];
 /// Names accepted for `sim.integrator` (same order as `Integrator::ALL`).
-pub const INTEGRATORS: &[&str] = &["verlet", "symplectic_euler"];
+pub const INTEGRATORS: &[&str] = &[
+    "verlet",
+    "symplectic_euler",
+    "rk4",
+    "implicit_euler",
+    "xpbd",
+    "vbd",
+];
 /// Names accepted for `view.shader` (same order as `Shader::ALL`).
 pub const SHADERS: &[&str] = &[
     "wireframe",
@@ -221,9 +228,9 @@ static FIELDS: &[Field] = &[
     f("cloth.point_mass", "kg", "", Float(Limits::POSITIVE), Live,
         "mass of each point; overrides density when set"),
     f("cloth.damping", "%", "0.2", Float(Limits::closed(0.0, 100.0)), Live,
-        "percent of velocity removed each step (Verlet)"),
+        "percent of velocity removed each step at the lab's dt; every integrator applies it as the drag rate c = -ln(1 - damping/100) / dt (1/s), so a smaller step keeps the same physics"),
     f("cloth.spring_damping", "N*s/m", "0.0", Float(Limits::NON_NEGATIVE), Live,
-        "damping along each spring (symplectic Euler)"),
+        "damping along each spring, force kd * dot(dir, relative velocity) (every integrator)"),
     f("cloth.structural", "", "true", Bool, Rebuild, "springs to the left and upper neighbours"),
     f("cloth.shearing", "", "true", Bool, Rebuild, "springs to the diagonal neighbours"),
     f("cloth.bending", "", "true", Bool, Rebuild, "springs to the points two left and two above"),
@@ -236,7 +243,8 @@ static FIELDS: &[Field] = &[
     f("sim.duration", "s", "2.0", Float(Limits::POSITIVE), Live,
         "time simulated by `run` without --seconds or --steps"),
     f("sim.gravity", "m/s^2", "[0.0, -9.8, 0.0]", Vec3(Limits::ANY), Live, "acceleration of gravity"),
-    f("sim.integrator", "", "\"verlet\"", Choice(INTEGRATORS), Live, "time integration method"),
+    f("sim.integrator", "", "\"verlet\"", Choice(INTEGRATORS), Live,
+        "time integration method; xpbd does one substep with one iteration per step, so steps_per_frame is its substep count"),
     f("sim.provot", "", "true", Bool, Live, "Provot's pass: springs at most 10 % over rest length"),
     f("sim.seed", "", "1", Int(Limits::NON_NEGATIVE), Rebuild, "seed of the vertical orientation's jitter"),
     // [[sphere]]

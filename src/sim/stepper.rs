@@ -25,6 +25,8 @@ pub struct Stepper {
     provot: Vec<DVec3>,
     hash: SpatialHash,
     pushes: Vec<self_collision::Push>,
+    /// the integrators' own buffers and tunables (`integrate::Scratch`)
+    pub method: integrate::Scratch,
 }
 
 impl Stepper {
@@ -65,7 +67,13 @@ impl Stepper {
         stats.stage.forces += lap(&mut t);
 
         // 2. integrate
-        integrate::advance(cloth, scene, &self.force);
+        integrate::advance(
+            cloth,
+            scene,
+            &self.force,
+            stats.sim_time_s,
+            &mut self.method,
+        );
         let velocity_state = integrate::has_velocity_state(scene.integrator);
         let corrects =
             scene.self_collision.is_some() || !scene.colliders.is_empty() || scene.provot.is_some();

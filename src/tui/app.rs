@@ -12,7 +12,6 @@ use crate::tui::editor::{self, Editor};
 use crate::tui::keymap::{Action, InputMode};
 use crate::tui::labfile;
 use crate::tui::sim_thread::{SimMsg, Snapshot};
-use crate::tui::stability;
 use crate::tui::watch::WatchEvent;
 
 /// How many samples the energy and steps/s charts keep.
@@ -379,7 +378,9 @@ impl App {
             push_capped(&mut self.energy_history, snap.stats.kinetic_energy);
             push_capped(&mut self.rate_history, snap.steps_per_s);
         }
-        self.margin = stability::stability_margin(&snap.cloth, &self.scene);
+        // the engine's critical step (power iteration at rest, damped, per integrator; cached)
+        self.margin =
+            self.scene.dt / crate::sim::integrate::critical_dt_cached(&snap.cloth, &self.scene).dt;
         self.steps_per_s = snap.steps_per_s;
         self.stats = snap.stats;
         self.cloth = Some(snap.cloth);

@@ -1,0 +1,231 @@
+//! The critical step of the explicit methods, predicted from the stiffness at rest.
+//!
+//! ω_max² is the largest eigenvalue of M⁻¹K, K the spring stiffness at rest (k·d dᵀ per spring,
+//! pinned points removed), found by power iteration; γ is the damping of that mode (drag rate
+//! plus the Rayleigh quotient of the spring damping). Symplectic Euler is stable for
+//! h ≤ (√(γ² + 4ω²) − γ)/ω² (PHYSICS.md); Verlet, whose damping acts through the previous step,
+//! for h²ω² < 2(1 + e^(−c·h) − h·γ_spring); RK4 (undamped) for h < 2√2/ω.
+
+use std::sync::Mutex;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use super::{drag_rate, is_explicit, spring_k};
+use crate::lab::Integrator;
+use crate::sim::{Cloth, Scene};
+
+/// What `critical_dt` found for a cloth in a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CriticalStep {
+    /// rad/s, √(largest eigenvalue of M⁻¹K at rest)
+    pub omega_max: f64,
+    /// 1/s, the drag rate c
+    pub drag_rate: f64,
+    /// 1/s, the top mode's damping from the springs' own damping
+    pub spring_gamma: f64,
+    /// s, the largest stable step of the scene's integrator; infinite for the implicit ones
+    pub dt: f64,
+}
+
+/// Power iteration stops when the Rayleigh quotient changes less than this (relative).
+const POWER_TOLERANCE: f64 = 1e-12;
+const POWER_MAX_ITERATIONS: usize = 20_000;
+
+/// ω_max² of the cloth at rest and the top mode (unit length, zero at pins).
+pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {
+    let n = cloth.point_count();
+    let s = &cloth.springs;
+    // rest directions and stiffness of the alive springs
+    let dirs: Vec<(usize, usize, DVec3, f64)> = (0..s.len())
+        .filter(|&e| s.alive[e])
+        .filter_map(|e| {
+            let (a, b) = (s.a[e] as usize, s.b[e] as usize);
+            let d = cloth.rest_pos[b] - cloth.rest_pos[a];
+            let k = spring_k(cloth, scene, e);
+            (d.length() > 0.0 && k > 0.0).then(|| (a, b, d.normalize(), k))
+        })
+        .collect();
+    let inv_m = 1.0 / scene.point_mass;
+    let apply = |x: &[DVec3], y: &mut Vec<DVec3>| {
+        y.clear();
+        y.resize(n, DVec3::ZERO);
+        for &(a, b, d, k) in &dirs {
+            let f = d * (k * d.dot(x[a] - x[b]));
+            y[a] += f;
+            y[b] -= f;
+        }
+        for p in 0..n {
+            y[p] = if cloth.pinned[p] {
+                DVec3::ZERO
+            } else {
+                y[p] * inv_m
+            };
+        }
+    };
+    // start near the highest-frequency pattern (neighbours opposite), plus a seeded jitter so no
+    // mode is missed
+    let mut rng = crate::sim::build::SplitMix64(7);
+    let mut x: Vec<DVec3> = (0..n)
+        .map(|p| {
+            if cloth.pinned[p] {
+                return DVec3::ZERO;
+            }
+            let sign = if (p % cloth.nx + p / cloth.nx) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            DVec3::new(
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+            )
+        })
+        .collect();
+    let norm = |x: &[DVec3]| x.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
+    let mut y = Vec::new();
+    let mut lambda = 0.0;
+    let first = norm(&x);
+    if first == 0.0 {
+        return (0.0, x);
+    }
+    x.iter_mut().for_each(|v| *v /= first);
+    for _ in 0..POWER_MAX_ITERATIONS {
+        apply(&x, &mut y);
+        let next: f64 = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum();
+        let ny = norm(&y);
+        if ny == 0.0 {
+            return (0.0, x);
+        }
+        for (a, b) in x.iter_mut().zip(&y) {
+            *a = *b / ny;
+        }
+        let done = (next - lambda).abs() <= POWER_TOLERANCE * next.abs();
+        lambda = next;
+        if done {
+            break;
+        }
+    }
+    (lambda.max(0.0), x)
+}
+
+/// The damping rate (1/s) the springs' own damping gives a unit mode `x`: xᵀDx / xᵀMx.
+fn spring_gamma(cloth: &Cloth, scene: &Scene, x: &[DVec3]) -> f64 {
+    if scene.spring_damping == 0.0 {
+        return 0.0;
+    }
+    let s = &cloth.springs;
+    let mut num = 0.0;
+    for e in 0..s.len() {
+        if !s.alive[e] {
+            continue;
+        }
+        let (a, b) = (s.a[e] as usize, s.b[e] as usize);
+        let d = cloth.rest_pos[b] - cloth.rest_pos[a];
+        if d.length() == 0.0 {
+            continue;
+        }
+        let u = d.normalize().dot(x[a] - x[b]);
+        num += scene.spring_damping * u * u;
+    }
+    let den: f64 = x.iter().map(|v| v.length_squared()).sum::<f64>() * scene.point_mass;
+    if den > 0.0 {
+        num / den
+    } else {
+        0.0
+    }
+}
+
+/// The largest stable step of `integrator` for a mode of frequency `omega` with drag rate `c`
+/// and spring damping rate `gamma_s`.
+pub fn stable_step(integrator: Integrator, omega: f64, c: f64, gamma_s: f64) -> f64 {
+    if omega <= 0.0 || !is_explicit(integrator) {
+        return f64::INFINITY;
+    }
+    let w2 = omega * omega;
+    match integrator {
+        Integrator::SymplecticEuler => {
+            let g = c + gamma_s;
+            ((g * g + 4.0 * w2).sqrt() - g) / w2
+        }
+        Integrator::Verlet => {
+            // h²ω² < 2(1 + e^(−c·h) − h·γ_s): the left side grows and the right one falls with h
+            let ok = |h: f64| h * h * w2 < 2.0 * (1.0 + (-c * h).exp() - h * gamma_s);
+            let (mut lo, mut hi) = (0.0, 2.0 / omega);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if ok(mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            lo
+        }
+        _ => 2.0 * std::f64::consts::SQRT_2 / omega,
+    }
+}
+
+/// The critical step of the scene's integrator for `cloth` (infinite for implicit methods and for
+/// a cloth without springs).
+pub fn critical_dt(cloth: &Cloth, scene: &Scene) -> CriticalStep {
+    let (w2, mode) = top_mode(cloth, scene);
+    let omega = w2.sqrt();
+    let c = drag_rate(scene);
+    let gs = spring_gamma(cloth, scene, &mode);
+    CriticalStep {
+        omega_max: omega,
+        drag_rate: c,
+        spring_gamma: gs,
+        dt: stable_step(scene.integrator, omega, c, gs),
+    }
+}
+
+/// What `critical_dt` depends on, to reuse its answer while nothing relevant changed.
+#[derive(Clone, Debug, PartialEq)]
+struct CacheKey {
+    nx: usize,
+    ny: usize,
+    alive: usize,
+    pinned: usize,
+    first_pos: [u64; 3],
+    numbers: [u64; 6],
+    integrator: Integrator,
+}
+
+static CACHE: Mutex<Option<(CacheKey, CriticalStep)>> = Mutex::new(None);
+
+/// `critical_dt`, remembered for the last cloth and scene asked about (the terminal UI asks on
+/// every frame; the power iteration costs far more than a frame).
+pub fn critical_dt_cached(cloth: &Cloth, scene: &Scene) -> CriticalStep {
+    let key = CacheKey {
+        nx: cloth.nx,
+        ny: cloth.ny,
+        alive: cloth.springs.alive_count(),
+        pinned: cloth.pinned.iter().filter(|&&p| p).count(),
+        first_pos: cloth
+            .rest_pos
+            .first()
+            .map_or([0; 3], |p| p.to_array().map(f64::to_bits)),
+        numbers: [
+            scene.ks,
+            scene.bending_scale,
+            scene.point_mass,
+            scene.spring_damping,
+            scene.damping_percent,
+            scene.dt,
+        ]
+        .map(f64::to_bits),
+        integrator: scene.integrator,
+    };
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((k, v)) = cache.as_ref() {
+        if *k == key {
+            return *v;
+        }
+    }
+    let v = critical_dt(cloth, scene);
+    *cache = Some((key, v));
+    v
+}

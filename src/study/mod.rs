@@ -1,0 +1,215 @@
+//! Speed against accuracy: runs of one lab with any method and step, compared against a
+//! reference solution (work-precision), explicit stability limits, and the tuner built on both.
+//!
+//! Every run here keeps the lab's model fixed while the step changes: the per-step damping
+//! percentage is rescaled to the same drag rate (`integrate::damping_percent_for`), Provot's pass
+//! is off unless asked for (it is a projection, not physics), and Verlet starts from a consistent
+//! history x₋₁ = x₀ − h·v₀ + ½h²·a₀ so that it shows its second order.
+
+pub mod chart;
+pub mod precision;
+pub mod stability;
+pub mod tune;
+
+use std::time::Instant;
+
+use glam::DVec3;
+
+use crate::lab::{Integrator, Lab};
+use crate::sim::integrate::{self, ForceScratch};
+use crate::sim::run::Run;
+
+/// How the study runs a lab.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// simulated seconds
+    pub until: f64,
+    /// frames compared along the way (the last one is the end time)
+    pub samples: usize,
+    /// keep Provot's pass on (off by default)
+    pub provot: bool,
+    /// VBD sweeps per step (0: the default)
+    pub vbd_iterations: u32,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            until: 0.5,
+            samples: 10,
+            provot: false,
+            vbd_iterations: 0,
+        }
+    }
+}
+
+/// What one run of a method at a step produced.
+#[derive(Clone, Debug)]
+pub struct Trajectory {
+    pub method: Integrator,
+    /// the step actually used: the asked step shrunk so that every sample time is a whole
+    /// number of steps
+    pub dt: f64,
+    pub steps: u64,
+    /// positions at each sample time (the last at the end time); empty once exploded
+    pub frames: Vec<Vec<DVec3>>,
+    /// per sample: broken springs, lowest point, max strain (for scenes compared by statistics)
+    pub stats: Vec<[f64; 3]>,
+    /// wall seconds of the stepping alone
+    pub wall_s: f64,
+    /// why the run stopped making sense, if it did
+    pub exploded: Option<String>,
+}
+
+/// Whether a lab has contact or tearing, so runs are compared by statistics, not trajectories.
+pub fn compared_by_statistics(lab: &Lab) -> bool {
+    !lab.spheres.is_empty()
+        || !lab.planes.is_empty()
+        || !lab.boxes.is_empty()
+        || lab.self_collision.enabled
+        || lab.tear.enabled
+}
+
+/// The number of steps for `dt` over `until` in `samples` equal frames, and the step it gives.
+pub fn steps_for(dt: f64, until: f64, samples: usize) -> (u64, f64) {
+    let samples = samples.max(1) as u64;
+    let per = ((until / samples as f64) / dt * (1.0 - 1e-12))
+        .ceil()
+        .max(1.0) as u64;
+    let steps = per * samples;
+    (steps, until / steps as f64)
+}
+
+/// A run of `lab` with `method` at `dt`, its model kept (see the module doc), ready to step.
+pub fn prepare(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Run {
+    let mut run = Run::new(lab);
+    let lab_dt = lab.sim.dt();
+    let scene = &mut run.scene;
+    scene.integrator = method;
+    scene.damping_percent = integrate::damping_percent_for(lab.cloth.damping, lab_dt, dt);
+    scene.dt = dt;
+    if !opts.provot {
+        scene.provot = None;
+    }
+    run.stepper.method.vbd_iterations = opts.vbd_iterations;
+    if method == Integrator::Verlet {
+        let mut f = Vec::new();
+        integrate::forces_at(
+            &run.cloth,
+            &run.scene,
+            0.0,
+            true,
+            &mut ForceScratch::default(),
+            &mut f,
+        );
+        let m = run.scene.point_mass;
+        for k in 0..run.cloth.point_count() {
+            if !run.cloth.pinned[k] {
+                run.cloth.prev[k] =
+                    run.cloth.pos[k] - run.cloth.vel[k] * dt + f[k] * (0.5 * dt * dt / m);
+            }
+        }
+    }
+    run
+}
+
+/// Runs `lab` with `method` at (about) `dt` to `opts.until`, recording every sample frame.
+pub fn trajectory(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Trajectory {
+    let (steps, dt) = steps_for(dt, opts.until, opts.samples);
+    let mut run = prepare(lab, method, dt, opts);
+    let per = steps / opts.samples.max(1) as u64;
+    run.scene.steps_per_frame = per.min(u32::MAX as u64) as u32;
+    let mut frames = Vec::with_capacity(opts.samples);
+    let mut stats = Vec::with_capacity(opts.samples);
+    let mut exploded = None;
+    let started = Instant::now();
+    'outer: for _ in 0..opts.samples.max(1) {
+        for _ in 0..per {
+            run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+            if let Some(d) = &run.stats.diverged {
+                exploded = Some(d.reason.clone());
+                break 'outer;
+            }
+        }
+        run.stepper.publish(&run.cloth, &run.scene, &mut run.stats);
+        if let Some(d) = &run.stats.diverged {
+            exploded = Some(d.reason.clone());
+            break;
+        }
+        frames.push(run.cloth.pos.clone());
+        stats.push([
+            run.stats.spring_breaks as f64,
+            run.stats.min_y,
+            run.stats.max_strain,
+        ]);
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+    if exploded.is_some() {
+        frames.clear();
+    }
+    Trajectory {
+        method,
+        dt,
+        steps,
+        frames,
+        stats,
+        wall_s,
+        exploded,
+    }
+}
+
+/// The size errors are relative to: the diagonal of the cloth's rectangle.
+pub fn cloth_size(lab: &Lab) -> f64 {
+    lab.cloth.width.hypot(lab.cloth.height)
+}
+
+/// RMS distance of all points between two frames, relative to `size`.
+pub fn rms_error(a: &[DVec3], b: &[DVec3], size: f64) -> f64 {
+    if a.is_empty() || a.len() != b.len() {
+        return f64::INFINITY;
+    }
+    let sum: f64 = a.iter().zip(b).map(|(x, y)| x.distance_squared(*y)).sum();
+    (sum / a.len() as f64).sqrt() / size
+}
+
+/// Errors of `run` against `reference`: (at the end time, max over the sampled frames). For
+/// scenes with contact or tearing, the statistics (broken springs as a fraction of all springs,
+/// lowest point and max strain relative to the cloth size and 1) stand in for the positions.
+pub fn errors(
+    run: &Trajectory,
+    reference: &Trajectory,
+    by_statistics: bool,
+    size: f64,
+    springs: f64,
+) -> (f64, f64) {
+    if run.exploded.is_some() || reference.frames.len() != run.frames.len() {
+        return (f64::INFINITY, f64::INFINITY);
+    }
+    let per_frame: Vec<f64> = (0..run.frames.len())
+        .map(|i| {
+            if by_statistics {
+                let (a, b) = (run.stats[i], reference.stats[i]);
+                let d = [
+                    (a[0] - b[0]) / springs.max(1.0),
+                    (a[1] - b[1]) / size,
+                    a[2] - b[2],
+                ];
+                (d.iter().map(|x| x * x).sum::<f64>() / 3.0).sqrt()
+            } else {
+                rms_error(&run.frames[i], &reference.frames[i], size)
+            }
+        })
+        .collect();
+    let end = per_frame.last().copied().unwrap_or(f64::INFINITY);
+    let max = per_frame.iter().copied().fold(0.0, f64::max);
+    (end, max)
+}
+
+/// Runs `f` on a rayon pool of exactly `threads` threads, so costs are comparable.
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+    Ok(pool.install(f))
+}
