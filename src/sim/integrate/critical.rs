@@ -29,8 +29,8 @@ pub struct CriticalStep {
 }
 
 /// Power iteration stops when the Rayleigh quotient changes less than this (relative).
-const POWER_TOLERANCE: f64 = 1e-12;
-const POWER_MAX_ITERATIONS: usize = 20_000;
+const POWER_TOLERANCE: f64 = 1e-9;
+const POWER_MAX_ITERATIONS: usize = 3_000;
 
 /// ω_max² of the cloth at rest and the top mode (unit length, zero at pins).
 pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {

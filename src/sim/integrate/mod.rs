@@ -157,3 +157,6 @@ fn other_end(cloth: &Cloth, entry: u32) -> (usize, usize) {
     let other = if entry & 1 == 0 { s.b[e] } else { s.a[e] };
     (e, other as usize)
 }
+
+/// `critical::stable_step`, for tests that check the formulas from an independent eigenvalue.
+pub use critical::stable_step as stable_step_for_tests;
