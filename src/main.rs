@@ -25,6 +25,12 @@ enum Command {
     Render(cmd::render::Args),
     /// Print a CS184 JSON scene as a TOML lab
     Convert(cmd::convert::Args),
+    /// Work-precision diagram: error against cost per method and step
+    Study(cmd::study::Args),
+    /// Predicted and measured critical step of the explicit methods
+    Stability(cmd::stability::Args),
+    /// Pick the cheapest method and step meeting an error tolerance
+    Tune(cmd::tune::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +39,9 @@ fn main() -> ExitCode {
         Some(Command::Run(a)) => cmd::run::main(a),
         Some(Command::Render(a)) => cmd::render::main(a),
         Some(Command::Convert(a)) => cmd::convert::main(a),
+        Some(Command::Study(a)) => cmd::study::main(a),
+        Some(Command::Stability(a)) => cmd::stability::main(a),
+        Some(Command::Tune(a)) => cmd::tune::main(a),
         None => clothlab::tui::main(cli.lab),
     };
     match result {

@@ -3,6 +3,9 @@
 pub mod convert;
 pub mod render;
 pub mod run;
+pub mod stability;
+pub mod study;
+pub mod tune;
 
 use std::fmt;
 

@@ -1,1 +1,208 @@
-//! placeholder
+//! PNG charts of the study: work-precision (error against cost, log-log, one line per method,
+//! exploded runs as × at the top) and the stability map (ks × dt, per method). Drawn by plotters
+//! into memory with an embedded DejaVu Sans Mono (assets/, its licence beside it), encoded to
+//! PNG and written atomically.
+
+use std::path::Path;
+use std::sync::Once;
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use super::precision::Study;
+use super::stability::Cell;
+use crate::out::atomic::write_atomic;
+
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSansMono.ttf");
+static REGISTER: Once = Once::new();
+
+const COLOURS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn font() {
+    REGISTER.call_once(|| {
+        plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
+            .unwrap_or_else(|_| panic!("the embedded font parses (assets/DejaVuSansMono.ttf)"));
+    });
+}
+
+fn save(path: &Path, buf: Vec<u8>, (w, h): (u32, u32)) -> Result<(), String> {
+    let img = image::RgbImage::from_raw(w, h, buf).ok_or("chart buffer has the wrong size")?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| format!("cannot encode {}: {e}", path.display()))?;
+    write_atomic(path, &png).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("chart: {e:?}")
+}
+
+/// The work-precision diagram of `study` as a PNG at `path`.
+pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), String> {
+    font();
+    let size = (900u32, 640u32);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let ok: Vec<_> = study.points.iter().filter(|p| !p.exploded).collect();
+        let costs = study.points.iter().map(|p| p.cost).filter(|c| *c > 0.0);
+        let (cmin, cmax) = costs.fold((f64::INFINITY, 0.0f64), |(a, b), c| (a.min(c), b.max(c)));
+        let errs = ok
+            .iter()
+            .map(|p| p.error)
+            .filter(|e| *e > 0.0 && e.is_finite());
+        let (emin, emax) = errs.fold((f64::INFINITY, 0.0f64), |(a, b), e| (a.min(e), b.max(e)));
+        let (cmin, cmax) = if cmin.is_finite() {
+            (cmin / 1.5, cmax * 1.5)
+        } else {
+            (1e-3, 1.0)
+        };
+        let emin = if emin.is_finite() {
+            emin.min(study.reference.error.max(1e-16)) / 3.0
+        } else {
+            1e-8
+        };
+        let top = if emax > 0.0 { emax * 10.0 } else { 1.0 };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(70)
+            .build_cartesian_2d((cmin..cmax).log_scale(), (emin..top).log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("cost: wall s per simulated s")
+            .y_desc("error: RMS distance / cloth size")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+        let mut methods: Vec<&str> = study.points.iter().map(|p| p.method).collect();
+        methods.dedup();
+        for (i, m) in methods.iter().enumerate() {
+            let colour = COLOURS[i % COLOURS.len()];
+            let mut line: Vec<(f64, f64)> = ok
+                .iter()
+                .filter(|p| p.method == *m && p.error > 0.0)
+                .map(|p| (p.cost, p.error))
+                .collect();
+            line.sort_by(|a, b| a.0.total_cmp(&b.0));
+            chart
+                .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(*m)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(line.iter().map(|&p| Circle::new(p, 4, colour.filled())))
+                .map_err(err)?;
+            // exploded runs: a × at the top, at their cost, so they are seen, not dropped
+            let blown: Vec<(f64, f64)> = study
+                .points
+                .iter()
+                .filter(|p| p.method == *m && p.exploded && p.cost > 0.0)
+                .map(|p| (p.cost, top / 1.6))
+                .collect();
+            chart
+                .draw_series(
+                    blown
+                        .into_iter()
+                        .map(|p| Cross::new(p, 7, colour.stroke_width(2))),
+                )
+                .map_err(err)?;
+        }
+        let r = study.reference.error;
+        if r > 0.0 && r.is_finite() {
+            chart
+                .draw_series(LineSeries::new(vec![(cmin, r), (cmax, r)], BLACK.mix(0.4)))
+                .map_err(err)?
+                .label(format!(
+                    "reference error ({} dt {:.2e})",
+                    study.reference.method, study.reference.dt
+                ))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 13))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    save(path, buf, size)
+}
+
+/// The stability map: per method a panel of ks × dt cells, green stable, red blown up.
+pub fn stability_map(cells: &[Cell], title: &str, path: &Path) -> Result<(), String> {
+    font();
+    let mut methods: Vec<&str> = cells.iter().map(|c| c.method).collect();
+    methods.dedup();
+    let size = (420 * methods.len().max(1) as u32, 420u32);
+    let mut buf = vec![0u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 18)).map_err(err)?;
+        let panels = root.split_evenly((1, methods.len().max(1)));
+        for (panel, m) in panels.iter().zip(&methods) {
+            let mine: Vec<&Cell> = cells.iter().filter(|c| c.method == *m).collect();
+            let mut ks: Vec<f64> = mine.iter().map(|c| c.ks).collect();
+            ks.sort_by(f64::total_cmp);
+            ks.dedup();
+            let mut dts: Vec<f64> = mine.iter().map(|c| c.dt).collect();
+            dts.sort_by(f64::total_cmp);
+            dts.dedup();
+            let (nk, nd) = (ks.len() as i32, dts.len() as i32);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(*m, ("sans-serif", 15))
+                .margin(8)
+                .x_label_area_size(40)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0..nd, 0..nk)
+                .map_err(err)?;
+            let (dts2, ks2) = (dts.clone(), ks.clone());
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc("dt (s)")
+                .y_desc("ks (N/m)")
+                .x_label_formatter(&move |i| {
+                    dts2.get(*i as usize)
+                        .map_or(String::new(), |d| format!("{d:.1e}"))
+                })
+                .y_label_formatter(&move |i| {
+                    ks2.get(*i as usize)
+                        .map_or(String::new(), |k| format!("{k:.0e}"))
+                })
+                .label_style(("sans-serif", 11))
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(mine.iter().map(|c| {
+                    let i = dts.iter().position(|d| *d == c.dt).unwrap_or(0) as i32;
+                    let j = ks.iter().position(|k| *k == c.ks).unwrap_or(0) as i32;
+                    let colour = if c.stable {
+                        RGBColor(90, 180, 90)
+                    } else {
+                        RGBColor(210, 70, 60)
+                    };
+                    Rectangle::new([(i, j), (i + 1, j + 1)], colour.filled())
+                }))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    save(path, buf, size)
+}

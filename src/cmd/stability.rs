@@ -1,0 +1,90 @@
+//! `clothlab stability`: predicted and measured critical step of the explicit methods, and a
+//! ks × dt stability map.
+
+use std::path::PathBuf;
+
+use serde_json::json;
+
+use super::study::parse_methods;
+use super::{exit, CmdError, CmdResult};
+use crate::lab::{self, Integrator};
+use crate::study::{chart, stability, with_threads};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    pub lab: PathBuf,
+    /// One method (default: verlet and symplectic_euler)
+    #[arg(long)]
+    pub method: Option<String>,
+    #[arg(long)]
+    pub json: bool,
+    /// Stability map over ks × dt as a PNG
+    #[arg(long, value_name = "FILE.png")]
+    pub png: Option<PathBuf>,
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+pub fn main(args: Args) -> CmdResult {
+    let lab = lab::load(&args.lab).map_err(|e| CmdError(e.to_string()))?;
+    let names: Vec<String> = args.method.iter().cloned().collect();
+    let methods = parse_methods(&names, &[Integrator::Verlet, Integrator::SymplecticEuler])?;
+    let (limits, cells) = with_threads(args.threads, || {
+        let limits: Vec<_> = methods.iter().map(|&m| stability::limit(&lab, m)).collect();
+        let cells = args.png.as_ref().map(|_| {
+            let ks: Vec<f64> = (-2..=2).map(|i| lab.cloth.ks * 4f64.powi(i)).collect();
+            let dts: Vec<f64> = (-3..=2).map(|i| lab.sim.dt() * 2f64.powi(i)).collect();
+            stability::map(&lab, &methods, &ks, &dts)
+        });
+        (limits, cells)
+    })
+    .map_err(CmdError)?;
+    if let (Some(path), Some(cells)) = (&args.png, &cells) {
+        chart::stability_map(
+            cells,
+            &format!("stability: {} (green stable)", args.lab.display()),
+            path,
+        )
+        .map_err(CmdError)?;
+    }
+    if args.json {
+        let first = limits.first();
+        let v = json!({
+            "lab": args.lab.display().to_string(),
+            "dt": lab.sim.dt(),
+            "omega_max": first.map(|l| l.omega_max),
+            "predicted_dt": first.map(|l| l.predicted_dt),
+            "measured_dt": first.and_then(|l| l.measured_dt),
+            "methods": limits,
+            "map": cells,
+        });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(|e| CmdError(e.to_string()))?
+        );
+    } else {
+        println!(
+            "stability of {} (lab dt {:.4e} s)",
+            args.lab.display(),
+            lab.sim.dt()
+        );
+        println!(
+            "{:<17} {:>11} {:>9} {:>9} {:>13} {:>13} {:>8}",
+            "method", "omega_max", "drag", "gamma_s", "predicted_dt", "measured_dt", "diff"
+        );
+        for l in &limits {
+            let (m, d) = match l.measured_dt {
+                Some(m) => (
+                    format!("{m:.5e}"),
+                    format!("{:+.2}%", 100.0 * (m - l.predicted_dt) / l.predicted_dt),
+                ),
+                None => ("none < 4x".into(), String::new()),
+            };
+            println!(
+                "{:<17} {:>11.4e} {:>9.3} {:>9.3} {:>13.5e} {:>13} {:>8}",
+                l.method, l.omega_max, l.drag_rate, l.spring_gamma, l.predicted_dt, m, d
+            );
+        }
+    }
+    Ok(exit::OK)
+}
