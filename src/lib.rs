@@ -11,4 +11,5 @@ pub mod out;
 pub mod render;
 pub mod sim;
 pub mod sweep;
+pub mod study;
 pub mod tui;

@@ -29,6 +29,12 @@ enum Command {
     Check(cmd::check::Args),
     /// Render every combination of --vary values onto a captioned contact sheet
     Sweep(cmd::sweep::Args),
+    /// Work-precision diagram: error against cost per method and step
+    Study(cmd::study::Args),
+    /// Predicted and measured critical step of the explicit methods
+    Stability(cmd::stability::Args),
+    /// Pick the cheapest method and step meeting an error tolerance
+    Tune(cmd::tune::Args),
 }
 
 fn main() -> ExitCode {
@@ -39,6 +45,9 @@ fn main() -> ExitCode {
         Some(Command::Convert(a)) => cmd::convert::main(a),
         Some(Command::Check(a)) => cmd::check::main(a),
         Some(Command::Sweep(a)) => cmd::sweep::main(a),
+        Some(Command::Study(a)) => cmd::study::main(a),
+        Some(Command::Stability(a)) => cmd::stability::main(a),
+        Some(Command::Tune(a)) => cmd::tune::main(a),
         None => clothlab::tui::main(cli.lab),
     };
     match result {
