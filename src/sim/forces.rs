@@ -7,36 +7,150 @@
 use glam::DVec3;
 
 use crate::sim::build::triangle_points;
-use crate::sim::{par, Cloth, Scene};
+use crate::sim::{par, Cloth, Scene, Springs};
+
+/// Below this many springs the fused pass runs on the calling thread: a colour-by-colour parallel
+/// pass costs one rayon join per colour (12 a step), which outweighs the work on small grids.
+pub const PAR_MIN_SPRINGS: usize = 60_000;
+
+/// Springs per rayon task within one colour.
+const SPRING_CHUNK: usize = 4096;
+
+/// The Hooke + damping force of spring `k` on its `a` end (zero for a broken or zero-length
+/// spring); the one formula both the buffered and the fused passes use, so they agree to the bit.
+/// Written without branches on the spring (a broken spring is scaled by 0, a zero length gets a
+/// zero inverse) so the hot loop has none to mispredict.
+#[inline(always)]
+fn spring_force(
+    s: &Springs,
+    pos: &[DVec3],
+    vel: &[DVec3],
+    k_of: &[f64; 3],
+    kd: f64,
+    k: usize,
+) -> DVec3 {
+    let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+    let d = pos[b] - pos[a];
+    let l = d.length();
+    let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
+    let live = if s.alive[k] { inv_l } else { 0.0 };
+    let mut f = k_of[s.kind[k] as usize] * (l - s.rest[k]);
+    if kd != 0.0 {
+        f += kd * d.dot(vel[b] - vel[a]) * inv_l;
+    }
+    d * (f * live)
+}
+
+fn stiffness(scene: &Scene) -> [f64; 3] {
+    [
+        scene.spring_k(crate::sim::SpringKind::Structural),
+        scene.spring_k(crate::sim::SpringKind::Shearing),
+        scene.spring_k(crate::sim::SpringKind::Bending),
+    ]
+}
+
+/// Whether `s.colors` splits `0..s.len()` into consecutive ranges (as `build_cloth` makes them),
+/// so a colour-parallel pass covers every spring exactly once, in index order.
+fn colours_cover(s: &Springs) -> bool {
+    let mut next = 0;
+    for r in &s.colors {
+        if r.start != next {
+            return false;
+        }
+        next = r.end;
+    }
+    next == s.len()
+}
+
+/// A raw pointer to the force buffer shared by the tasks of one colour, whose springs touch
+/// disjoint points, so no two tasks ever write the same element.
+#[derive(Clone, Copy)]
+struct SharedForces(*mut DVec3);
+unsafe impl Send for SharedForces {}
+unsafe impl Sync for SharedForces {}
+
+/// Total force on every point, gravity · m + springs (+ wind shares), in one pass over the springs
+/// that adds each spring's force to both its ends: no per-spring buffer, no incidence gather.
+///
+/// Each point receives weight first, then its springs in ascending index order, then its wind
+/// shares: exactly the order of [`gather`] over [`spring_forces`], so both give the same bits.
+/// Large cloths run colour by colour in parallel (a colour's springs share no point, and colours
+/// follow index order), so the bits do not depend on the number of threads either.
+pub fn total_forces(cloth: &Cloth, scene: &Scene, wind_share: Option<&[DVec3]>, out: &mut [DVec3]) {
+    let s = &cloth.springs;
+    let (pos, vel) = (&cloth.pos[..], &cloth.vel[..]);
+    let (k_of, kd) = (stiffness(scene), scene.spring_damping);
+    let weight = scene.gravity * scene.point_mass;
+    out.fill(weight);
+    if s.len() >= PAR_MIN_SPRINGS && rayon::current_num_threads() > 1 && colours_cover(s) {
+        use rayon::prelude::*;
+        let shared = SharedForces(out.as_mut_ptr());
+        let n = out.len();
+        for range in &s.colors {
+            let chunks = range.len().div_ceil(SPRING_CHUNK);
+            (0..chunks).into_par_iter().for_each(|c| {
+                let shared = shared;
+                let lo = range.start + c * SPRING_CHUNK;
+                let hi = (lo + SPRING_CHUNK).min(range.end);
+                for k in lo..hi {
+                    let f = spring_force(s, pos, vel, &k_of, kd, k);
+                    let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+                    assert!(a < n && b < n);
+                    // SAFETY: in bounds (checked above); springs of one colour share no point, so
+                    // no other task of this colour touches out[a] or out[b], and colours run one
+                    // after the other
+                    unsafe {
+                        *shared.0.add(a) += f;
+                        *shared.0.add(b) -= f;
+                    }
+                }
+            });
+        }
+    } else {
+        for k in 0..s.len() {
+            let f = spring_force(s, pos, vel, &k_of, kd, k);
+            out[s.a[k] as usize] += f;
+            out[s.b[k] as usize] -= f;
+        }
+    }
+    if let Some(w) = wind_share {
+        add_wind(cloth.nx, cloth.ny, w, out);
+    }
+}
+
+/// Adds each point's up to six triangle wind shares, in the fixed order [`gather`] uses.
+fn add_wind(nx: usize, ny: usize, w: &[DVec3], out: &mut [DVec3]) {
+    par::fill_in_place(out, |p, f| *f += wind_at_point(nx, ny, w, p));
+}
+
+#[inline]
+fn wind_at_point(nx: usize, ny: usize, w: &[DVec3], p: usize) -> DVec3 {
+    let (i, j) = (p % nx, p / nx);
+    let cell = |ci: usize, cj: usize| 2 * (cj * (nx - 1) + ci);
+    let mut f = DVec3::ZERO;
+    // the six triangles around (i, j), in a fixed order
+    if i + 1 < nx && j + 1 < ny {
+        f += w[cell(i, j)];
+    }
+    if i >= 1 && j + 1 < ny {
+        f += w[cell(i - 1, j)] + w[cell(i - 1, j) + 1];
+    }
+    if i + 1 < nx && j >= 1 {
+        f += w[cell(i, j - 1)] + w[cell(i, j - 1) + 1];
+    }
+    if i >= 1 && j >= 1 {
+        f += w[cell(i - 1, j - 1) + 1];
+    }
+    f
+}
 
 /// Force on each spring's `a` end (its `b` end gets the opposite); zero for broken springs.
 /// `vel` feeds the damping along the spring (force = dir · (k·(l − rest) + kd · dir·(v_b − v_a))).
 pub fn spring_forces(cloth: &Cloth, scene: &Scene, out: &mut [DVec3]) {
     let s = &cloth.springs;
-    let (pos, vel) = (&cloth.pos, &cloth.vel);
-    let kd = scene.spring_damping;
-    let k_of = [
-        scene.spring_k(crate::sim::SpringKind::Structural),
-        scene.spring_k(crate::sim::SpringKind::Shearing),
-        scene.spring_k(crate::sim::SpringKind::Bending),
-    ];
-    par::fill(out, 0, |k| {
-        if !s.alive[k] {
-            return DVec3::ZERO;
-        }
-        let (a, b) = (s.a[k] as usize, s.b[k] as usize);
-        let d = pos[b] - pos[a];
-        let l = d.length();
-        if l == 0.0 {
-            return DVec3::ZERO;
-        }
-        let dir = d / l;
-        let mut f = k_of[s.kind[k] as usize] * (l - s.rest[k]);
-        if kd != 0.0 {
-            f += kd * dir.dot(vel[b] - vel[a]);
-        }
-        dir * f
-    });
+    let (pos, vel) = (&cloth.pos[..], &cloth.vel[..]);
+    let (k_of, kd) = (stiffness(scene), scene.spring_damping);
+    par::fill(out, 0, |k| spring_force(s, pos, vel, &k_of, kd, k));
 }
 
 /// The wind vector at time `t` (PHYSICS.md): unit(sin 1.3t, cos 0.7t, sin 0.9t) · strength.
@@ -62,7 +176,9 @@ pub fn wind_triangle_forces(cloth: &Cloth, alive: &[bool], wind: DVec3, out: &mu
     });
 }
 
-/// Total force on every point: gravity · m + its springs (+ its up to six triangles' wind shares).
+/// Total force on every point: gravity · m + its springs (+ its up to six triangles' wind shares),
+/// from per-spring forces computed by [`spring_forces`] (the stepper uses the fused
+/// [`total_forces`], which gives the same bits).
 pub fn gather(
     cloth: &Cloth,
     scene: &Scene,
@@ -84,22 +200,75 @@ pub fn gather(
             }
         }
         if let Some(w) = wind_share {
-            let (i, j) = (p % nx, p / nx);
-            let cell = |ci: usize, cj: usize| 2 * (cj * (nx - 1) + ci);
-            // the six triangles around (i, j), in a fixed order
-            if i + 1 < nx && j + 1 < ny {
-                f += w[cell(i, j)];
-            }
-            if i >= 1 && j + 1 < ny {
-                f += w[cell(i - 1, j)] + w[cell(i - 1, j) + 1];
-            }
-            if i + 1 < nx && j >= 1 {
-                f += w[cell(i, j - 1)] + w[cell(i, j - 1) + 1];
-            }
-            if i >= 1 && j >= 1 {
-                f += w[cell(i - 1, j - 1) + 1];
-            }
+            f += wind_at_point(nx, ny, w, p);
         }
         f
     });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lab::{Lab, Orientation};
+    use crate::sim::build::{build_cloth, mark_alive_triangles, triangle_count};
+
+    /// A crumpled, partly torn, moving cloth, so every term of the force is non-trivial.
+    fn busy_cloth(n: usize) -> (Cloth, Scene) {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (n, n);
+        lab.cloth.orientation = Orientation::Vertical;
+        lab.cloth.spring_damping = 3.0;
+        let scene = Scene::from_lab(&lab);
+        let mut cloth = build_cloth(&lab);
+        let mut rng = crate::sim::build::SplitMix64(7);
+        for p in 0..cloth.point_count() {
+            let jitter = DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 0.0);
+            cloth.pos[p] += jitter * 0.004;
+            cloth.vel[p] = jitter;
+        }
+        for k in (0..cloth.springs.len()).step_by(17) {
+            cloth.springs.alive[k] = false;
+        }
+        (cloth, scene)
+    }
+
+    fn fused_equals_buffered(n: usize, threads: usize) {
+        let (cloth, scene) = busy_cloth(n);
+        let mut alive = Vec::new();
+        mark_alive_triangles(&cloth, &mut alive);
+        let mut wind = vec![DVec3::ZERO; triangle_count(n, n)];
+        wind_triangle_forces(&cloth, &alive, wind_at(0.3, 500.0), &mut wind);
+        let mut per_spring = vec![DVec3::ZERO; cloth.springs.len()];
+        let (mut buffered, mut fused) = (vec![DVec3::ZERO; n * n], vec![DVec3::ZERO; n * n]);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            spring_forces(&cloth, &scene, &mut per_spring);
+            gather(&cloth, &scene, &per_spring, Some(&wind), &mut buffered);
+            total_forces(&cloth, &scene, Some(&wind), &mut fused);
+        });
+        assert!(buffered.iter().any(|f| f.length() > 1.0));
+        for p in 0..n * n {
+            assert_eq!(
+                fused[p].to_array().map(f64::to_bits),
+                buffered[p].to_array().map(f64::to_bits),
+                "point {p}: fused {} vs buffered {}",
+                fused[p],
+                buffered[p]
+            );
+        }
+    }
+
+    #[test]
+    fn fused_pass_gives_the_bits_of_spring_forces_then_gather_on_a_small_cloth() {
+        fused_equals_buffered(20, 1);
+    }
+
+    #[test]
+    fn fused_colour_parallel_pass_gives_the_same_bits_on_two_threads() {
+        // 120 x 120 points has about 85,000 springs: above PAR_MIN_SPRINGS
+        fused_equals_buffered(120, 2);
+    }
 }

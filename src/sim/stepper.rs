@@ -16,7 +16,6 @@ use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene,
 /// Owns only scratch buffers; all state comes in as arguments, so one stepper can run many cloths.
 #[derive(Default)]
 pub struct Stepper {
-    spring_force: Vec<DVec3>,
     force: Vec<DVec3>,
     wind_share: Vec<DVec3>,
     triangle_alive: Vec<bool>,
@@ -47,9 +46,7 @@ impl Stepper {
 
         // 1. forces
         let mut t = Instant::now();
-        self.spring_force.resize(cloth.springs.len(), DVec3::ZERO);
         self.force.resize(n, DVec3::ZERO);
-        forces::spring_forces(cloth, scene, &mut self.spring_force);
         let wind = match scene.wind {
             Some(strength) if cloth.nx > 1 && cloth.ny > 1 => {
                 mark_alive_triangles(cloth, &mut self.triangle_alive);
@@ -61,7 +58,7 @@ impl Stepper {
             }
             _ => None,
         };
-        forces::gather(cloth, scene, &self.spring_force, wind, &mut self.force);
+        forces::total_forces(cloth, scene, wind, &mut self.force);
         stats.stage.forces += lap(&mut t);
 
         // 2. integrate

@@ -17,10 +17,12 @@ pub struct Push {
     pub near: u32,
 }
 
-/// Hash cell side for a thickness: the smallest cell that still keeps every pair within
-/// 2·thickness in the 27 neighbouring cells, so each query tests the fewest candidates.
+/// Hash cell side for a thickness: twice the reach (2·thickness), so each query visits the
+/// 2 × 2 × 2 cells around its bounding box. On a cloth, a surface, the candidates grow with the
+/// cells' area (8 · 4 = 32 reach² here, 27 reach² for 27 cells of one reach) while the bucket
+/// lookups drop from 27 to 8.
 pub fn cell_size(thickness: f64) -> f64 {
-    2.0 * thickness
+    4.0 * thickness
 }
 
 /// Computes the pushes of every point (hash already built over `cloth.pos`) and returns the number

@@ -2,7 +2,8 @@
 //!
 //! Points are counting-sorted by the hash bucket of their cell into arrays reused from step to
 //! step (no map, no allocation once warm). With cells at least as wide as the radius, any point
-//! within the radius lies in one of the 27 cells around the query's own, so visiting those buckets
+//! within the radius lies in the cells covering its bounding box (8 when cells are twice the
+//! radius, at most 27 around its own cell when at least the radius), so visiting those buckets
 //! (each once, even when two cells share a bucket) and testing exact distances finds the same pairs
 //! as a brute-force O(n²) search; the course checked only the point's own cell and missed pairs
 //! that straddle a cell boundary.
@@ -78,6 +79,10 @@ impl SpatialHash {
 
     /// Calls `f(j, pos[i] − pos[j], squared distance)` for every j ≠ i closer than `radius` to
     /// point i, in a fixed order.
+    ///
+    /// The cells holding the ball's bounding box hold every neighbour: with cells at least
+    /// 2·radius wide that is a 2 × 2 × 2 block (8 buckets, not 27); with cells between radius and
+    /// 2·radius wide, the 27 cells around the point's own.
     #[inline]
     pub fn for_each_near(
         &self,
@@ -89,15 +94,32 @@ impl SpatialHash {
         let r2 = radius * radius;
         let xi = pos[i];
         let c = self.cell_of(xi);
+        // the cells of x − radius and x + radius bound the ball; with cells at least 2·radius wide
+        // they are at most one apart per axis (8 buckets); narrower cells need the 27 around c
+        let lo = self.cell_of(xi - DVec3::splat(radius));
+        let hi = self.cell_of(xi + DVec3::splat(radius));
+        let span = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let (lo, span) = if span.iter().all(|&s| (0..=1).contains(&s)) {
+            (lo, span)
+        } else {
+            (
+                [
+                    c[0].wrapping_sub(1),
+                    c[1].wrapping_sub(1),
+                    c[2].wrapping_sub(1),
+                ],
+                [2, 2, 2],
+            )
+        };
         let mut seen = [u32::MAX; 27];
         let mut n_seen = 0;
-        for dx in -1..=1i64 {
-            for dy in -1..=1i64 {
-                for dz in -1..=1i64 {
+        for dx in 0..=span[0] {
+            for dy in 0..=span[1] {
+                for dz in 0..=span[2] {
                     let cell = [
-                        c[0].wrapping_add(dx),
-                        c[1].wrapping_add(dy),
-                        c[2].wrapping_add(dz),
+                        lo[0].wrapping_add(dx),
+                        lo[1].wrapping_add(dy),
+                        lo[2].wrapping_add(dz),
                     ];
                     let b = (cell_key(cell) & self.mask) as u32;
                     if seen[..n_seen].contains(&b) {
