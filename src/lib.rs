@@ -10,6 +10,6 @@ pub mod lab;
 pub mod out;
 pub mod render;
 pub mod sim;
-pub mod sweep;
 pub mod study;
+pub mod sweep;
 pub mod tui;

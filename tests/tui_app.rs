@@ -289,9 +289,9 @@ fn a_snapshot_from_before_the_pause_does_not_resume_the_display() {
     let fresh = snapshot(&app, false, 1, 60);
     app.accept_snapshot(fresh);
     assert!(app.settled() && !app.running);
-    // The margin shown is the cheap stability bound for this lab's scene.
-    let expected =
-        clothlab::tui::stability::stability_margin(app.cloth.as_ref().unwrap(), &app.scene);
+    // The margin shown is dt over the engine's predicted critical step for this lab's scene.
+    let expected = app.scene.dt
+        / clothlab::sim::integrate::critical_dt(app.cloth.as_ref().unwrap(), &app.scene).dt;
     assert_eq!(app.margin, expected);
 }
 

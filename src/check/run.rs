@@ -3,7 +3,7 @@
 
 use serde::Serialize;
 
-use super::stability::{likely_cause, predicted_dt_limit};
+use super::stability::likely_cause;
 use super::{fmt_num, lookup, record, rest_threshold, Expectation, ParsedCheck, REST_WINDOW};
 use crate::lab::Lab;
 use crate::sim::run::Run;
@@ -148,9 +148,12 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
         }
     }
 
-    let likely = diverged
-        .as_ref()
-        .map(|_| likely_cause(dt, predicted_dt_limit(lab, &run.cloth)));
+    let likely = diverged.as_ref().map(|_| {
+        likely_cause(
+            dt,
+            crate::sim::integrate::critical_dt(&run.cloth, &run.scene).dt,
+        )
+    });
     let summary = RunSummary {
         steps: step,
         sim_time_s: t,

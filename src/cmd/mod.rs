@@ -4,9 +4,9 @@ pub mod check;
 pub mod convert;
 pub mod render;
 pub mod run;
-pub mod sweep;
 pub mod stability;
 pub mod study;
+pub mod sweep;
 pub mod tune;
 
 use std::fmt;

@@ -10,7 +10,6 @@ pub mod event;
 pub mod keymap;
 pub mod preview;
 pub mod sim_thread;
-pub mod stability;
 pub mod ui;
 pub mod watch;
 
