@@ -56,6 +56,9 @@ pub fn apply_edits(text: &str, file: &str, edits: &[(String, String)]) -> Result
                 *old = new;
             }
             _ => {
+                // a parsed value carries the empty decor of its source text; the default decor
+                // writes `key = value` like the rest of a hand-written lab
+                new.decor_mut().clear();
                 target.insert(p.field.key(), Item::Value(new));
             }
         }
@@ -108,5 +111,22 @@ mod tests {
             e.to_string(),
             "--set cloth.kz: unknown field; did you mean `cloth.ks`?"
         );
+    }
+
+    #[test]
+    fn an_inserted_key_is_written_like_a_hand_written_one() {
+        let text = "# my lab\n[cloth]\nnx = 10\n";
+        let out = apply_edits(
+            text,
+            "lab.toml",
+            &[
+                ("cloth.ks".to_string(), "800".to_string()),
+                ("wind.enabled".to_string(), "true".to_string()),
+            ],
+        )
+        .unwrap();
+        assert!(out.starts_with("# my lab\n[cloth]\nnx = 10\n"), "{out}");
+        assert!(out.contains("\nks = 800"), "{out}");
+        assert!(out.contains("\nenabled = true"), "{out}");
     }
 }
