@@ -25,6 +25,8 @@ enum Command {
     Render(cmd::render::Args),
     /// Print a CS184 JSON scene as a TOML lab
     Convert(cmd::convert::Args),
+    /// Time labs at several grid sizes and thread counts (steps/s, ns per spring-step, stages)
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
         Some(Command::Run(a)) => cmd::run::main(a),
         Some(Command::Render(a)) => cmd::render::main(a),
         Some(Command::Convert(a)) => cmd::convert::main(a),
+        Some(Command::Bench(a)) => cmd::bench::main(a),
         None => clothlab::tui::main(cli.lab),
     };
     match result {

@@ -1,5 +1,6 @@
 //! The subcommands of the `clothlab` binary; `main.rs` only parses arguments and dispatches here.
 
+pub mod bench;
 pub mod convert;
 pub mod render;
 pub mod run;

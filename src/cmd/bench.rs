@@ -1,0 +1,329 @@
+//! `clothlab bench`: steps per second of labs at several grid sizes and thread counts, with the
+//! time of each stage of the step, as a table or JSON (docs/speed.md compares it with Warp).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{exit, CmdError, CmdResult};
+use crate::lab::Lab;
+use crate::sim::run::Run;
+use crate::sim::StageTimes;
+
+/// Arguments of `clothlab bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Labs to time (TOML or CS184 JSON); default labs/warp_bench.toml
+    pub labs: Vec<PathBuf>,
+    /// Grid sizes N (N × N points); the lab's spacing is kept, so the cloth grows with N.
+    /// Default: the lab's own grid
+    #[arg(long, value_delimiter = ',')]
+    pub sizes: Vec<usize>,
+    /// Thread counts to run each size with
+    #[arg(long, value_delimiter = ',', default_values_t = [1usize, 2])]
+    pub threads: Vec<usize>,
+    /// Timed steps per repeat (default: about a quarter of a second's worth, at least 20)
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Timed repeats per case; the median is reported
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// Print a JSON array, one object per (lab, size, threads)
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Microseconds per step spent in each stage.
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
+pub struct StageMicros {
+    pub forces: f64,
+    pub integrate: f64,
+    pub hash: f64,
+    pub self_collide: f64,
+    pub collide: f64,
+    pub constraints: f64,
+    pub tear: f64,
+}
+
+/// One measured case.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct BenchRow {
+    pub lab: String,
+    pub size: usize,
+    pub nx: usize,
+    pub ny: usize,
+    pub threads: usize,
+    pub points: usize,
+    pub springs: usize,
+    /// timed steps per repeat
+    pub steps: u64,
+    /// median over repeats
+    pub steps_per_s: f64,
+    pub ns_per_spring_step: f64,
+    /// simulated seconds per wall second (steps_per_s · dt)
+    pub real_time_factor: f64,
+    /// every repeat's steps/s, in order
+    pub repeats: Vec<f64>,
+    /// of the median repeat
+    pub stage_us_per_step: StageMicros,
+    /// mean Provot sweeps per timed step (0 without Provot)
+    pub provot_sweeps_mean: f64,
+    pub diverged: bool,
+}
+
+/// `lab` with an n × n grid at the lab's spacing (width/(nx − 1)), pins moved to the same relative
+/// place (corners stay corners).
+pub fn rescaled(lab: &Lab, n: usize) -> Lab {
+    let mut out = lab.clone();
+    let c = &mut out.cloth;
+    let scale = |len: f64, count: usize| {
+        if count > 1 {
+            len / (count - 1) as f64 * (n - 1) as f64
+        } else {
+            len
+        }
+    };
+    let remap = |i: usize, count: usize| {
+        if count > 1 {
+            ((i as f64) * (n - 1) as f64 / (count - 1) as f64).round() as usize
+        } else {
+            0
+        }
+    };
+    let (nx, ny) = (c.nx, c.ny);
+    c.width = scale(c.width, nx);
+    c.height = scale(c.height, ny);
+    // a density-based point mass already follows from the new area; an explicit one is per point
+    c.pinned = c
+        .pinned
+        .iter()
+        .map(|&[i, j]| [remap(i, nx), remap(j, ny)])
+        .collect();
+    c.pinned.sort_unstable();
+    c.pinned.dedup();
+    (c.nx, c.ny) = (n, n);
+    out
+}
+
+/// Times `lab` on `threads` threads: a warm-up, then `repeats` runs of `steps` steps (or about
+/// 0.25 s each when `steps` is None), continuing one simulation.
+pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -> BenchRow {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a rayon pool");
+    pool.install(|| {
+        let mut run = Run::new(lab);
+        let warmup = Instant::now();
+        let mut warm_steps = 0u64;
+        while warm_steps < 5 || (warmup.elapsed().as_secs_f64() < 0.05 && warm_steps < 10_000) {
+            step(&mut run);
+            warm_steps += 1;
+        }
+        let per_step = warmup.elapsed().as_secs_f64() / warm_steps as f64;
+        let steps = steps.unwrap_or_else(|| ((0.25 / per_step.max(1e-9)) as u64).max(20));
+        let mut rates = Vec::new();
+        let mut stages = Vec::new();
+        let mut sweeps = Vec::new();
+        for _ in 0..repeats.max(1) {
+            let before = run.stats.stage;
+            let mut provot = 0u64;
+            let t = Instant::now();
+            for _ in 0..steps {
+                step(&mut run);
+                provot += run.stats.provot_sweeps as u64;
+            }
+            rates.push(steps as f64 / t.elapsed().as_secs_f64());
+            stages.push(per_step_micros(&before, &run.stats.stage, steps));
+            sweeps.push(provot as f64 / steps as f64);
+        }
+        let mut order: Vec<usize> = (0..rates.len()).collect();
+        order.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
+        let mid = order[order.len() / 2];
+        let springs = run.cloth.springs.len();
+        BenchRow {
+            lab: lab
+                .source
+                .as_ref()
+                .map(|p| p.display().to_string())
+                .unwrap_or_else(|| "(built-in lab)".into()),
+            size: lab.cloth.nx,
+            nx: lab.cloth.nx,
+            ny: lab.cloth.ny,
+            threads,
+            points: run.cloth.point_count(),
+            springs,
+            steps,
+            steps_per_s: rates[mid],
+            ns_per_spring_step: 1e9 / rates[mid] / springs.max(1) as f64,
+            real_time_factor: rates[mid] * run.scene.dt,
+            repeats: rates.clone(),
+            stage_us_per_step: stages[mid].clone(),
+            provot_sweeps_mean: sweeps[mid],
+            diverged: run.stats.diverged.is_some(),
+        }
+    })
+}
+
+fn step(run: &mut Run) {
+    run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+}
+
+fn per_step_micros(before: &StageTimes, after: &StageTimes, steps: u64) -> StageMicros {
+    let us = |a: f64, b: f64| (b - a) * 1e6 / steps.max(1) as f64;
+    StageMicros {
+        forces: us(before.forces, after.forces),
+        integrate: us(before.integrate, after.integrate),
+        hash: us(before.hash, after.hash),
+        self_collide: us(before.self_collide, after.self_collide),
+        collide: us(before.collide, after.collide),
+        constraints: us(before.constraints, after.constraints),
+        tear: us(before.tear, after.tear),
+    }
+}
+
+pub fn main(args: Args) -> CmdResult {
+    let labs = if args.labs.is_empty() {
+        vec![PathBuf::from("labs/warp_bench.toml")]
+    } else {
+        args.labs.clone()
+    };
+    if let Some(&t) = args.threads.iter().find(|&&t| t == 0) {
+        return Err(CmdError(format!("--threads {t}: must be at least 1")));
+    }
+    if let Some(&n) = args.sizes.iter().find(|&&n| n < 2) {
+        return Err(CmdError(format!(
+            "--sizes {n}: a grid needs at least 2 × 2 points"
+        )));
+    }
+    if args.steps == Some(0) {
+        return Err(CmdError("--steps 0: must be at least 1".into()));
+    }
+    let mut rows = Vec::new();
+    if !args.json {
+        println!("{}", header());
+    }
+    for path in &labs {
+        let lab = crate::lab::load(path).map_err(|e| CmdError(e.to_string()))?;
+        let sizes = if args.sizes.is_empty() {
+            vec![None]
+        } else {
+            args.sizes.iter().map(|&n| Some(n)).collect()
+        };
+        for size in sizes {
+            let sized = match size {
+                Some(n) => rescaled(&lab, n),
+                None => lab.clone(),
+            };
+            for &threads in &args.threads {
+                let row = measure(&sized, threads, args.steps, args.repeats);
+                if !args.json {
+                    println!("{}", table_line(&row));
+                }
+                rows.push(row);
+            }
+        }
+    }
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&rows).map_err(|e| CmdError(e.to_string()))?
+        );
+    }
+    Ok(if rows.iter().any(|r| r.diverged) {
+        exit::DIVERGED
+    } else {
+        exit::OK
+    })
+}
+
+fn header() -> String {
+    format!(
+        "{:<28} {:>9} {:>3} {:>11} {:>8} {:>8} | µs/step: {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7}",
+        "lab",
+        "grid",
+        "thr",
+        "steps/s",
+        "ns/sp·st",
+        "× real",
+        "forces",
+        "integr.",
+        "hash",
+        "self-col",
+        "collide",
+        "constr.",
+        "sweeps"
+    )
+}
+
+fn table_line(r: &BenchRow) -> String {
+    let s = &r.stage_us_per_step;
+    let name = std::path::Path::new(&r.lab)
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| r.lab.clone());
+    format!(
+        "{:<28} {:>9} {:>3} {:>11.1} {:>8.2} {:>8.2} |          {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2}{}",
+        name,
+        format!("{}×{}", r.nx, r.ny),
+        r.threads,
+        r.steps_per_s,
+        r.ns_per_spring_step,
+        r.real_time_factor,
+        s.forces,
+        s.integrate,
+        s.hash,
+        s.self_collide,
+        s.collide,
+        s.constraints,
+        r.provot_sweeps_mean,
+        if r.diverged { "  DIVERGED" } else { "" }
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rescaling_keeps_the_spacing_and_moves_corner_pins_to_the_new_corners() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (32, 32);
+        (lab.cloth.width, lab.cloth.height) = (3.1, 3.1);
+        lab.cloth.pinned = vec![[0, 0], [31, 0], [31, 31]];
+        let big = rescaled(&lab, 128);
+        assert_eq!((big.cloth.nx, big.cloth.ny), (128, 128));
+        assert!(
+            (big.cloth.width - 12.7).abs() < 1e-12,
+            "{}",
+            big.cloth.width
+        );
+        assert!((big.cloth.height - 12.7).abs() < 1e-12);
+        assert_eq!(big.cloth.pinned, vec![[0, 0], [127, 0], [127, 127]]);
+        // density-based mass per point is w·h·ρ/(nx·ny) with w = spacing·(n − 1): it follows
+        // ((n − 1)/n)², nearly constant at the same spacing
+        let (m0, m1) = (lab.point_mass(), rescaled(&lab, 64).point_mass());
+        let expected = m0 * (63.0f64 / 64.0).powi(2) / (31.0f64 / 32.0).powi(2);
+        assert!((m1 - expected).abs() / m0 < 1e-12, "{m1} vs {expected}");
+    }
+
+    #[test]
+    fn a_measured_row_counts_points_springs_and_steps() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (8, 8);
+        lab.cloth.pinned = vec![[0, 7], [7, 7]];
+        let row = measure(&rescaled(&lab, 10), 1, Some(30), 3);
+        assert_eq!((row.points, row.size, row.steps), (100, 10, 30));
+        // PHYSICS.md counts for 10 × 10: 180 structural, 162 shearing, 160 bending
+        assert_eq!(row.springs, 502);
+        assert_eq!(row.repeats.len(), 3);
+        assert!(row.steps_per_s > 0.0 && row.ns_per_spring_step > 0.0);
+        assert!(
+            row.repeats.contains(&row.steps_per_s),
+            "the median is one of the repeats"
+        );
+        assert!(row.provot_sweeps_mean >= 1.0, "the default lab runs Provot");
+        assert!(!row.diverged);
+    }
+}

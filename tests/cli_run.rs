@@ -1,0 +1,182 @@
+//! The real `clothlab` binary on the shipped labs: exit codes, JSON keys, overrides, position
+//! dumps, identical results on 1 and 2 threads, and `bench --json`. Runs are kept short.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn clothlab(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("the clothlab binary runs")
+}
+
+fn json_of(out: &Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "stdout is not JSON ({e}): {}\nstderr: {}",
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn stiff_lab_exits_3_with_a_diverged_object() {
+    let out = clothlab(&["run", "labs/stiff.toml", "--seconds", "0.05", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    let v = json_of(&out);
+    let d = &v["diverged"];
+    assert!(d.is_object(), "diverged = {d}");
+    assert!(d["step"].as_u64().unwrap() > 0);
+    assert!(d["reason"].as_str().unwrap().contains("kinetic energy"));
+}
+
+#[test]
+fn tear_lab_breaks_springs_and_pinned2_breaks_none() {
+    let out = clothlab(&["run", "labs/tear.toml", "--seconds", "0.2", "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let v = json_of(&out);
+    assert!(v["spring_breaks"].as_u64().unwrap() > 0, "{v}");
+    assert_eq!(
+        v["active_springs"].as_u64().unwrap() + v["spring_breaks"].as_u64().unwrap(),
+        v["springs"].as_u64().unwrap()
+    );
+
+    let out = clothlab(&[
+        "run",
+        "labs/pinned2.toml",
+        "--seconds",
+        "0.05",
+        "--set",
+        "tear.enabled=true",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let v = json_of(&out);
+    assert_eq!(v["spring_breaks"], 0, "{v}");
+    assert_eq!(v["diverged"], false);
+    for key in [
+        "steps_per_s",
+        "points",
+        "springs",
+        "max_strain",
+        "kinetic_energy",
+        "provot_sweeps_max",
+        "provot_cap_hits",
+        "stage_times_s",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    assert_eq!(v["provot_cap_hits"], 0);
+}
+
+#[test]
+fn set_overrides_apply_and_a_bad_set_exits_2_naming_the_field() {
+    let out = clothlab(&[
+        "run",
+        "labs/pinned2.toml",
+        "--steps",
+        "3",
+        "--set",
+        "cloth.nx=10",
+        "--set",
+        "cloth.ny=12",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    let v = json_of(&out);
+    assert_eq!(
+        (v["points"].as_u64(), v["steps"].as_u64()),
+        (Some(120), Some(3))
+    );
+
+    let out = clothlab(&["run", "labs/pinned2.toml", "--set", "cloth.nope=1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr).trim_end(),
+        "clothlab: --set cloth.nope=1: --set cloth.nope: unknown field; see labs/reference.toml \
+         for every field"
+    );
+    let out = clothlab(&["run", "labs/pinned2.toml", "--set", "cloth.nx"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&out.stderr).trim_end(),
+        "clothlab: --set cloth.nx: expected KEY=VALUE"
+    );
+}
+
+fn dump(dir: &Path, threads: &str) -> String {
+    let path = dir.join(format!("pos{threads}.csv"));
+    let out = clothlab(&[
+        "run",
+        "labs/self_collision.toml",
+        "--set",
+        "cloth.nx=72",
+        "--set",
+        "cloth.ny=72",
+        // keep the default 0.02 m spacing, wider than self-collision's 2 · thickness
+        "--set",
+        "cloth.width=1.5",
+        "--set",
+        "cloth.height=1.5",
+        "--steps",
+        "40",
+        "--threads",
+        threads,
+        "--dump-positions",
+        path.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    std::fs::read_to_string(path).unwrap()
+}
+
+#[test]
+fn dumps_have_one_line_per_point_and_match_on_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let one = dump(dir.path(), "1");
+    let lines: Vec<&str> = one.lines().collect();
+    assert_eq!(lines[0], "x,y,z");
+    assert_eq!(lines.len() - 1, 72 * 72);
+    assert!(lines[1..].iter().all(|l| l.split(',').count() == 3
+        && l.split(',').all(|x| x.parse::<f64>().unwrap().is_finite())));
+    assert_eq!(one, dump(dir.path(), "2"), "1 and 2 threads differ");
+}
+
+#[test]
+fn bench_json_has_one_row_per_size_and_thread_count() {
+    let out = clothlab(&[
+        "bench",
+        "labs/warp_bench.toml",
+        "--sizes",
+        "8,12",
+        "--threads",
+        "1,2",
+        "--steps",
+        "20",
+        "--repeats",
+        "1",
+        "--json",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let rows = json_of(&out);
+    let rows = rows.as_array().unwrap();
+    let cases: Vec<(u64, u64)> = rows
+        .iter()
+        .map(|r| (r["size"].as_u64().unwrap(), r["threads"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(cases, [(8, 1), (8, 2), (12, 1), (12, 2)]);
+    for r in rows {
+        assert!(r["lab"].as_str().unwrap().ends_with("warp_bench.toml"));
+        assert!(r["steps_per_s"].as_f64().unwrap() > 0.0);
+        assert!(r["ns_per_spring_step"].as_f64().unwrap() > 0.0);
+        assert_eq!(r["steps"], 20);
+    }
+    assert_eq!(rows[2]["points"], 144);
+    let out = clothlab(&["bench", "--threads", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--threads 0: must be at least 1"));
+}
