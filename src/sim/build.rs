@@ -125,7 +125,7 @@ pub fn triangle_points(nx: usize, t: usize) -> [usize; 3] {
     let (i, j) = (cell % (nx - 1), cell / (nx - 1));
     let p00 = j * nx + i;
     let (p10, p01, p11) = (p00 + 1, p00 + nx, p00 + nx + 1);
-    if t % 2 == 0 {
+    if t.is_multiple_of(2) {
         [p00, p10, p01]
     } else {
         [p10, p11, p01]

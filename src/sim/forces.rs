@@ -69,6 +69,14 @@ struct SharedForces(*mut DVec3);
 unsafe impl Send for SharedForces {}
 unsafe impl Sync for SharedForces {}
 
+impl SharedForces {
+    /// A method, not the field, so closures capture the whole (Send) wrapper.
+    fn at(self, p: usize) -> *mut DVec3 {
+        // SAFETY: callers pass an index within the buffer (checked before the call)
+        unsafe { self.0.add(p) }
+    }
+}
+
 /// Total force on every point, gravity · m + springs (+ wind shares), in one pass over the springs
 /// that adds each spring's force to both its ends: no per-spring buffer, no incidence gather.
 ///
@@ -89,7 +97,6 @@ pub fn total_forces(cloth: &Cloth, scene: &Scene, wind_share: Option<&[DVec3]>, 
         for range in &s.colors {
             let chunks = range.len().div_ceil(SPRING_CHUNK);
             (0..chunks).into_par_iter().for_each(|c| {
-                let shared = shared;
                 let lo = range.start + c * SPRING_CHUNK;
                 let hi = (lo + SPRING_CHUNK).min(range.end);
                 for k in lo..hi {
@@ -100,8 +107,8 @@ pub fn total_forces(cloth: &Cloth, scene: &Scene, wind_share: Option<&[DVec3]>, 
                     // no other task of this colour touches out[a] or out[b], and colours run one
                     // after the other
                     unsafe {
-                        *shared.0.add(a) += f;
-                        *shared.0.add(b) -= f;
+                        *shared.at(a) += f;
+                        *shared.at(b) -= f;
                     }
                 }
             });

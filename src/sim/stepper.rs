@@ -129,7 +129,10 @@ impl Stepper {
         stats.steps += 1;
         stats.sim_time_s = stats.steps as f64 * scene.dt;
         stats.wall_time_s += started.elapsed().as_secs_f64();
-        if stats.steps % scene.steps_per_frame.max(1) as u64 == 0 {
+        if stats
+            .steps
+            .is_multiple_of(scene.steps_per_frame.max(1) as u64)
+        {
             self.publish(cloth, scene, stats);
         }
     }
