@@ -35,6 +35,8 @@ enum Command {
     Stability(cmd::stability::Args),
     /// Pick the cheapest method and step meeting an error tolerance
     Tune(cmd::tune::Args),
+    /// Time labs at several grid sizes and thread counts (steps/s, ns per spring-step, stages)
+    Bench(cmd::bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -48,6 +50,7 @@ fn main() -> ExitCode {
         Some(Command::Study(a)) => cmd::study::main(a),
         Some(Command::Stability(a)) => cmd::stability::main(a),
         Some(Command::Tune(a)) => cmd::tune::main(a),
+        Some(Command::Bench(a)) => cmd::bench::main(a),
         None => clothlab::tui::main(cli.lab),
     };
     match result {
