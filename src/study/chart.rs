@@ -82,6 +82,8 @@ pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), Str
             .configure_mesh()
             .x_desc("cost: wall s per simulated s")
             .y_desc("error: RMS distance / cloth size")
+            .y_label_formatter(&|e| format!("{e:.0e}"))
+            .x_label_formatter(&|c| format!("{c:.0e}"))
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(err)?;
@@ -133,7 +135,7 @@ pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), Str
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
+            .position(SeriesLabelPosition::LowerLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .label_font(("sans-serif", 13))

@@ -14,8 +14,10 @@ use crate::sim::integrate::critical_dt;
 pub const HORIZON_STEPS: u64 = 1000;
 /// Bisection halvings of the bracket (2⁻²⁴ of it: far below the 5 % the tests allow).
 const BISECTIONS: usize = 24;
-/// A run has blown up once a spring is stretched to this strain (or anything is non-finite).
-const BLOWN_STRAIN: f64 = 1.0;
+/// A run has blown up once a spring is stretched to this strain, its kinetic energy passes what
+/// gravity and the start can explain (`Stats::diverged`), or anything is non-finite; soft cloths
+/// sag to strains near 1, so the strain bar sits well above that.
+const BLOWN_STRAIN: f64 = 10.0;
 
 /// Predicted and measured critical step of one method on one lab.
 #[derive(Clone, Debug, Serialize)]
