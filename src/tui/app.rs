@@ -378,9 +378,13 @@ impl App {
             push_capped(&mut self.energy_history, snap.stats.kinetic_energy);
             push_capped(&mut self.rate_history, snap.steps_per_s);
         }
-        // the engine's critical step (power iteration at rest, damped, per integrator; cached)
-        self.margin =
-            self.scene.dt / crate::sim::integrate::critical_dt_cached(&snap.cloth, &self.scene).dt;
+        // the engine's critical step (power iteration at rest, damped, per integrator), computed
+        // off the UI thread; the cheap bound stands in until it is known
+        self.margin = match crate::sim::integrate::critical_dt_background(&snap.cloth, &self.scene)
+        {
+            Some(c) => self.scene.dt / c.dt,
+            None => crate::tui::stability::stability_margin(&snap.cloth, &self.scene),
+        };
         self.steps_per_s = snap.steps_per_s;
         self.stats = snap.stats;
         self.cloth = Some(snap.cloth);

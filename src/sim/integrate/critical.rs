@@ -199,7 +199,20 @@ static CACHE: Mutex<Option<(CacheKey, CriticalStep)>> = Mutex::new(None);
 /// `critical_dt`, remembered for the last cloth and scene asked about (the terminal UI asks on
 /// every frame; the power iteration costs far more than a frame).
 pub fn critical_dt_cached(cloth: &Cloth, scene: &Scene) -> CriticalStep {
-    let key = CacheKey {
+    let key = cache_key(cloth, scene);
+    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((k, v)) = cache.as_ref() {
+        if *k == key {
+            return *v;
+        }
+    }
+    let v = critical_dt(cloth, scene);
+    *cache = Some((key, v));
+    v
+}
+
+fn cache_key(cloth: &Cloth, scene: &Scene) -> CacheKey {
+    CacheKey {
         nx: cloth.nx,
         ny: cloth.ny,
         alive: cloth.springs.alive_count(),
@@ -218,14 +231,33 @@ pub fn critical_dt_cached(cloth: &Cloth, scene: &Scene) -> CriticalStep {
         ]
         .map(f64::to_bits),
         integrator: scene.integrator,
-    };
-    let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((k, v)) = cache.as_ref() {
-        if *k == key {
-            return *v;
+    }
+}
+
+/// The key of the computation `critical_dt_background` has in flight, if any.
+static IN_FLIGHT: Mutex<Option<CacheKey>> = Mutex::new(None);
+
+/// `critical_dt_cached` without waiting: the answer when it is known, otherwise None while a
+/// worker thread computes it (the terminal UI shows its cheap bound meanwhile, so a frame never
+/// waits on the power iteration).
+pub fn critical_dt_background(cloth: &Cloth, scene: &Scene) -> Option<CriticalStep> {
+    let key = cache_key(cloth, scene);
+    {
+        let cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((k, v)) = cache.as_ref() {
+            if *k == key {
+                return Some(*v);
+            }
         }
     }
-    let v = critical_dt(cloth, scene);
-    *cache = Some((key, v));
-    v
+    let mut flight = IN_FLIGHT.lock().unwrap_or_else(|e| e.into_inner());
+    if flight.as_ref() != Some(&key) {
+        *flight = Some(key.clone());
+        let (cloth, scene) = (cloth.clone(), scene.clone());
+        std::thread::spawn(move || {
+            let v = critical_dt(&cloth, &scene);
+            *CACHE.lock().unwrap_or_else(|e| e.into_inner()) = Some((key, v));
+        });
+    }
+    None
 }

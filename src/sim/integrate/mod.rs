@@ -19,7 +19,7 @@ pub mod vbd;
 pub mod verlet;
 pub mod xpbd;
 
-pub use critical::{critical_dt, critical_dt_cached, CriticalStep};
+pub use critical::{critical_dt, critical_dt_background, critical_dt_cached, CriticalStep};
 
 use glam::DVec3;
 
