@@ -289,10 +289,17 @@ fn a_snapshot_from_before_the_pause_does_not_resume_the_display() {
     let fresh = snapshot(&app, false, 1, 60);
     app.accept_snapshot(fresh);
     assert!(app.settled() && !app.running);
-    // The margin shown is dt over the engine's predicted critical step for this lab's scene.
-    let expected = app.scene.dt
-        / clothlab::sim::integrate::critical_dt(app.cloth.as_ref().unwrap(), &app.scene).dt;
-    assert_eq!(app.margin, expected);
+    // The margin shown is dt over the engine's predicted critical step for this lab's scene, or
+    // over the cheap bound while the power iteration still runs in the background.
+    let cloth = app.cloth.as_ref().unwrap();
+    let exact = app.scene.dt / clothlab::sim::integrate::critical_dt(cloth, &app.scene).dt;
+    let cheap = app.scene.dt / clothlab::sim::integrate::cheap_critical_dt(cloth, &app.scene);
+    assert!(
+        app.margin == exact || app.margin == cheap,
+        "{} vs {exact} / {cheap}",
+        app.margin
+    );
+    assert!(cheap >= exact * (1.0 - 1e-9),);
 }
 
 #[test]

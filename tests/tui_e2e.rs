@@ -155,10 +155,26 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
         s.contains("cloth.ks = 800 (live)") && s.contains("2 unsaved")
     });
     assert!(edited.contains("800.0 *"), "{edited}");
-    // A live edit keeps the cloth (same step count) and the stability margin follows √ks:
-    // dt/dt_crit scales with ω_max ∝ √ks, so 5000 → 800 N/m multiplies it by 0.4.
+    // A live edit keeps the cloth (same step count) and the stability margin follows the new ks:
+    // the panel shows dt over the engine's critical step, or over the cheap bound while that is
+    // still being computed in the background; both are computed here for ks = 800 N/m.
+    let (exact, cheap) = {
+        let mut l = clothlab::lab::load(&lab).unwrap();
+        l.cloth.ks = 800.0;
+        let run = clothlab::sim::run::Run::new(&l);
+        let dt = run.scene.dt;
+        (
+            dt / clothlab::sim::integrate::critical_dt(&run.cloth, &run.scene).dt,
+            dt / clothlab::sim::integrate::cheap_critical_dt(&run.cloth, &run.scene),
+        )
+    };
+    assert!(
+        exact < margin && cheap < margin,
+        "a softer cloth is further from its limit"
+    );
     let after = t.wait_for("the new stability margin", |s| {
-        panel_number(s, "stability").is_some_and(|m| (m - 0.4 * margin).abs() <= 0.002)
+        panel_number(s, "stability")
+            .is_some_and(|m| (m - exact).abs() <= 0.0015 || (m - cheap).abs() <= 0.0015)
     });
     assert_eq!(
         panel_number(&after, "steps "),
