@@ -2,13 +2,12 @@
 //! Every input is frozen (hand-made stats, image and history), so nothing depends on timing.
 
 use clothlab::lab::schema::{Effect, Field};
-use clothlab::lab::{Integrator, Lab};
+use clothlab::lab::Lab;
 use clothlab::sim::build::build_cloth;
 use clothlab::sim::{Scene, Stats};
 use clothlab::tui::app::{App, Conflict, PreviewMode};
 use clothlab::tui::editor::{Editor, FieldRow};
 use clothlab::tui::ui;
-use glam::DVec3;
 use ratatui::backend::TestBackend;
 use ratatui::style::Color;
 use ratatui::Terminal;
@@ -20,25 +19,6 @@ fn fields() -> Vec<Field> {
         .filter(|f| matches!(f.path, "cloth.nx" | "cloth.ks"))
         .copied()
         .collect()
-}
-
-fn scene(lab: &Lab) -> Scene {
-    Scene {
-        dt: lab.sim.dt(),
-        steps_per_frame: lab.sim.steps_per_frame,
-        integrator: Integrator::Verlet,
-        gravity: DVec3::from_array(lab.sim.gravity),
-        point_mass: lab.point_mass(),
-        ks: lab.cloth.ks,
-        bending_scale: lab.cloth.bending_scale,
-        damping_percent: lab.cloth.damping,
-        spring_damping: 0.0,
-        provot: Some(0.1),
-        colliders: vec![],
-        self_collision: None,
-        wind: None,
-        tear: None,
-    }
 }
 
 /// A frame: dark background top half, cloth-red bottom half.
@@ -54,7 +34,7 @@ fn image(w: u32, h: u32) -> image::RgbaImage {
 
 fn app() -> App {
     let lab = Lab::default();
-    let sc = scene(&lab);
+    let sc = Scene::from_lab(&lab);
     let mut app = App::new(
         lab.clone(),
         Some("labs/pinned2.toml".into()),

@@ -334,8 +334,6 @@ fn run<E: Engine>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lab::Integrator;
-    use glam::DVec3;
 
     /// Moves every point down by 1 mm per step and counts steps.
     struct FakeEngine;
@@ -344,21 +342,13 @@ mod tests {
             crate::sim::build::build_cloth(lab)
         }
         fn scene(&mut self, lab: &Lab) -> Scene {
+            // the fake moves points itself: nothing of the real pipeline may act on them
             Scene {
-                dt: lab.sim.dt(),
-                steps_per_frame: lab.sim.steps_per_frame,
-                integrator: Integrator::Verlet,
-                gravity: DVec3::from_array(lab.sim.gravity),
-                point_mass: lab.point_mass(),
-                ks: lab.cloth.ks,
-                bending_scale: lab.cloth.bending_scale,
-                damping_percent: lab.cloth.damping,
-                spring_damping: 0.0,
                 provot: None,
                 colliders: vec![],
                 self_collision: None,
-                wind: lab.wind.enabled.then_some(lab.wind.strength),
                 tear: None,
+                ..Scene::from_lab(lab)
             }
         }
         fn step(&mut self, cloth: &mut Cloth, scene: &Scene, stats: &mut Stats) {
