@@ -22,13 +22,7 @@ pub fn convert(path: &std::path::Path) -> Result<String, lab::LabError> {
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
     if is_json {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| lab::LabError {
-            file: file.clone(),
-            line: 0,
-            column: 0,
-            field: String::new(),
-            message: format!("cannot read: {e}"),
-        })?;
+        let text = lab::read_text(path)?;
         // validate first, so a bad scene fails here as it would in `run`
         lab::cs184::parse_json(&text, &file)?;
         lab::cs184::to_toml(&text, &file)

@@ -302,16 +302,21 @@ impl Lab {
     }
 }
 
-/// Reads a lab: `.json` files as CS184 scenes, anything else as a TOML lab.
-pub fn load(path: &Path) -> Result<Lab, LabError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| LabError {
-        file: file.clone(),
+/// The text of a lab or scene file; an unreadable file is a `LabError` naming it and the OS error.
+pub fn read_text(path: &Path) -> Result<String, LabError> {
+    std::fs::read_to_string(path).map_err(|e| LabError {
+        file: path.display().to_string(),
         line: 0,
         column: 0,
         field: String::new(),
         message: format!("cannot read: {e}"),
-    })?;
+    })
+}
+
+/// Reads a lab: `.json` files as CS184 scenes, anything else as a TOML lab.
+pub fn load(path: &Path) -> Result<Lab, LabError> {
+    let file = path.display().to_string();
+    let text = read_text(path)?;
     let is_json = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("json"));
