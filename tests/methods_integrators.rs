@@ -117,6 +117,8 @@ fn oscillator(method: Integrator, dt: f64, seconds: f64) -> Vec<f64> {
         dt,
         steps_per_frame: 1000,
         integrator: method,
+        substeps: 1,
+        iterations: 10,
         gravity: DVec3::ZERO,
         point_mass: 0.5,
         ks: 200.0,
@@ -199,4 +201,78 @@ fn free_fall_is_exact_for_the_position_based_methods() {
             );
         }
     }
+}
+
+/// One frame of `lab` from its start, through the full stepper (as `clothlab run` does).
+fn one_frame(lab: &Lab) -> Vec<DVec3> {
+    let mut run = clothlab::sim::run::Run::new(lab);
+    for _ in 0..run.scene.steps_per_frame {
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+    }
+    run.cloth.pos
+}
+
+#[test]
+fn xpbd_substeps_are_smaller_steps() {
+    // no drag (its rate comes from the lab's step) and no contact: n substeps of a step are then
+    // exactly n steps of a n times smaller step, spring damping included
+    let mut lab = smooth();
+    lab.cloth.damping = 0.0;
+    lab.sim.integrator = Integrator::Xpbd;
+    lab.sim.steps_per_frame = 3;
+    lab.sim.substeps = 4;
+    let mut fine = lab.clone();
+    fine.sim.steps_per_frame = 12;
+    fine.sim.substeps = 1;
+    let mut coarse = lab.clone();
+    coarse.sim.substeps = 1;
+    let (sub, steps, one) = (one_frame(&lab), one_frame(&fine), one_frame(&coarse));
+    assert_eq!(sub, steps, "4 substeps differ from 4 times the steps");
+    assert_ne!(sub, one, "substeps had no effect");
+}
+
+#[test]
+fn vbd_iterations_come_from_the_lab() {
+    // more sweeps converge the implicit solve: the change from 8 to 16 sweeps is smaller than
+    // from 1 to 8, and 1 sweep differs from the default
+    let mut lab = smooth();
+    lab.sim.integrator = Integrator::Vbd;
+    let at = |sweeps: u32| {
+        let mut l = lab.clone();
+        l.sim.iterations = sweeps;
+        one_frame(&l)
+    };
+    let dist = |a: &[DVec3], b: &[DVec3]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| x.distance(*y))
+            .fold(0.0, f64::max)
+    };
+    let (one, eight, sixteen) = (at(1), at(8), at(16));
+    let (d1, d2) = (dist(&one, &eight), dist(&eight, &sixteen));
+    assert!(d1 > 0.0, "sim.iterations had no effect");
+    assert!(d2 < d1, "no convergence: |1-8| = {d1:e}, |8-16| = {d2:e}");
+    assert_eq!(
+        Lab::default().sim.iterations,
+        clothlab::sim::integrate::vbd::DEFAULT_ITERATIONS,
+        "the schema's default of sim.iterations and vbd::DEFAULT_ITERATIONS differ"
+    );
+}
+
+#[test]
+fn substeps_and_iterations_are_validated_lab_fields() {
+    let mut lab = Lab::default();
+    lab.set("sim.substeps", "8").unwrap();
+    lab.set("sim.iterations", "3").unwrap();
+    assert_eq!((lab.sim.substeps, lab.sim.iterations), (8, 3));
+    let err = lab.set("sim.iterations", "0").unwrap_err().to_string();
+    assert_eq!(err, "--set sim.iterations: must be in [1, 1000], got 0");
+    assert_eq!(lab.sim.iterations, 3, "a rejected --set changed the lab");
+    let err = parse_toml("[sim]\nsubsteps = 1001\n", "x.toml")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        "x.toml:2:12: sim.substeps: must be in [1, 1000], got 1001"
+    );
 }

@@ -75,13 +75,35 @@ fn tune_choice_meets_the_tolerance_when_checked_independently() {
         ..Options::default()
     };
     let tolerance = 1e-3;
-    let (_, choice) = tune::tune(&lab, tolerance, &opts, 1);
-    let c = choice.expect("some method meets 1e-3");
+    let tuning = tune::tune(&lab, tolerance, &opts, 1);
+    let c = tuning.choice.clone().expect("some method meets 1e-3");
     // apply the edits to the text, re-read the lab, and measure it against a fresh reference
     let text = clothlab::lab::edit::apply_edits(LAB, "small.toml", &c.edits).unwrap();
     let tuned = parse_toml(&text, "small.toml").unwrap();
     assert_eq!(tuned.sim.integrator.name(), c.method);
     assert_eq!(tuned.sim.steps_per_frame, c.steps_per_frame);
+    match tuned.sim.integrator {
+        Integrator::Xpbd => assert_eq!(tuned.sim.substeps, c.substeps),
+        Integrator::Vbd => assert_eq!(tuned.sim.iterations, c.iterations),
+        _ => {}
+    }
+    // the report says why: every method was considered, and the choice is the cheapest of the
+    // settings that were run and came within the tolerance
+    for m in tune::CANDIDATES {
+        assert!(
+            tuning.candidates.iter().any(|k| k.method == m.name()),
+            "{} was never considered",
+            m.name()
+        );
+    }
+    let within: Vec<_> = tuning
+        .candidates
+        .iter()
+        .filter(|k| k.verdict == "within")
+        .collect();
+    assert!(within.iter().all(|k| k.error.unwrap() <= tolerance));
+    assert!(within.iter().all(|k| k.cost >= c.cost), "a cheaper setting was within");
+    assert!(tuning.reference.error.max(tuning.reference.error_frames) < 0.1 * tolerance);
     let reference = trajectory(&lab, Integrator::Rk4, 1e-5, &opts);
     let run = trajectory(&tuned, tuned.sim.integrator, tuned.sim.dt(), &opts);
     let size = clothlab::study::cloth_size(&lab);

@@ -1,5 +1,6 @@
-//! `clothlab tune`: the cheapest method and step meeting an error tolerance; `--write` puts it
-//! into the lab file (comments and layout kept).
+//! `clothlab tune`: the cheapest method, step and substeps or iterations meeting an error
+//! tolerance, with every candidate it tried; `--write` puts the choice into the lab file
+//! (comments and layout kept).
 
 use std::path::PathBuf;
 
@@ -37,43 +38,21 @@ pub fn main(args: Args) -> CmdResult {
         until: args.until,
         ..Options::default()
     };
-    let (study, choice) = with_threads(args.threads, || {
+    let tuning = with_threads(args.threads, || {
         tune::tune(&lab, args.tolerance, &opts, args.threads)
     })
     .map_err(CmdError)?;
     if args.json {
-        let v =
-            serde_json::json!({ "tolerance": args.tolerance, "choice": choice, "study": study });
         println!(
             "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| CmdError(e.to_string()))?
+            serde_json::to_string_pretty(&tuning).map_err(|e| CmdError(e.to_string()))?
         );
+    } else {
+        print_report(&args, &lab, &tuning);
     }
-    let Some(c) = choice else {
-        if !args.json {
-            println!(
-                "no method meets error {:.1e} at the steps tried (steps_per_frame {:?})",
-                args.tolerance,
-                tune::candidate_spf(&lab)
-            );
-        }
+    let Some(c) = &tuning.choice else {
         return Ok(exit::CHECK_FAILED);
     };
-    if !args.json {
-        println!(
-            "{}: {} at steps_per_frame {} (dt {:.4e} s): error {:.2e} <= {:.1e}, cost {:.3e} s per simulated s, the cheapest of {} runs within the tolerance ({} tried, {} thread(s))",
-            args.lab.display(), c.method, c.steps_per_frame, c.dt, c.error, args.tolerance, c.cost,
-            study.points.iter().filter(|p| !p.exploded && p.error.max(p.error_frames) <= args.tolerance).count(),
-            study.points.len(), study.threads,
-        );
-        if c.method == "xpbd" {
-            println!("xpbd: one substep of one iteration per step, so steps_per_frame is its substep count");
-        }
-        println!(
-            "damping {}% -> {}% keeps the drag rate at the new step",
-            lab.cloth.damping, c.damping
-        );
-    }
     if args.write {
         let file = args.lab.display().to_string();
         let text = std::fs::read_to_string(&args.lab)
@@ -85,4 +64,56 @@ pub fn main(args: Args) -> CmdResult {
         }
     }
     Ok(exit::OK)
+}
+
+/// The reference, every candidate tried (or skipped as dominated) and the choice, as a table.
+fn print_report(args: &Args, lab: &lab::Lab, t: &tune::Tuning) {
+    let r = &t.reference;
+    println!(
+        "{}: tolerance {:.1e} over {} s ({} samples, {} thread(s)); reference {} at dt {:.3e} s, its own error {:.1e}",
+        args.lab.display(), t.tolerance, t.until, t.samples, t.threads, r.method, r.dt,
+        r.error.max(r.error_frames),
+    );
+    println!(
+        "{:<17} {:>5} {:>8} {:>10} {:>11} {:>10} {:>11}  verdict",
+        "method", "spf", "substeps", "iterations", "dt", "error", "cost"
+    );
+    for c in &t.candidates {
+        let error = c.error.map_or("-".to_string(), |e| format!("{e:.3e}"));
+        let cost = if c.verdict == "dominated" {
+            format!("~{:.3e}", c.cost)
+        } else {
+            format!("{:.3e}", c.cost)
+        };
+        println!(
+            "{:<17} {:>5} {:>8} {:>10} {:>11.4e} {:>10} {:>11}  {}",
+            c.method, c.steps_per_frame, c.substeps, c.iterations, c.dt, error, cost, c.verdict
+        );
+    }
+    println!("(cost: wall seconds per simulated second; ~ predicted, not run; dominated: no cheaper than the best within the tolerance, so not run)");
+    match &t.choice {
+        None => println!(
+            "no method meets error {:.1e} at the steps tried (steps_per_frame {:?})",
+            t.tolerance,
+            tune::candidate_spf(lab)
+        ),
+        Some(c) => {
+            let knob = match c.method {
+                "xpbd" => format!(", {} substeps", c.substeps),
+                "vbd" => format!(", {} iterations", c.iterations),
+                _ => String::new(),
+            };
+            println!(
+                "choice: {} at steps_per_frame {}{knob} (dt {:.4e} s): error {:.2e} <= {:.1e} at cost {:.3e}, the cheapest of {} settings within the tolerance ({} run, {} skipped as dominated)",
+                c.method, c.steps_per_frame, c.dt, c.error, t.tolerance, c.cost,
+                t.candidates.iter().filter(|c| c.verdict == "within").count(),
+                t.candidates.iter().filter(|c| c.verdict != "dominated").count(),
+                t.candidates.iter().filter(|c| c.verdict == "dominated").count(),
+            );
+            println!(
+                "damping {}% -> {}% keeps the drag rate at the new step",
+                lab.cloth.damping, c.damping
+            );
+        }
+    }
 }

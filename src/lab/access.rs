@@ -106,6 +106,8 @@ impl Lab {
             "sim.duration" => float(s.duration),
             "sim.gravity" => vec3(s.gravity),
             "sim.integrator" => Value::from(s.integrator.name()),
+            "sim.substeps" => Value::from(s.substeps as i64),
+            "sim.iterations" => Value::from(s.iterations as i64),
             "sim.provot" => Value::from(s.provot),
             "sim.seed" => Value::from(s.seed as i64),
             "sphere.origin" => vec3(self.spheres.get(i)?.origin),

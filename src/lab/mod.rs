@@ -114,6 +114,10 @@ pub struct SimSpec {
     /// m/s²
     pub gravity: [f64; 3],
     pub integrator: Integrator,
+    /// XPBD substeps per step (one constraint iteration each)
+    pub substeps: u32,
+    /// VBD Gauss-Seidel sweeps per step
+    pub iterations: u32,
     /// Provot's 10 % constraint pass on/off
     pub provot: bool,
     /// seed of the vertical-orientation jitter

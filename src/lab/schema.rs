@@ -244,7 +244,11 @@ static FIELDS: &[Field] = &[
         "time simulated by `run` without --seconds or --steps"),
     f("sim.gravity", "m/s^2", "[0.0, -9.8, 0.0]", Vec3(Limits::ANY), Live, "acceleration of gravity"),
     f("sim.integrator", "", "\"verlet\"", Choice(INTEGRATORS), Live,
-        "time integration method; xpbd does one substep with one iteration per step, so steps_per_frame is its substep count"),
+        "time integration method; xpbd splits each step into sim.substeps substeps, vbd sweeps sim.iterations times per step"),
+    f("sim.substeps", "", "1", Int(Limits::closed(1.0, 1000.0)), Live,
+        "xpbd only: substeps per step (Macklin et al. 2019, one constraint iteration each); other integrators ignore it"),
+    f("sim.iterations", "", "10", Int(Limits::closed(1.0, 1000.0)), Live,
+        "vbd only: Gauss-Seidel sweeps over the points per step; other integrators ignore it"),
     f("sim.provot", "", "true", Bool, Live, "Provot's pass: springs at most 10 % over rest length"),
     f("sim.seed", "", "1", Int(Limits::NON_NEGATIVE), Rebuild, "seed of the vertical orientation's jitter"),
     // [[sphere]]

@@ -190,6 +190,9 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         gravity: s.vec3("gravity"),
         integrator: Integrator::from_name(&s.str("integrator").unwrap_or_default())
             .expect("schema lists the integrators"),
+        // the schema caps both at 1000, so the casts are exact
+        substeps: s.int("substeps") as u32,
+        iterations: s.int("iterations") as u32,
         provot: s.bool("provot"),
         seed: s.int("seed") as u64,
     };

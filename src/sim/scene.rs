@@ -40,6 +40,10 @@ pub struct Scene {
     pub dt: f64,
     pub steps_per_frame: u32,
     pub integrator: Integrator,
+    /// XPBD substeps per step (`sim.substeps`)
+    pub substeps: u32,
+    /// VBD sweeps per step (`sim.iterations`)
+    pub iterations: u32,
     pub gravity: DVec3,
     /// kg per point
     pub point_mass: f64,
@@ -97,6 +101,8 @@ impl Scene {
             dt: lab.sim.dt(),
             steps_per_frame: lab.sim.steps_per_frame,
             integrator: lab.sim.integrator,
+            substeps: lab.sim.substeps,
+            iterations: lab.sim.iterations,
             gravity: v(lab.sim.gravity),
             point_mass: lab.point_mass(),
             ks: lab.cloth.ks,

@@ -28,8 +28,10 @@ pub struct Options {
     pub samples: usize,
     /// keep Provot's pass on (off by default)
     pub provot: bool,
-    /// VBD sweeps per step (0: the default)
+    /// VBD sweeps per step (0: the lab's `sim.iterations`)
     pub vbd_iterations: u32,
+    /// XPBD substeps per step (0: the lab's `sim.substeps`)
+    pub substeps: u32,
 }
 
 impl Default for Options {
@@ -39,6 +41,7 @@ impl Default for Options {
             samples: 10,
             provot: false,
             vbd_iterations: 0,
+            substeps: 0,
         }
     }
 }
@@ -91,7 +94,12 @@ pub fn prepare(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Run {
     if !opts.provot {
         scene.provot = None;
     }
-    run.stepper.method.vbd_iterations = opts.vbd_iterations;
+    if opts.vbd_iterations != 0 {
+        scene.iterations = opts.vbd_iterations;
+    }
+    if opts.substeps != 0 {
+        scene.substeps = opts.substeps;
+    }
     if method == Integrator::Verlet {
         let mut f = Vec::new();
         integrate::forces_at(

@@ -1,10 +1,17 @@
-//! The tuner: the cheapest method and step meeting an error tolerance on a lab, found by the
-//! work-precision study over steps the lab can express (dt = 1/(fps·steps_per_frame)).
+//! The tuner: the cheapest method, step (dt = 1/(fps·steps_per_frame)) and substeps or iterations
+//! that meet an error tolerance on a lab.
+//!
+//! It measures only what it needs: the RK4 reference is refined by halving until its own error
+//! estimate is a tenth of the tolerance (not below every error a chart would show), each setting
+//! of a method is tried from its coarsest step up and stops at the first step within the
+//! tolerance (finer ones only cost more), and a run is skipped once its predicted cost (the
+//! method's measured cost per step and substep or sweep, times the steps and substeps or sweeps
+//! it would take) is no less than the cheapest run already within the tolerance: it is dominated.
 
 use serde::Serialize;
 
-use super::precision::{study, Point, Study};
-use super::Options;
+use super::precision::Reference;
+use super::{cloth_size, compared_by_statistics, errors, trajectory, Options, Trajectory};
 use crate::lab::{Integrator, Lab};
 use crate::sim::integrate::damping_percent_for;
 
@@ -17,11 +24,25 @@ pub const CANDIDATES: &[Integrator] = &[
     Integrator::Vbd,
 ];
 
+/// `sim.substeps` values tried for XPBD.
+pub const XPBD_SUBSTEPS: &[u32] = &[1, 2, 4, 8];
+/// `sim.iterations` values tried for VBD.
+pub const VBD_ITERATIONS: &[u32] = &[2, 5, 10, 20];
+
+/// The reference must estimate its own error below this fraction of the tolerance.
+const REFERENCE_MARGIN: f64 = 0.1;
+/// Halvings of the reference step before the tuner gives up on a more accurate reference.
+const REFERENCE_HALVINGS: usize = 8;
+
 /// What the tuner picked and the edits that put it into the lab.
 #[derive(Clone, Debug, Serialize)]
 pub struct Choice {
     pub method: &'static str,
     pub steps_per_frame: u32,
+    /// XPBD's substeps per step (1 for the other methods)
+    pub substeps: u32,
+    /// VBD's sweeps per step (the lab's value for the other methods)
+    pub iterations: u32,
     pub dt: f64,
     /// the larger of the end-time and the sampled-frame errors
     pub error: f64,
@@ -30,6 +51,39 @@ pub struct Choice {
     pub damping: f64,
     /// (field, TOML value) for `lab::edit::apply_edits`
     pub edits: Vec<(String, String)>,
+}
+
+/// One setting the tuner considered, and what became of it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Candidate {
+    pub method: &'static str,
+    pub steps_per_frame: u32,
+    pub substeps: u32,
+    pub iterations: u32,
+    /// s, the step
+    pub dt: f64,
+    /// the larger of the end-time and the sampled-frame errors; None when not run
+    pub error: Option<f64>,
+    /// wall seconds per simulated second; predicted when not run
+    pub cost: f64,
+    /// "within", "over", "exploded" or "dominated" (not run: predicted cost >= the best's)
+    pub verdict: &'static str,
+}
+
+/// Everything the tuner did: the reference, every candidate in the order tried, the choice.
+#[derive(Clone, Debug, Serialize)]
+pub struct Tuning {
+    pub tolerance: f64,
+    pub reference: Reference,
+    pub candidates: Vec<Candidate>,
+    pub choice: Option<Choice>,
+    pub threads: usize,
+    /// simulated seconds compared, a whole number of frames
+    pub until: f64,
+    /// sampled frames, each a whole number of the lab's frames
+    pub samples: usize,
+    /// compared by statistics (contact or tearing), not trajectories
+    pub by_statistics: bool,
 }
 
 /// The steps_per_frame values tried: the lab's times 2^k, k = −3..=3, at least 1.
@@ -43,49 +97,174 @@ pub fn candidate_spf(lab: &Lab) -> Vec<u32> {
     out
 }
 
-fn worst(p: &Point) -> f64 {
-    p.error.max(p.error_frames)
+/// The settings of a method's own knob: (substeps, iterations) pairs, cheapest first.
+pub fn knobs(lab: &Lab, method: Integrator) -> Vec<(u32, u32)> {
+    match method {
+        Integrator::Xpbd => XPBD_SUBSTEPS
+            .iter()
+            .map(|&s| (s, lab.sim.iterations))
+            .collect(),
+        Integrator::Vbd => VBD_ITERATIONS.iter().map(|&i| (1, i)).collect(),
+        _ => vec![(1, lab.sim.iterations)],
+    }
 }
 
-/// Runs the study over the candidates and picks the cheapest point within `tolerance`.
-pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> (Study, Option<Choice>) {
+/// `opts` with its horizon and samples on the lab's frames, so that every run at
+/// dt = 1/(fps·spf) takes whole steps to each sample and runs at exactly that dt.
+pub fn frame_aligned(lab: &Lab, opts: &Options) -> Options {
+    let frames = (opts.until * lab.sim.fps).round().max(1.0) as usize;
+    let samples = (1..=opts.samples.max(1).min(frames))
+        .rev()
+        .find(|s| frames % s == 0)
+        .unwrap_or(1);
+    Options {
+        until: frames as f64 / lab.sim.fps,
+        samples,
+        ..opts.clone()
+    }
+}
+
+/// The work one step of a setting does, in units of the method's cheapest step.
+fn work(substeps: u32, iterations: u32, method: Integrator) -> f64 {
+    match method {
+        Integrator::Xpbd => substeps as f64,
+        Integrator::Vbd => iterations as f64,
+        _ => 1.0,
+    }
+}
+
+/// The reference: RK4 from half the lab's step, halved until its distance from itself at half
+/// the step is below `REFERENCE_MARGIN` × `tolerance` (or the halvings run out).
+fn reference(
+    lab: &Lab,
+    tolerance: f64,
+    opts: &Options,
+    size: f64,
+    springs: f64,
+) -> (Trajectory, Reference) {
+    let by_stats = compared_by_statistics(lab);
+    let mut dt = lab.sim.dt() / 2.0;
+    let mut coarse = trajectory(lab, Integrator::Rk4, dt, opts);
+    let mut halvings = 0;
+    loop {
+        let fine = trajectory(lab, Integrator::Rk4, dt / 2.0, opts);
+        let (e, ef) = errors(&coarse, &fine, by_stats, size, springs);
+        halvings += 1;
+        if (e.max(ef) < REFERENCE_MARGIN * tolerance && fine.exploded.is_none())
+            || halvings >= REFERENCE_HALVINGS
+        {
+            let r = Reference {
+                method: Integrator::Rk4.name(),
+                dt: fine.dt,
+                error: e,
+                error_frames: ef,
+            };
+            return (fine, r);
+        }
+        dt /= 2.0;
+        coarse = fine;
+    }
+}
+
+/// Searches method × steps_per_frame × substeps or iterations for the cheapest setting within
+/// `tolerance` (see the module doc). `threads` is only reported: the caller picks the pool.
+pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning {
+    let opts = frame_aligned(lab, opts);
+    let size = cloth_size(lab);
+    let by_stats = compared_by_statistics(lab);
+    let springs = crate::sim::build::build_cloth(lab).springs.len() as f64;
+    let (reference_run, reference) = reference(lab, tolerance, &opts, size, springs);
     let spfs = candidate_spf(lab);
-    let dts: Vec<f64> = spfs
-        .iter()
-        .map(|&s| 1.0 / (lab.sim.fps * s as f64))
-        .collect();
-    let s = study(lab, CANDIDATES, &dts, opts, 1, threads);
-    let best = s
-        .points
-        .iter()
-        .filter(|p| !p.exploded && worst(p) <= tolerance)
-        .min_by(|a, b| a.cost.total_cmp(&b.cost));
-    let choice = best.map(|p| {
-        // the study shrinks a step to fit the horizon; map it back to the spf it came from
-        let spf = spfs
-            .iter()
-            .copied()
-            .min_by(|&a, &b| {
-                let da = (1.0 / (lab.sim.fps * a as f64) - p.dt).abs();
-                let db = (1.0 / (lab.sim.fps * b as f64) - p.dt).abs();
-                da.total_cmp(&db)
-            })
-            .unwrap_or(lab.sim.steps_per_frame);
-        let dt = 1.0 / (lab.sim.fps * spf as f64);
-        let damping = damping_percent_for(lab.cloth.damping, lab.sim.dt(), dt);
+    let mut candidates: Vec<Candidate> = Vec::new();
+    let mut best: Option<usize> = None;
+    for &method in CANDIDATES {
+        // measured wall seconds per simulated second, per step per frame and unit of work
+        let mut unit_cost: Option<f64> = None;
+        for (substeps, iterations) in knobs(lab, method) {
+            let w = work(substeps, iterations, method);
+            for &spf in &spfs {
+                let dt = 1.0 / (lab.sim.fps * spf as f64);
+                let mut c = Candidate {
+                    method: method.name(),
+                    steps_per_frame: spf,
+                    substeps,
+                    iterations,
+                    dt,
+                    error: None,
+                    cost: unit_cost.map_or(0.0, |u| u * spf as f64 * w),
+                    verdict: "dominated",
+                };
+                let best_cost = best.map(|b| candidates[b].cost);
+                if let (Some(_), Some(bc)) = (unit_cost, best_cost) {
+                    if c.cost >= bc {
+                        // finer steps of this setting cost more still
+                        candidates.push(c);
+                        break;
+                    }
+                }
+                let o = Options {
+                    substeps,
+                    vbd_iterations: iterations,
+                    ..opts.clone()
+                };
+                let t = trajectory(lab, method, dt, &o);
+                c.cost = t.wall_s / opts.until;
+                if t.exploded.is_some() {
+                    c.verdict = "exploded";
+                    candidates.push(c);
+                    continue;
+                }
+                let u = c.cost / (spf as f64 * w);
+                unit_cost = Some(unit_cost.map_or(u, |old: f64| old.min(u)));
+                let (e, ef) = errors(&t, &reference_run, by_stats, size, springs);
+                c.error = Some(e.max(ef));
+                let within = e.max(ef) <= tolerance;
+                c.verdict = if within { "within" } else { "over" };
+                candidates.push(c);
+                if within {
+                    let i = candidates.len() - 1;
+                    if best.is_none_or(|b| candidates[i].cost < candidates[b].cost) {
+                        best = Some(i);
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    let choice = best.map(|b| {
+        let c = &candidates[b];
+        let damping = damping_percent_for(lab.cloth.damping, lab.sim.dt(), c.dt);
+        let method = Integrator::from_name(c.method).expect("a tuner candidate");
+        let mut edits = vec![
+            ("sim.integrator".into(), format!("\"{}\"", c.method)),
+            ("sim.steps_per_frame".into(), c.steps_per_frame.to_string()),
+            ("cloth.damping".into(), format!("{damping:?}")),
+        ];
+        match method {
+            Integrator::Xpbd => edits.push(("sim.substeps".into(), c.substeps.to_string())),
+            Integrator::Vbd => edits.push(("sim.iterations".into(), c.iterations.to_string())),
+            _ => {}
+        }
         Choice {
-            method: p.method,
-            steps_per_frame: spf,
-            dt,
-            error: worst(p),
-            cost: p.cost,
+            method: c.method,
+            steps_per_frame: c.steps_per_frame,
+            substeps: c.substeps,
+            iterations: c.iterations,
+            dt: c.dt,
+            error: c.error.unwrap_or(f64::INFINITY),
+            cost: c.cost,
             damping,
-            edits: vec![
-                ("sim.integrator".into(), format!("\"{}\"", p.method)),
-                ("sim.steps_per_frame".into(), spf.to_string()),
-                ("cloth.damping".into(), format!("{damping:?}")),
-            ],
+            edits,
         }
     });
-    (s, choice)
+    Tuning {
+        tolerance,
+        reference,
+        candidates,
+        choice,
+        threads,
+        until: opts.until,
+        samples: opts.samples,
+        by_statistics: by_stats,
+    }
 }

@@ -4,7 +4,8 @@
 //!
 //! solved matrix-free by conjugate gradients with a 3 × 3 block-Jacobi preconditioner. Each
 //! spring's stiffness block k·[d dᵀ + max(0, 1 − rest/l)(I − d dᵀ)] drops the (1 − rest/l) term
-//! when compressed, so the system stays positive definite; pinned points keep Δv = 0.
+//! when compressed, so the system stays positive definite; pinned points keep Δv = 0. Every
+//! buffer lives in `Scratch` and is only resized, so a warm step allocates nothing.
 
 use glam::{DMat3, DVec3};
 
@@ -56,21 +57,20 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3], s: &mut Scratc
     b.blocks.resize(springs.len(), DMat3::ZERO);
     b.stiffness.resize(springs.len(), DMat3::ZERO);
     {
+        // both blocks of a spring in one pass, into the buffers kept from the last step
         let pos = &cloth.pos;
-        let mut pairs: Vec<(DMat3, DMat3)> = vec![(DMat3::ZERO, DMat3::ZERO); springs.len()];
-        par::fill(&mut pairs, 0, |e| {
+        par::zip2(&mut b.blocks, &mut b.stiffness, |e, blk, stiff| {
             if !springs.alive[e] {
-                return (DMat3::ZERO, DMat3::ZERO);
+                *blk = DMat3::ZERO;
+                *stiff = DMat3::ZERO;
+                return;
             }
             let d = pos[springs.b[e] as usize] - pos[springs.a[e] as usize];
             let (ke, dir) = spring_block(spring_k(cloth, scene, e), springs.rest[e], d);
             let damp = DMat3::from_cols(dir * dir.x, dir * dir.y, dir * dir.z) * (kd * h);
-            (damp + ke * (h * h), ke)
+            *blk = damp + ke * (h * h);
+            *stiff = ke;
         });
-        for (e, (blk, ke)) in pairs.into_iter().enumerate() {
-            b.blocks[e] = blk;
-            b.stiffness[e] = ke;
-        }
     }
     let diag = m * (1.0 + c * h);
     // preconditioner and right-hand side, each point on its own

@@ -33,7 +33,7 @@ use crate::sim::{forces, Cloth, Scene};
 /// the methods that have any.
 #[derive(Default)]
 pub struct Scratch {
-    /// Gauss-Seidel sweeps per step of VBD; 0 means [`vbd::DEFAULT_ITERATIONS`]
+    /// Gauss-Seidel sweeps per step of VBD when not 0, overriding `scene.iterations`
     pub vbd_iterations: u32,
     forces: ForceScratch,
     x0: Vec<DVec3>,

@@ -1,5 +1,6 @@
 //! Vertex Block Descent (Chen et al. 2024): each step minimises the implicit-Euler incremental
-//! potential by Gauss-Seidel sweeps over the points, one 3 × 3 Newton solve per point,
+//! potential by `sim.iterations` Gauss-Seidel sweeps over the points, one 3 × 3 Newton solve per
+//! point,
 //!
 //!   m/h²·(xᵢ − yᵢ) − fᵢ(x) = 0,   yᵢ = xᵢ + h·vᵢ + ½h²·aᵢ,
 //!
@@ -18,7 +19,8 @@ use super::implicit_euler::spring_block;
 use super::{drag_rate, forces_at, other_end, spring_k, Scratch};
 use crate::sim::{par, Cloth, Scene};
 
-/// Gauss-Seidel sweeps per step when `Scratch::vbd_iterations` is 0.
+/// The default of `sim.iterations` (the schema holds it; a test keeps the two equal), for
+/// scenes built by hand.
 pub const DEFAULT_ITERATIONS: u32 = 10;
 
 #[derive(Default)]
@@ -63,10 +65,11 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, t: f64, s: &mut Scratch) {
     let m = scene.point_mass;
     let c = drag_rate(scene);
     let kd = scene.spring_damping;
-    let iterations = if s.vbd_iterations == 0 {
-        DEFAULT_ITERATIONS
-    } else {
-        s.vbd_iterations
+    // the scratch's override (studies), else the scene's `sim.iterations`
+    let iterations = match (s.vbd_iterations, scene.iterations) {
+        (0, 0) => DEFAULT_ITERATIONS,
+        (0, lab) => lab,
+        (sweeps, _) => sweeps,
     };
     if s.vbd.coloured_for != (n, cloth.springs.len()) || s.vbd.colours.is_empty() {
         s.vbd.colours = colour_points(cloth);

@@ -1,8 +1,9 @@
-//! XPBD (Macklin, Müller & Chentanez 2016) in the "Small Steps" form (Macklin et al. 2019): every
-//! step is one substep with a single constraint iteration, so `sim.steps_per_frame` is the
-//! substep count. Each spring is a distance constraint C = l − rest with compliance α = 1/k, its
-//! damping kd enters as XPBD's damping term γ = α̃·β̃/h = kd/(k·h), and the drag rate as an
-//! acceleration −c·v. Constant external accelerations (gravity, and wind and drag over the step)
+//! XPBD (Macklin, Müller & Chentanez 2016) in the "Small Steps" form (Macklin et al. 2019): each
+//! step of `scene.dt` is split into `scene.substeps` substeps (`sim.substeps`) of one constraint
+//! iteration each, which converges like more substeps rather than like more iterations. Each
+//! spring is a distance constraint C = l − rest with compliance α = 1/k, its damping kd enters as
+//! XPBD's damping term γ = α̃·β̃/h = kd/(k·h) at the substep h, and the drag rate as an
+//! acceleration −c·v. Constant external accelerations (gravity, and wind and drag over a substep)
 //! are integrated exactly, x* = x + h·v + ½h²·a and v₁ = (x₁ − x₀)/h + ½h·a, so free fall is exact.
 //!
 //! The constraint pass is Gauss-Seidel over the spring colours (springs of one colour share no
@@ -14,12 +15,28 @@ use super::{drag_rate, forces_at, inv_mass, spring_k, Scratch};
 use crate::sim::{Cloth, Scene};
 
 pub fn advance(cloth: &mut Cloth, scene: &Scene, t: f64, s: &mut Scratch) {
-    let h = scene.dt;
+    let substeps = scene.substeps.max(1);
+    if substeps == 1 {
+        substep(cloth, scene, t, scene.dt, s);
+        return;
+    }
+    // collisions blend against the position at the start of the whole step
+    s.x0.clear();
+    s.x0.extend_from_slice(&cloth.pos);
+    let h = scene.dt / substeps as f64;
+    for i in 0..substeps {
+        substep(cloth, scene, t + i as f64 * h, h, s);
+    }
+    cloth.prev.copy_from_slice(&s.x0);
+}
+
+/// One substep of length `h` from time `t`; leaves the substep's start in `cloth.prev`.
+fn substep(cloth: &mut Cloth, scene: &Scene, t: f64, h: f64, s: &mut Scratch) {
     let n = cloth.point_count();
     let c = drag_rate(scene);
     let kd = scene.spring_damping;
     let inv_m = 1.0 / scene.point_mass;
-    // external acceleration over the step: gravity and wind at its start, drag at its start
+    // external acceleration over the substep: gravity and wind at its start, drag at its start
     let mut ext = std::mem::take(&mut s.stage_force);
     forces_at(cloth, scene, t, false, &mut s.forces, &mut ext);
     s.acc_v.resize(n, DVec3::ZERO);
@@ -37,8 +54,8 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, t: f64, s: &mut Scratch) {
     s.stage_force = ext;
 
     let springs = &cloth.springs;
-    for range in springs.colors.clone() {
-        for e in range {
+    for range in &springs.colors {
+        for e in range.clone() {
             if !springs.alive[e] {
                 continue;
             }

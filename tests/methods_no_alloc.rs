@@ -1,0 +1,79 @@
+//! Once warm, a step of the implicit and position-based methods allocates nothing: every buffer
+//! lives in `integrate::Scratch` and is only resized. Counted by a global allocator wrapper, on a
+//! one-thread pool (this file holds one test, so nothing else allocates meanwhile).
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use clothlab::lab::{parse_toml, Integrator};
+use clothlab::sim::integrate::{self, ForceScratch, Scratch};
+use clothlab::sim::run::Run;
+
+struct Counting;
+
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn warm_steps_allocate_nothing() {
+    let lab = parse_toml(
+        "[cloth]\nnx = 8\nny = 8\nspring_damping = 0.01\n[sim]\nprovot = false\nsubsteps = 3\niterations = 4\n",
+        "alloc.toml",
+    )
+    .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        for method in [
+            Integrator::ImplicitEuler,
+            Integrator::Xpbd,
+            Integrator::Vbd,
+            Integrator::Rk4,
+        ] {
+            let mut run = Run::new(&lab);
+            run.scene.integrator = method;
+            let mut scratch = Scratch::default();
+            let mut forces = ForceScratch::default();
+            let mut force = Vec::new();
+            let mut t = 0.0;
+            let mut step = |run: &mut Run| {
+                integrate::forces_at(&run.cloth, &run.scene, t, true, &mut forces, &mut force);
+                integrate::advance(&mut run.cloth, &run.scene, &force, t, &mut scratch);
+                t += run.scene.dt;
+            };
+            for _ in 0..3 {
+                step(&mut run);
+            }
+            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            for _ in 0..5 {
+                step(&mut run);
+            }
+            let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            assert_eq!(
+                during,
+                0,
+                "{}: {during} allocations in 5 warm steps",
+                method.name()
+            );
+            assert!(run.cloth.pos.iter().all(|p| p.is_finite()));
+        }
+    });
+}
