@@ -102,7 +102,10 @@ fn tune_choice_meets_the_tolerance_when_checked_independently() {
         .filter(|k| k.verdict == "within")
         .collect();
     assert!(within.iter().all(|k| k.error.unwrap() <= tolerance));
-    assert!(within.iter().all(|k| k.cost >= c.cost), "a cheaper setting was within");
+    assert!(
+        within.iter().all(|k| k.cost >= c.cost),
+        "a cheaper setting was within"
+    );
     assert!(tuning.reference.error.max(tuning.reference.error_frames) < 0.1 * tolerance);
     let reference = trajectory(&lab, Integrator::Rk4, 1e-5, &opts);
     let run = trajectory(&tuned, tuned.sim.integrator, tuned.sim.dt(), &opts);
