@@ -198,3 +198,61 @@ fn implicit_euler_and_xpbd_stay_bounded_at_100x_the_explicit_limit() {
         assert!(strain.is_finite(), "{}: max strain {strain}", method.name());
     }
 }
+
+/// A soft cloth hanging from two corners: gravity stretches its springs well past rest.
+const HANGING: &str = r#"
+[cloth]
+nx = 8
+ny = 8
+width = 0.5
+height = 0.5
+orientation = "vertical"
+pinned = [[0, 7], [7, 7]]
+ks = 20.0
+point_mass = 0.01
+damping = 0.0
+[sim]
+fps = 100.0
+steps_per_frame = 10
+provot = false
+"#;
+
+#[test]
+fn a_loaded_cloth_is_predicted_from_its_tangent_stiffness() {
+    // the pinned2 gap: a hanging cloth's stretched springs add transverse stiffness k(1 − rest/l),
+    // so its run blows up below the step predicted at rest; without gravity the rest prediction
+    // holds, and with it the prediction from the largest tangent stiffness along the run does
+    let undamped = parse_toml(HANGING, "hanging.toml").unwrap();
+    let mut damped = undamped.clone();
+    damped.cloth.damping = 0.5;
+    damped.cloth.spring_damping = 0.01;
+    for (lab, name) in [(&undamped, "undamped"), (&damped, "damped")] {
+        for method in [Integrator::Verlet, Integrator::SymplecticEuler] {
+            let l = limit(lab, method);
+            let at_rest = l.measured_dt_unloaded.expect("an unstable step below 4x");
+            let loaded = l.measured_dt.expect("an unstable step below 4x");
+            let what = format!("{} {name}", method.name());
+            assert!(
+                (at_rest - l.predicted_dt).abs() <= 0.05 * l.predicted_dt,
+                "{what}: at rest measured {at_rest:e}, predicted {:e}",
+                l.predicted_dt
+            );
+            assert!(
+                (loaded - l.predicted_dt_loaded).abs() <= 0.05 * l.predicted_dt_loaded,
+                "{what}: loaded measured {loaded:e}, predicted {:e}",
+                l.predicted_dt_loaded
+            );
+            assert!(
+                l.omega_max_loaded > l.omega_max,
+                "{what}: the load did not stiffen it"
+            );
+            if lab.cloth.damping == 0.0 {
+                assert!(
+                    loaded < 0.95 * l.predicted_dt,
+                    "{what}: loaded {loaded:e} is not below the rest prediction {:e}",
+                    l.predicted_dt
+                );
+            }
+        }
+    }
+}

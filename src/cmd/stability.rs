@@ -1,5 +1,5 @@
-//! `clothlab stability`: predicted and measured critical step of the explicit methods, and a
-//! ks × dt stability map.
+//! `clothlab stability`: predicted and measured critical step of the explicit methods, at rest
+//! and under the lab's load, and a ks × dt stability map.
 
 use std::path::PathBuf;
 
@@ -69,22 +69,33 @@ pub fn main(args: Args) -> CmdResult {
             lab.sim.dt()
         );
         println!(
-            "{:<17} {:>11} {:>9} {:>9} {:>13} {:>13} {:>8}",
-            "method", "omega_max", "drag", "gamma_s", "predicted_dt", "measured_dt", "diff"
+            "{:<17} {:>11} {:>9} {:>9} | {:>12} {:>12} {:>8} | {:>11} {:>12} {:>12} {:>8}",
+            "method",
+            "omega_max",
+            "drag",
+            "gamma_s",
+            "predicted_dt",
+            "unloaded",
+            "diff",
+            "omega_load",
+            "predicted_dt",
+            "measured_dt",
+            "diff"
         );
+        let measured = |m: Option<f64>, p: f64| match m {
+            Some(m) => (format!("{m:.5e}"), format!("{:+.2}%", 100.0 * (m - p) / p)),
+            None => ("none < 4x".into(), String::new()),
+        };
         for l in &limits {
-            let (m, d) = match l.measured_dt {
-                Some(m) => (
-                    format!("{m:.5e}"),
-                    format!("{:+.2}%", 100.0 * (m - l.predicted_dt) / l.predicted_dt),
-                ),
-                None => ("none < 4x".into(), String::new()),
-            };
+            let (mu, du) = measured(l.measured_dt_unloaded, l.predicted_dt);
+            let (ml, dl) = measured(l.measured_dt, l.predicted_dt_loaded);
             println!(
-                "{:<17} {:>11.4e} {:>9.3} {:>9.3} {:>13.5e} {:>13} {:>8}",
-                l.method, l.omega_max, l.drag_rate, l.spring_gamma, l.predicted_dt, m, d
+                "{:<17} {:>11.4e} {:>9.3} {:>9.3} | {:>12.5e} {:>12} {:>8} | {:>11.4e} {:>12.5e} {:>12} {:>8}",
+                l.method, l.omega_max, l.drag_rate, l.spring_gamma, l.predicted_dt, mu, du,
+                l.omega_max_loaded, l.predicted_dt_loaded, ml, dl
             );
         }
+        println!("at rest: stiffness at rest against a run without gravity and wind; loaded: the largest tangent stiffness of the lab's own run within the horizon against that run (gravity and wind on)");
     }
     Ok(exit::OK)
 }

@@ -8,6 +8,7 @@ use serde::Serialize;
 use super::{prepare, Options};
 use crate::lab::{Integrator, Lab};
 use crate::sim::build::SplitMix64;
+use crate::sim::integrate::critical::{loaded_omega_squared, stable_step};
 use crate::sim::integrate::critical_dt;
 
 /// Steps a run must survive to count as stable.
@@ -31,6 +32,14 @@ pub struct Limit {
     pub predicted_dt: f64,
     /// s; None when the bisection found no unstable step below 4 × the prediction
     pub measured_dt: Option<f64>,
+    /// rad/s, the largest top frequency of the tangent stiffness over the states the lab passes
+    /// through within the horizon (stretched springs stiffen it transversely)
+    pub omega_max_loaded: f64,
+    /// s, the critical step at `omega_max_loaded`: what the lab's own run (gravity, wind) can take
+    pub predicted_dt_loaded: f64,
+    /// s, measured with gravity and wind off, so the cloth stays at the rest state the
+    /// prediction describes; equal to `measured_dt` when the lab has neither
+    pub measured_dt_unloaded: Option<f64>,
 }
 
 /// Whether `lab` run with `method` at `dt` survives `steps` steps from a slightly disturbed
@@ -90,15 +99,26 @@ pub fn measured_dt(lab: &Lab, method: Integrator, lo: f64, hi: f64) -> Option<f6
     Some(lo)
 }
 
-/// Predicted (at the lab's damping, drag rate kept) and measured critical step of `method`.
+/// Predicted (at the lab's damping, drag rate kept) and measured critical step of `method`, at
+/// rest and under the lab's load.
 pub fn limit(lab: &Lab, method: Integrator) -> Limit {
     let run = prepare(lab, method, lab.sim.dt(), &Options::default());
     let c = critical_dt(&run.cloth, &run.scene);
-    let measured = if c.dt.is_finite() {
-        measured_dt(lab, method, c.dt * 0.5, c.dt * 4.0)
-    } else {
-        None
+    let measure = |l: &Lab| {
+        if c.dt.is_finite() {
+            measured_dt(l, method, c.dt * 0.5, c.dt * 4.0)
+        } else {
+            None
+        }
     };
+    let measured = measure(lab);
+    let unloaded = unloaded(lab);
+    let measured_unloaded = if unloaded == *lab {
+        measured
+    } else {
+        measure(&unloaded)
+    };
+    let omega_loaded = loaded_omega_max(lab, method, c.dt).max(c.omega_max);
     Limit {
         method: method.name(),
         omega_max: c.omega_max,
@@ -106,7 +126,45 @@ pub fn limit(lab: &Lab, method: Integrator) -> Limit {
         spring_gamma: c.spring_gamma,
         predicted_dt: c.dt,
         measured_dt: measured,
+        omega_max_loaded: omega_loaded,
+        predicted_dt_loaded: stable_step(method, omega_loaded, c.drag_rate, c.spring_gamma),
+        measured_dt_unloaded: measured_unloaded,
     }
+}
+
+/// The lab without gravity and wind: nothing moves the cloth from its rest state.
+pub fn unloaded(lab: &Lab) -> Lab {
+    let mut l = lab.clone();
+    l.sim.gravity = [0.0; 3];
+    l.wind.enabled = false;
+    l
+}
+
+/// Sampled states per horizon at which `loaded_omega_max` evaluates the tangent stiffness.
+const LOAD_SAMPLES: u64 = 20;
+
+/// The largest top frequency of the tangent stiffness over the lab's run for as long as the
+/// bisection's horizon lasts at the critical step `critical` (run at a safely stable step).
+pub fn loaded_omega_max(lab: &Lab, method: Integrator, critical: f64) -> f64 {
+    if !critical.is_finite() {
+        return 0.0;
+    }
+    let dt = lab.sim.dt().min(0.5 * critical);
+    let mut run = prepare(lab, method, dt, &Options::default());
+    let horizon = HORIZON_STEPS as f64 * critical;
+    let per = ((horizon / LOAD_SAMPLES as f64) / dt).ceil().max(1.0) as u64;
+    run.scene.steps_per_frame = per.min(u32::MAX as u64) as u32;
+    let mut w2 = loaded_omega_squared(&run.cloth, &run.scene);
+    for _ in 0..LOAD_SAMPLES {
+        for _ in 0..per {
+            run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+        }
+        if run.cloth.pos.iter().any(|p| !p.is_finite()) {
+            break;
+        }
+        w2 = w2.max(loaded_omega_squared(&run.cloth, &run.scene));
+    }
+    w2.sqrt()
 }
 
 /// One cell of the stability map.

@@ -7,6 +7,7 @@
 //! tolerance (finer ones only cost more), and a run is skipped once its predicted cost (the
 //! method's measured cost per step and substep or sweep, times the steps and substeps or sweeps
 //! it would take) is no less than the cheapest run already within the tolerance: it is dominated.
+//! The settings within the tolerance are then timed again and the cheapest one wins.
 
 use serde::Serialize;
 
@@ -31,6 +32,9 @@ pub const VBD_ITERATIONS: &[u32] = &[2, 5, 10, 20];
 
 /// The reference must estimate its own error below this fraction of the tolerance.
 const REFERENCE_MARGIN: f64 = 0.1;
+/// Runs (the search's, and more) whose least wall time is the cost of a setting within the
+/// tolerance.
+pub const FINALIST_REPEATS: usize = 3;
 /// Halvings of the reference step before the tuner gives up on a more accurate reference.
 const REFERENCE_HALVINGS: usize = 8;
 
@@ -231,6 +235,23 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
             }
         }
     }
+    // the settings within the tolerance are timed again, the least of `FINALIST_REPEATS` runs,
+    // so that a busy machine's noise does not pick the winner
+    for c in candidates.iter_mut().filter(|c| c.verdict == "within") {
+        let method = Integrator::from_name(c.method).expect("a tuner candidate");
+        let o = Options {
+            substeps: c.substeps,
+            vbd_iterations: c.iterations,
+            ..opts.clone()
+        };
+        for _ in 1..FINALIST_REPEATS {
+            let t = trajectory(lab, method, c.dt, &o);
+            c.cost = c.cost.min(t.wall_s / opts.until);
+        }
+    }
+    let best = (0..candidates.len())
+        .filter(|&i| candidates[i].verdict == "within")
+        .min_by(|&a, &b| candidates[a].cost.total_cmp(&candidates[b].cost));
     let choice = best.map(|b| {
         let c = &candidates[b];
         let damping = damping_percent_for(lab.cloth.damping, lab.sim.dt(), c.dt);

@@ -8,9 +8,10 @@
 
 use std::sync::Mutex;
 
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 use serde::Serialize;
 
+use super::implicit_euler::spring_block;
 use super::{drag_rate, is_explicit, spring_k};
 use crate::lab::Integrator;
 use crate::sim::{Cloth, Scene};
@@ -63,26 +64,7 @@ pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {
             };
         }
     };
-    // start near the highest-frequency pattern (neighbours opposite), plus a seeded jitter so no
-    // mode is missed
-    let mut rng = crate::sim::build::SplitMix64(7);
-    let mut x: Vec<DVec3> = (0..n)
-        .map(|p| {
-            if cloth.pinned[p] {
-                return DVec3::ZERO;
-            }
-            let sign = if (p % cloth.nx + p / cloth.nx) % 2 == 0 {
-                1.0
-            } else {
-                -1.0
-            };
-            DVec3::new(
-                sign + 0.1 * rng.uniform(-1.0, 1.0),
-                sign + 0.1 * rng.uniform(-1.0, 1.0),
-                sign + 0.1 * rng.uniform(-1.0, 1.0),
-            )
-        })
-        .collect();
+    let mut x = checkerboard(cloth);
     let norm = |x: &[DVec3]| x.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
     let mut y = Vec::new();
     let mut lambda = 0.0;
@@ -108,6 +90,80 @@ pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {
         }
     }
     (lambda.max(0.0), x)
+}
+
+/// ω_max² of M⁻¹K_t at the cloth's current positions, K_t the springs' tangent stiffness made
+/// definite as implicit Euler makes it, k·[d dᵀ + max(0, 1 − rest/l)(I − d dᵀ)]. A stretched
+/// spring adds the transverse term k·(1 − rest/l), so a cloth hanging under load has a higher top
+/// frequency, and a smaller critical step, than the same cloth at rest (`top_mode`).
+pub fn loaded_omega_squared(cloth: &Cloth, scene: &Scene) -> f64 {
+    let n = cloth.point_count();
+    let s = &cloth.springs;
+    let blocks: Vec<(usize, usize, DMat3)> = (0..s.len())
+        .filter(|&e| s.alive[e])
+        .filter_map(|e| {
+            let (a, b) = (s.a[e] as usize, s.b[e] as usize);
+            let k = spring_k(cloth, scene, e);
+            let (ke, _) = spring_block(k, s.rest[e], cloth.pos[b] - cloth.pos[a]);
+            (k > 0.0).then_some((a, b, ke))
+        })
+        .collect();
+    let inv_m = 1.0 / scene.point_mass;
+    let mut x: Vec<DVec3> = checkerboard(cloth);
+    let norm = |x: &[DVec3]| x.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
+    let mut y = vec![DVec3::ZERO; n];
+    let mut lambda = 0.0;
+    for _ in 0..POWER_MAX_ITERATIONS {
+        let nx = norm(&x);
+        if nx == 0.0 {
+            return 0.0;
+        }
+        x.iter_mut().for_each(|v| *v /= nx);
+        y.fill(DVec3::ZERO);
+        for &(a, b, ke) in &blocks {
+            let f = ke * (x[a] - x[b]);
+            y[a] += f;
+            y[b] -= f;
+        }
+        for p in 0..n {
+            y[p] = if cloth.pinned[p] {
+                DVec3::ZERO
+            } else {
+                y[p] * inv_m
+            };
+        }
+        let next: f64 = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum();
+        std::mem::swap(&mut x, &mut y);
+        let done = (next - lambda).abs() <= POWER_TOLERANCE * next.abs();
+        lambda = next;
+        if done {
+            break;
+        }
+    }
+    lambda.max(0.0)
+}
+
+/// The power iteration's start: near the highest-frequency pattern (neighbours opposite), plus
+/// a seeded jitter so no mode is missed; zero at pins.
+fn checkerboard(cloth: &Cloth) -> Vec<DVec3> {
+    let mut rng = crate::sim::build::SplitMix64(7);
+    (0..cloth.point_count())
+        .map(|p| {
+            if cloth.pinned[p] {
+                return DVec3::ZERO;
+            }
+            let sign = if (p % cloth.nx + p / cloth.nx) % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            DVec3::new(
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+                sign + 0.1 * rng.uniform(-1.0, 1.0),
+            )
+        })
+        .collect()
 }
 
 /// The damping rate (1/s) the springs' own damping gives a unit mode `x`: xᵀDx / xᵀMx.
