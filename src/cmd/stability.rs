@@ -34,7 +34,9 @@ pub fn main(args: Args) -> CmdResult {
         let cells = args.png.as_ref().map(|_| {
             let ks: Vec<f64> = (-2..=2).map(|i| lab.cloth.ks * 4f64.powi(i)).collect();
             let dts: Vec<f64> = (-3..=2).map(|i| lab.sim.dt() * 2f64.powi(i)).collect();
-            stability::map(&lab, &methods, &ks, &dts)
+            // at rest (no gravity or wind): a soft cloth sagging past the blow-up strain within
+            // the horizon is the load, not the step; the loaded limit is in the table
+            stability::map(&stability::unloaded(&lab), &methods, &ks, &dts)
         });
         (limits, cells)
     })
@@ -42,7 +44,11 @@ pub fn main(args: Args) -> CmdResult {
     if let (Some(path), Some(cells)) = (&args.png, &cells) {
         chart::stability_map(
             cells,
-            &format!("stability: {} (green stable)", args.lab.display()),
+            &format!(
+                "stability at rest: {} (green stable, {} steps)",
+                args.lab.display(),
+                stability::HORIZON_STEPS
+            ),
             path,
         )
         .map_err(CmdError)?;
@@ -91,7 +97,8 @@ pub fn main(args: Args) -> CmdResult {
             let (ml, dl) = measured(l.measured_dt, l.predicted_dt_loaded);
             println!(
                 "{:<17} {:>11.4e} {:>9.3} {:>9.3} | {:>12.5e} {:>12} {:>8} | {:>11.4e} {:>12.5e} {:>12} {:>8}",
-                l.method, l.omega_max, l.drag_rate, l.spring_gamma, l.predicted_dt, mu, du,
+                // + 0.0: no drag is −ln(1)/dt = −0, shown as 0
+                l.method, l.omega_max, l.drag_rate + 0.0, l.spring_gamma, l.predicted_dt, mu, du,
                 l.omega_max_loaded, l.predicted_dt_loaded, ml, dl
             );
         }

@@ -172,7 +172,9 @@ pub fn stability_map(cells: &[Cell], title: &str, path: &Path) -> Result<(), Str
                 .margin(8)
                 .x_label_area_size(40)
                 .y_label_area_size(60)
-                .build_cartesian_2d(0..nd, 0..nk)
+                // segmented axes put each label at the centre of its cell, not on an edge
+                // (an integer range includes its end, so 0..n−1 has n cells)
+                .build_cartesian_2d((0..nd - 1).into_segmented(), (0..nk - 1).into_segmented())
                 .map_err(err)?;
             let (dts2, ks2) = (dts.clone(), ks.clone());
             chart
@@ -180,13 +182,17 @@ pub fn stability_map(cells: &[Cell], title: &str, path: &Path) -> Result<(), Str
                 .disable_mesh()
                 .x_desc("dt (s)")
                 .y_desc("ks (N/m)")
-                .x_label_formatter(&move |i| {
-                    dts2.get(*i as usize)
-                        .map_or(String::new(), |d| format!("{d:.1e}"))
+                .x_label_formatter(&move |v| match v {
+                    SegmentValue::CenterOf(i) => dts2
+                        .get(*i as usize)
+                        .map_or(String::new(), |d| format!("{d:.1e}")),
+                    _ => String::new(),
                 })
-                .y_label_formatter(&move |i| {
-                    ks2.get(*i as usize)
-                        .map_or(String::new(), |k| format!("{k:.0e}"))
+                .y_label_formatter(&move |v| match v {
+                    SegmentValue::CenterOf(j) => ks2
+                        .get(*j as usize)
+                        .map_or(String::new(), |k| format!("{k:.0e}")),
+                    _ => String::new(),
                 })
                 .label_style(("sans-serif", 11))
                 .draw()
@@ -200,7 +206,9 @@ pub fn stability_map(cells: &[Cell], title: &str, path: &Path) -> Result<(), Str
                     } else {
                         RGBColor(210, 70, 60)
                     };
-                    Rectangle::new([(i, j), (i + 1, j + 1)], colour.filled())
+                    let (x0, y0) = (SegmentValue::Exact(i), SegmentValue::Exact(j));
+                    let (x1, y1) = (SegmentValue::Exact(i + 1), SegmentValue::Exact(j + 1));
+                    Rectangle::new([(x0, y0), (x1, y1)], colour.filled())
                 }))
                 .map_err(err)?;
         }
