@@ -74,6 +74,11 @@ fn print_report(args: &Args, lab: &lab::Lab, t: &tune::Tuning) {
         args.lab.display(), t.tolerance, t.until, t.samples, t.threads, r.method, r.dt,
         r.error.max(r.error_frames),
     );
+    if r.error.max(r.error_frames) >= 0.1 * t.tolerance {
+        println!(
+            "warning: the reference's own error is not below a tenth of the tolerance, so errors near the tolerance are uncertain by about that much"
+        );
+    }
     println!(
         "{:<17} {:>5} {:>8} {:>10} {:>11} {:>10} {:>11}  verdict",
         "method", "spf", "substeps", "iterations", "dt", "error", "cost"

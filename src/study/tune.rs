@@ -35,8 +35,13 @@ const REFERENCE_MARGIN: f64 = 0.1;
 /// Runs (the search's, and more) whose least wall time is the cost of a setting within the
 /// tolerance.
 pub const FINALIST_REPEATS: usize = 3;
-/// Halvings of the reference step before the tuner gives up on a more accurate reference.
-const REFERENCE_HALVINGS: usize = 8;
+/// Halvings of the reference step before the tuner settles for the reference it has (its error
+/// estimate is reported either way): RK4 at 1/32 of the lab's step is far below any tolerance on
+/// a smooth scene, and each halving doubles the cost.
+const REFERENCE_HALVINGS: usize = 4;
+/// The same for scenes compared by statistics, whose contact and tearing events converge slowly
+/// if at all.
+const REFERENCE_HALVINGS_BY_STATISTICS: usize = 2;
 
 /// What the tuner picked and the edits that put it into the lab.
 #[derive(Clone, Debug, Serialize)]
@@ -149,13 +154,17 @@ fn reference(
     let by_stats = compared_by_statistics(lab);
     let mut dt = lab.sim.dt() / 2.0;
     let mut coarse = trajectory(lab, Integrator::Rk4, dt, opts);
+    let most = if by_stats {
+        REFERENCE_HALVINGS_BY_STATISTICS
+    } else {
+        REFERENCE_HALVINGS
+    };
     let mut halvings = 0;
     loop {
         let fine = trajectory(lab, Integrator::Rk4, dt / 2.0, opts);
         let (e, ef) = errors(&coarse, &fine, by_stats, size, springs);
         halvings += 1;
-        if (e.max(ef) < REFERENCE_MARGIN * tolerance && fine.exploded.is_none())
-            || halvings >= REFERENCE_HALVINGS
+        if (e.max(ef) < REFERENCE_MARGIN * tolerance && fine.exploded.is_none()) || halvings >= most
         {
             let r = Reference {
                 method: Integrator::Rk4.name(),
