@@ -13,6 +13,10 @@ use clothlab::cmd;
 struct Cli {
     /// Lab to open in the terminal UI (TOML lab or CS184 JSON scene)
     lab: Option<PathBuf>,
+    /// How the UI's preview reaches the terminal: auto asks the terminal (kitty, then sixel,
+    /// else half-blocks); the `g` key switches while running
+    #[arg(long, value_enum, default_value = "halfblock")]
+    graphics: clothlab::tui::graphics::GraphicsChoice,
     #[command(subcommand)]
     command: Option<Command>,
 }
@@ -51,7 +55,12 @@ fn main() -> ExitCode {
         Some(Command::Stability(a)) => cmd::stability::main(a),
         Some(Command::Tune(a)) => cmd::tune::main(a),
         Some(Command::Bench(a)) => cmd::bench::main(a),
-        None => clothlab::tui::main(cli.lab),
+        None => clothlab::tui::main_with(
+            cli.lab,
+            clothlab::tui::Options {
+                graphics: cli.graphics,
+            },
+        ),
     };
     match result {
         Ok(code) => ExitCode::from(code),

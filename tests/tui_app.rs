@@ -315,3 +315,152 @@ fn key_hints_fit_an_80_column_terminal_with_help_first() {
     assert!(hints.contains(&("q", "quit")) && hints.contains(&("^S", "save")));
     assert_eq!(ui::hints_for(200).len(), ui::HINTS.len());
 }
+
+#[test]
+fn fast_energy_growth_warns_but_free_fall_does_not() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.margin = 0.2;
+    // Falling from rest: kinetic energy grows as t², samples one UI frame apart.
+    for i in 1..=12 {
+        app.energy_history.push_back((i as f64 * 0.033).powi(2));
+    }
+    assert_eq!(app.warning(), None);
+    // A blow-up: tenfold per frame.
+    app.energy_history.clear();
+    for i in 0..8 {
+        app.energy_history.push_back(1e-6 * 10f64.powi(i));
+    }
+    let (text, severe) = app.warning().expect("a warning");
+    assert!(severe);
+    assert!(text.starts_with("energy ×100000 in 5 frames"), "{text}");
+    assert!(text.ends_with("lower dt: sim.steps_per_frame ↑, or ks ↓"));
+    // Near the limit warns in yellow (not severe), past it in red.
+    app.energy_history.clear();
+    app.margin = 0.95;
+    let (text, severe) = app.warning().unwrap();
+    assert!(
+        !severe && text.contains("0.95× the stability limit: may explode"),
+        "{text}"
+    );
+    app.margin = 0.5;
+    assert_eq!(app.warning(), None);
+}
+
+#[test]
+fn g_cycles_the_graphics_and_says_what_it_got() {
+    use clothlab::tui::graphics::{Capabilities, Graphics, GraphicsChoice, Protocol};
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    // A terminal that answered with sixel only.
+    app.graphics = Graphics::new(
+        GraphicsChoice::Halfblock,
+        Capabilities {
+            answered: true,
+            kitty: false,
+            sixel: true,
+            font: (10, 20),
+            tmux: false,
+            error: None,
+        },
+    );
+    let g = |app: &App| -> Option<Action> {
+        clothlab::tui::keymap::action_for(
+            app.mode(),
+            crossterm::event::KeyEvent::from(crossterm::event::KeyCode::Char('g')),
+        )
+    };
+    let a = g(&app).unwrap();
+    app.needs_render = false;
+    app.apply(a);
+    assert_eq!(app.graphics.active, Protocol::Halfblock);
+    assert_eq!(
+        app.status.as_deref(),
+        Some("graphics: kitty not supported by this terminal: half-blocks")
+    );
+    assert!(
+        app.needs_render,
+        "the frame is made again for the new protocol"
+    );
+    app.apply(g(&app).unwrap());
+    assert_eq!(app.graphics.active, Protocol::Sixel);
+    assert_eq!(
+        app.status.as_deref(),
+        Some("graphics: sixel (the terminal answered it)")
+    );
+}
+
+#[test]
+fn v_runs_a_study_of_the_current_lab_in_the_background_and_esc_closes_it() {
+    use clothlab::tui::study_view::{StudyState, METHODS};
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    // A live edit first: the study must see the lab as it is now.
+    app.apply_edit("cloth.ks", "2000.0");
+    app.lab.cloth.nx = 6;
+    app.lab.cloth.ny = 6;
+    app.apply(Action::ToggleStudy);
+    assert_eq!(app.mode(), InputMode::Study);
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let study = loop {
+        let view = app.study.as_mut().unwrap();
+        view.poll();
+        match &view.state {
+            StudyState::Done(s) => break s.clone(),
+            StudyState::Failed(why) => panic!("study failed: {why}"),
+            StudyState::Running { .. } => {}
+        }
+        assert!(std::time::Instant::now() < deadline, "no study in 120 s");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    };
+    // One dataset per method, each at every step, errors finite against an accurate reference.
+    for m in METHODS {
+        let mine: Vec<_> = study
+            .points
+            .iter()
+            .filter(|p| p.method == m.name())
+            .collect();
+        assert_eq!(mine.len(), 3, "{}", m.name());
+        assert!(mine.iter().all(|p| p.exploded || p.error.is_finite()));
+    }
+    assert!(
+        study.reference.error < study.min_error,
+        "reference below every error"
+    );
+    // The implicit method is first order: halving the step roughly halves the error.
+    let ie: Vec<f64> = study
+        .points
+        .iter()
+        .filter(|p| p.method == "implicit_euler")
+        .map(|p| p.error)
+        .collect();
+    assert!(ie[0] > ie[1] && ie[1] > ie[2], "{ie:?}");
+    // Esc closes the pane (dropping it cancels a study still running).
+    let esc = crossterm::event::KeyEvent::from(crossterm::event::KeyCode::Esc);
+    let a = clothlab::tui::keymap::action_for(app.mode(), esc).unwrap();
+    app.apply(a);
+    assert!(app.study.is_none());
+    assert_eq!(app.mode(), InputMode::Normal);
+}
+
+#[test]
+fn a_cancelled_study_stops_between_runs() {
+    use clothlab::tui::study_view::{plan_for, run_study, Progress};
+    use std::sync::atomic::AtomicBool;
+    let mut lab = Lab::default();
+    lab.cloth.nx = 6;
+    lab.cloth.ny = 6;
+    let plan = plan_for(&lab);
+    let cancel = AtomicBool::new(false);
+    let runs = std::cell::Cell::new(0);
+    let out = run_study(&lab, &plan, &cancel, &|p| {
+        if let Progress::Step { done, .. } = p {
+            runs.set(done);
+            if done == 2 {
+                cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+    });
+    assert!(out.is_none(), "a cancelled study has no result");
+    assert_eq!(runs.get(), 2, "it stopped right after the run in progress");
+}

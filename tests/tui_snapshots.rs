@@ -173,3 +173,187 @@ fn too_small() {
     assert!(s.contains("terminal too small: 60×15"));
     insta::assert_snapshot!(s);
 }
+
+#[test]
+fn graphics_protocol_is_named_with_the_reason() {
+    use clothlab::tui::graphics::{Capabilities, Graphics, GraphicsChoice};
+    let mut a = app();
+    // Asked for sixel; the terminal answered, without sixel: half-blocks, and the reason shown.
+    let caps = Capabilities {
+        answered: true,
+        kitty: false,
+        sixel: false,
+        font: (10, 20),
+        tmux: false,
+        error: None,
+    };
+    a.graphics = Graphics::new(GraphicsChoice::Sixel, caps);
+    a.status = Some(format!("graphics: {}", a.graphics.why));
+    let s = text(&draw(&a, 100, 30));
+    assert!(s.contains("graphics: sixel not supported by this terminal: half-blocks"));
+    assert!(s.contains("graphics    half-blocks (asked sixel)"));
+    insta::assert_snapshot!(s);
+}
+
+#[test]
+fn a_sixel_preview_gives_way_to_overlays() {
+    use clothlab::tui::graphics::{Capabilities, Graphics, GraphicsChoice, Protocol};
+    let mut a = app();
+    let caps = Capabilities {
+        answered: true,
+        kitty: false,
+        sixel: true,
+        font: (2, 4),
+        tmux: false,
+        error: None,
+    };
+    a.graphics = Graphics::new(GraphicsChoice::Auto, caps);
+    assert_eq!(a.graphics.active, Protocol::Sixel);
+    let inner = ui::areas(ratatui::layout::Rect::new(0, 0, 100, 30))
+        .unwrap()
+        .preview_inner;
+    let (w, h) = a.graphics.frame_size(inner);
+    a.frame = Some(image(w, h));
+    a.encoded = Some(
+        a.graphics
+            .encode(a.frame.as_ref().unwrap(), inner)
+            .unwrap()
+            .unwrap(),
+    );
+    let t = draw(&a, 100, 30);
+    let first = t.backend().buffer()[(inner.x, inner.y)]
+        .symbol()
+        .to_string();
+    assert!(
+        first.contains("\x1bP") && first.contains('q'),
+        "sixel data in the first cell"
+    );
+    // With the help open, the preview is half-blocks again, so the overlay is not drawn over.
+    a.help = true;
+    let t = draw(&a, 100, 30);
+    let first = &t.backend().buffer()[(inner.x, inner.y)];
+    assert_eq!(first.symbol(), "▀");
+}
+
+/// A finished study as the pane would get it: four methods at three steps, one run exploded.
+fn finished_study() -> clothlab::study::precision::Study {
+    use clothlab::study::precision::{Point, Reference, Study};
+    let mut points = vec![];
+    let methods = ["verlet", "symplectic_euler", "implicit_euler", "xpbd"];
+    for (i, m) in methods.iter().enumerate() {
+        for (j, dt) in [1.48e-3, 7.4e-4, 3.7e-4].iter().enumerate() {
+            let exploded = *m == "verlet" && j == 0;
+            let order = if *m == "verlet" { 2 } else { 1 };
+            let error = if exploded {
+                f64::INFINITY
+            } else {
+                0.3 * (i as f64 + 1.0) * (dt / 1.48e-3_f64).powi(order) * 1e-2
+            };
+            points.push(Point {
+                method: m,
+                dt: *dt,
+                steps: (0.1 / dt) as u64,
+                error,
+                error_frames: error,
+                cost: 0.02 * (1.48e-3 / dt) * (1.0 + i as f64),
+                exploded,
+                reason: exploded.then(|| "speed above 1e3 m/s".to_string()),
+            });
+        }
+    }
+    Study {
+        points,
+        reference: Reference {
+            method: "rk4",
+            dt: 4.6e-5,
+            error: 2.0e-7,
+            error_frames: 2.0e-7,
+        },
+        threads: 1,
+        until: 0.1,
+        samples: 4,
+        provot: false,
+        by_statistics: false,
+        min_error: 7.5e-4,
+        reference_ok: true,
+    }
+}
+
+#[test]
+fn study_view_charts_each_method_and_marks_explosions() {
+    use clothlab::tui::study_view::{plan_for, StudyView};
+    let mut a = app();
+    let plan = plan_for(&a.lab);
+    a.study = Some(StudyView::finished(
+        "labs/pinned2.toml",
+        plan,
+        finished_study(),
+    ));
+    let s = text(&draw(&a, 140, 40));
+    for m in [
+        "verlet",
+        "symplectic_euler",
+        "implicit_euler",
+        "xpbd",
+        "exploded",
+    ] {
+        assert!(s.contains(m), "{m} in the legend");
+    }
+    assert!(s.contains("exploded: verlet at dt 1.5e-3"));
+    assert!(s.contains("1e-1") && s.contains("error (log)"));
+    insta::assert_snapshot!(s);
+}
+
+#[test]
+fn a_lab_past_its_stability_limit_warns_before_it_diverges() {
+    use clothlab::sim::integrate::critical_dt_background;
+    use clothlab::sim::run::Run;
+    use clothlab::tui::sim_thread::Snapshot;
+    // A small explicit lab whose step is a little past the predicted limit: it will blow up,
+    // but not in its first steps, which is when the warning has to be on screen.
+    let mut lab = Lab::default();
+    lab.cloth.nx = 10;
+    lab.cloth.ny = 10;
+    lab.sim.integrator = clothlab::lab::Integrator::SymplecticEuler;
+    // dt = 1/75 s against a predicted limit of about 1/81 s (`clothlab stability`)
+    lab.sim.fps = 75.0;
+    lab.sim.steps_per_frame = 1;
+    let mut run = Run::new(&lab);
+    for _ in 0..5 {
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+    }
+    run.stepper.publish(&run.cloth, &run.scene, &mut run.stats);
+    assert!(run.stats.diverged.is_none(), "not yet diverged");
+    // The engine's power-iteration limit, not the cheap bound, so the numbers are the engine's.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while critical_dt_background(&run.cloth, &run.scene).is_none() {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "critical dt not computed"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let mut a = App::new(
+        lab.clone(),
+        Some("labs/past_limit.toml".into()),
+        Some(String::new()),
+        run.scene.clone(),
+        fields(),
+    );
+    a.accept_snapshot(Snapshot {
+        cloth: run.cloth.clone(),
+        stats: run.stats.clone(),
+        steps_per_s: 0.0,
+        running: true,
+        generation: 0,
+        handled: 0,
+    });
+    assert!(a.margin > 1.0, "margin {}", a.margin);
+    let s = text(&draw(&a, 100, 30));
+    assert!(s.contains("× the stability limit: will explode"));
+    assert!(s.contains("lower dt: sim.steps_per_frame ↑, or ks ↓"));
+    let t = draw(&a, 100, 30);
+    let warn = &t.backend().buffer()[(2, 29)];
+    assert_eq!(warn.bg, Color::Red, "the warning is coloured");
+    insta::assert_snapshot!(s);
+}

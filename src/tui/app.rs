@@ -9,12 +9,24 @@ use crate::lab::schema::{Effect, Field};
 use crate::lab::{Lab, Shader};
 use crate::sim::{Cloth, Scene, Stats};
 use crate::tui::editor::{self, Editor};
+use crate::tui::graphics::Graphics;
 use crate::tui::keymap::{Action, InputMode};
 use crate::tui::sim_thread::{SimMsg, Snapshot};
+use crate::tui::study_view::StudyView;
 use crate::tui::watch::WatchEvent;
 
 /// How many samples the energy and steps/s charts keep.
 pub const HISTORY: usize = 120;
+
+/// dt / critical dt above this warns in the status line, before the run explodes: the predicted
+/// limit is an estimate, and damping or large deformation can move the real one below it.
+pub const WARN_MARGIN: f64 = 0.9;
+/// Kinetic energy growing by more than this factor over `GROWTH_SAMPLES` snapshots warns too:
+/// free fall from rest grows it ~36× over five UI frames at the start, a blow-up by orders more.
+pub const WARN_GROWTH: f64 = 1e3;
+pub const GROWTH_SAMPLES: usize = 5;
+/// What to do about it, in the lab's own terms.
+pub const WARN_ADVICE: &str = "lower dt: sim.steps_per_frame ↑, or ks ↓";
 
 /// How the preview is drawn.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +69,12 @@ pub struct App {
 
     pub preview: PreviewMode,
     pub frame: Option<image::RgbaImage>,
+    /// kitty / sixel / half-blocks: the user's choice, the terminal's answer and the outcome
+    pub graphics: Graphics,
+    /// `frame` encoded for kitty or sixel (None for half-blocks)
+    pub encoded: Option<ratatui_image::protocol::Protocol>,
+    /// the work-precision pane (`v`), with its study running or done
+    pub study: Option<StudyView>,
     /// the preview must be rendered again (new snapshot or view change)
     pub needs_render: bool,
 
@@ -108,6 +126,9 @@ impl App {
             rate_history: VecDeque::new(),
             preview: PreviewMode::Rendered,
             frame: None,
+            graphics: Graphics::halfblocks(),
+            encoded: None,
+            study: None,
             needs_render: true,
             editor: None,
             help: false,
@@ -139,6 +160,8 @@ impl App {
             } else {
                 InputMode::EditorList
             }
+        } else if self.study.is_some() {
+            InputMode::Study
         } else if self.help {
             InputMode::Help
         } else {
@@ -207,6 +230,21 @@ impl App {
                 self.editor = Some(Editor::with_rows(editor::rows_for(&self.lab, &self.fields)));
             }
             Action::ToggleHelp => self.help = !self.help,
+            Action::CycleGraphics => {
+                self.graphics.cycle();
+                self.encoded = None;
+                self.needs_render = true;
+                self.status = Some(format!("graphics: {}", self.graphics.why));
+            }
+            Action::ToggleStudy => {
+                if self.study.take().is_none() {
+                    self.study = Some(StudyView::start(&self.lab, &self.file_label()));
+                }
+            }
+            Action::RerunStudy => {
+                // Dropping the old pane cancels its study.
+                self.study = Some(StudyView::start(&self.lab, &self.file_label()));
+            }
             Action::Save => self.save(),
             Action::Close => {
                 if let Some(e) = &mut self.editor {
@@ -215,6 +253,8 @@ impl App {
                     } else {
                         self.editor = None;
                     }
+                } else if self.study.is_some() {
+                    self.study = None;
                 } else {
                     self.help = false;
                 }
@@ -428,6 +468,52 @@ impl App {
         self.stats = snap.stats;
         self.cloth = Some(snap.cloth);
         self.needs_render = true;
+    }
+
+    /// Whether something is drawn over the preview (kitty / sixel pixels would sit on top of it).
+    pub fn preview_covered(&self) -> bool {
+        self.banner.is_some()
+            || self.editor.is_some()
+            || self.help
+            || self.study.is_some()
+            || self.conflict.is_some()
+    }
+
+    /// The warning before an explosion, when the run is heading for one: the step near or past
+    /// the predicted stability limit, or kinetic energy growing fast. Severe once past the limit.
+    pub fn warning(&self) -> Option<(String, bool)> {
+        if self.stats.diverged.is_some() {
+            return None; // it has happened: the panel says so
+        }
+        if self.margin.is_finite() && self.margin > WARN_MARGIN {
+            // Short enough for an 80-column status line, advice included.
+            let outlook = if self.margin >= 1.0 {
+                "will explode"
+            } else {
+                "may explode"
+            };
+            return Some((
+                format!(
+                    "dt {:.2}× the stability limit: {outlook} — {WARN_ADVICE}",
+                    self.margin
+                ),
+                self.margin >= 1.0,
+            ));
+        }
+        let e = &self.energy_history;
+        if e.len() > GROWTH_SAMPLES {
+            let (then, now) = (e[e.len() - 1 - GROWTH_SAMPLES], e[e.len() - 1]);
+            if then > 0.0 && now.is_finite() && now / then > WARN_GROWTH {
+                return Some((
+                    format!(
+                        "energy ×{:.0} in {GROWTH_SAMPLES} frames: blowing up — {WARN_ADVICE}",
+                        now / then
+                    ),
+                    true,
+                ));
+            }
+        }
+        None
     }
 
     /// Simulated seconds per real second right now.

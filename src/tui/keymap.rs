@@ -13,6 +13,8 @@ pub enum InputMode {
     EditorInput,
     /// the file changed on disk while edits are unsaved
     Conflict,
+    /// the work-precision pane is open
+    Study,
 }
 
 /// Everything a key can ask for.
@@ -37,6 +39,12 @@ pub enum Action {
     },
     OpenEditor,
     ToggleHelp,
+    /// next preview graphics: half-blocks, kitty, sixel, auto
+    CycleGraphics,
+    /// open the work-precision pane (starting its study) or close it (cancelling it)
+    ToggleStudy,
+    /// start the pane's study again on the lab as it is now
+    RerunStudy,
     Save,
     /// close the topmost overlay (help, editor) or cancel typing
     Close,
@@ -47,6 +55,36 @@ pub enum Action {
     EditorCommit,
     KeepMine,
     TakeTheirs,
+}
+
+/// Escs this close together count as one: tmux (escape-time, 500 ms by default) sends a fast
+/// double Esc as one `ESC ESC` sequence, which crossterm reads as a single Esc, while a slower
+/// pair arrives as two. Counting them as one everywhere makes a double Esc do the same thing at
+/// any speed and in any terminal: back out one level (close the prompt), never quit by accident.
+pub const ESC_MERGE: std::time::Duration = std::time::Duration::from_millis(500);
+
+/// Swallows an Esc that follows another within `ESC_MERGE`.
+#[derive(Debug, Default)]
+pub struct EscMerge {
+    last: Option<std::time::Instant>,
+}
+
+impl EscMerge {
+    /// Whether `key`, pressed at `now`, is the second half of a double Esc (to be ignored).
+    pub fn swallow(&mut self, key: &KeyEvent, now: std::time::Instant) -> bool {
+        if key.code != KeyCode::Esc || key.kind == KeyEventKind::Release {
+            return false;
+        }
+        let merged = self
+            .last
+            .is_some_and(|t| now.saturating_duration_since(t) < ESC_MERGE);
+        // The window runs from the Esc that acted, so a held-down Esc does not walk out of
+        // every overlay and then quit.
+        if !merged {
+            self.last = Some(now);
+        }
+        merged
+    }
 }
 
 /// The action for `key` in `mode`, or None when the key means nothing there.
@@ -80,6 +118,15 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
             KeyCode::Char('[') => Some(Action::Speed { faster: false }),
             KeyCode::Char('e') => Some(Action::OpenEditor),
             KeyCode::Char('?') => Some(Action::ToggleHelp),
+            KeyCode::Char('g') => Some(Action::CycleGraphics),
+            KeyCode::Char('v') => Some(Action::ToggleStudy),
+            _ => None,
+        },
+        InputMode::Study => match key.code {
+            KeyCode::Char('v') | KeyCode::Esc => Some(Action::Close),
+            KeyCode::Char('q') => Some(Action::Quit),
+            KeyCode::Enter => Some(Action::RerunStudy),
+            KeyCode::Char(' ') | KeyCode::Char('p') => Some(Action::TogglePause),
             _ => None,
         },
         InputMode::Help => match key.code {
@@ -216,6 +263,51 @@ mod tests {
         );
         assert_eq!(action_for(c, key(KeyCode::Char('q'))), None);
         assert_eq!(action_for(c, key(KeyCode::Esc)), None);
+    }
+
+    #[test]
+    fn a_double_esc_backs_out_one_level_at_any_speed() {
+        let t0 = std::time::Instant::now();
+        let esc = key(KeyCode::Esc);
+        let mut m = EscMerge::default();
+        assert!(!m.swallow(&esc, t0), "the first Esc acts");
+        assert!(
+            m.swallow(&esc, t0 + ESC_MERGE / 5),
+            "a fast second one is merged"
+        );
+        assert!(
+            m.swallow(&esc, t0 + ESC_MERGE * 4 / 5),
+            "the window runs from the Esc that acted"
+        );
+        assert!(
+            !m.swallow(&esc, t0 + ESC_MERGE * 2),
+            "a later Esc acts again"
+        );
+        // Other keys pass, and do not open a window.
+        let mut m = EscMerge::default();
+        assert!(!m.swallow(&key(KeyCode::Char('q')), t0));
+        assert!(!m.swallow(&esc, t0 + ESC_MERGE / 10));
+    }
+
+    #[test]
+    fn study_and_graphics_keys() {
+        let ch = |c| key(KeyCode::Char(c));
+        assert_eq!(
+            action_for(InputMode::Normal, ch('g')),
+            Some(Action::CycleGraphics)
+        );
+        assert_eq!(
+            action_for(InputMode::Normal, ch('v')),
+            Some(Action::ToggleStudy)
+        );
+        let s = InputMode::Study;
+        assert_eq!(action_for(s, ch('v')), Some(Action::Close));
+        assert_eq!(action_for(s, key(KeyCode::Esc)), Some(Action::Close));
+        assert_eq!(action_for(s, key(KeyCode::Enter)), Some(Action::RerunStudy));
+        assert_eq!(action_for(s, ch('q')), Some(Action::Quit));
+        // The pane takes no editing or camera keys.
+        assert_eq!(action_for(s, ch('e')), None);
+        assert_eq!(action_for(s, ch('g')), None);
     }
 
     #[test]

@@ -7,9 +7,11 @@
 pub mod app;
 pub mod editor;
 pub mod event;
+pub mod graphics;
 pub mod keymap;
 pub mod preview;
 pub mod sim_thread;
+pub mod study_view;
 pub mod ui;
 pub mod watch;
 
@@ -25,6 +27,7 @@ use crate::render::{FrameInput, Renderer};
 use crate::sim::Scene;
 use app::{App, PreviewMode};
 use event::Event;
+use graphics::{Graphics, GraphicsChoice};
 use sim_thread::{RealEngine, SimHandle};
 
 /// The UI redraws at most this often.
@@ -41,8 +44,28 @@ impl Drop for TerminalGuard {
     }
 }
 
+/// How the UI starts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Options {
+    /// how the preview reaches the terminal (`--graphics`)
+    pub graphics: GraphicsChoice,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            graphics: GraphicsChoice::Halfblock,
+        }
+    }
+}
+
 /// Opens `lab` (or the built-in default lab) in the terminal UI until the user quits.
 pub fn main(lab_path: Option<PathBuf>) -> CmdResult {
+    main_with(lab_path, Options::default())
+}
+
+/// `main` with start-up options.
+pub fn main_with(lab_path: Option<PathBuf>, opts: Options) -> CmdResult {
     let (lab, text) = match &lab_path {
         Some(p) => {
             let lab = lab::load(p).map_err(|e| CmdError(e.to_string()))?;
@@ -91,6 +114,12 @@ pub fn main(lab_path: Option<PathBuf>) -> CmdResult {
 
     let mut terminal = ratatui::try_init()?;
     let _guard = TerminalGuard;
+    // Ask the terminal for its graphics now, before the input thread reads stdin; the query
+    // waits a bounded time, and a silent terminal just means half-blocks.
+    app.graphics = Graphics::new(opts.graphics, graphics::query(graphics::QUERY_TIMEOUT));
+    if app.status.is_none() {
+        app.status = Some(format!("graphics: {}", app.graphics.why));
+    }
     let stop_input = Arc::new(AtomicBool::new(false));
     event::spawn_input(tx.clone(), stop_input.clone());
 
@@ -108,9 +137,13 @@ fn run_loop(
     rx: &mpsc::Receiver<Event>,
 ) -> Result<(), CmdError> {
     let mut draws: std::collections::VecDeque<Instant> = Default::default();
+    let mut esc = keymap::EscMerge::default();
     loop {
         if let Some(snap) = sim.take_latest() {
             app.accept_snapshot(snap);
+        }
+        if let Some(s) = &mut app.study {
+            s.poll();
         }
         if sim.is_finished() && app.banner.is_none() {
             app.banner =
@@ -122,7 +155,7 @@ fn run_loop(
             (ui::areas(area), renderer.as_mut(), &app.cloth)
         {
             if app.needs_render {
-                let (width, height) = preview::frame_size(areas.preview_inner);
+                let (width, height) = app.graphics.frame_size(areas.preview_inner);
                 let input = FrameInput {
                     cloth,
                     colliders: &app.scene.colliders,
@@ -131,7 +164,21 @@ fn run_loop(
                     height: height.max(1),
                 };
                 match r.render(&input) {
-                    Ok(img) => app.frame = Some(img),
+                    Ok(img) => {
+                        app.encoded = match app.graphics.encode(&img, areas.preview_inner) {
+                            None => None,
+                            Some(Ok(p)) => Some(p),
+                            Some(Err(e)) => {
+                                // Half-blocks always work: fall back, and say why.
+                                let caps = app.graphics.caps.clone();
+                                app.graphics = Graphics::new(GraphicsChoice::Halfblock, caps);
+                                app.graphics.why = format!("{e}: half-blocks");
+                                app.status = Some(format!("graphics: {}", app.graphics.why));
+                                None
+                            }
+                        };
+                        app.frame = Some(img);
+                    }
                     Err(e) => {
                         app.preview = PreviewMode::Wireframe(format!("rendering failed ({e})"));
                         *renderer = None;
@@ -159,6 +206,9 @@ fn run_loop(
             let left = due.saturating_duration_since(Instant::now());
             match rx.recv_timeout(left) {
                 Ok(Event::Key(k)) => {
+                    if esc.swallow(&k, Instant::now()) {
+                        continue;
+                    }
                     if let Some(action) = keymap::action_for(app.mode(), k) {
                         app.status = None;
                         app.apply(action);

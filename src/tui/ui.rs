@@ -10,7 +10,9 @@ use ratatui::Frame;
 
 use crate::lab::schema::Effect;
 use crate::tui::app::{App, PreviewMode};
+use crate::tui::graphics::Protocol;
 use crate::tui::preview::{self, Wireframe};
+use crate::tui::study_view;
 
 /// Smallest screen the layout fits.
 pub const MIN_WIDTH: u16 = 80;
@@ -18,7 +20,7 @@ pub const MIN_HEIGHT: u16 = 24;
 const PANEL_WIDTH: u16 = 40;
 const CHART_HEIGHT: u16 = 8;
 /// The statistics lines plus the block's borders.
-const STATS_HEIGHT: u16 = 20;
+const STATS_HEIGHT: u16 = 21;
 /// Height of the error banner (borders included).
 const BANNER_HEIGHT: u16 = 4;
 
@@ -87,9 +89,11 @@ pub fn draw(f: &mut Frame, app: &App) {
     );
     if app.editor.is_some() {
         draw_editor(f, app, below);
+    } else if let Some(s) = &app.study {
+        study_view::draw(f, s, below);
     } else if app.help {
         // Sized to its text (longest line plus borders), centred in the preview.
-        let (w, h) = (50.min(below.width), 18.min(below.height));
+        let (w, h) = (50.min(below.width), 20.min(below.height));
         let r = Rect::new(
             below.x + (below.width - w) / 2,
             below.y + (below.height - h) / 2,
@@ -161,9 +165,15 @@ fn centered(area: Rect, pw: u16, ph: u16) -> Rect {
 }
 
 fn draw_preview(f: &mut Frame, app: &App, a: &Areas) {
-    let (w, h) = preview::frame_size(a.preview_inner);
+    let (w, h) = app.graphics.frame_size(a.preview_inner);
     let title = match &app.preview {
-        PreviewMode::Rendered => format!(" {} · {}×{} px ", app.lab.view.shader.name(), w, h),
+        PreviewMode::Rendered => format!(
+            " {} · {}×{} px · {} ",
+            app.lab.view.shader.name(),
+            w,
+            h,
+            app.graphics.active.name()
+        ),
         PreviewMode::Wireframe(why) => format!(" wireframe: {why} "),
     };
     // "…" while the simulation thread has not yet confirmed the last request.
@@ -181,7 +191,15 @@ fn draw_preview(f: &mut Frame, app: &App, a: &Areas) {
     match (&app.preview, &app.frame, &app.cloth) {
         (PreviewMode::Rendered, Some(img), _) => {
             f.render_widget(block, a.preview);
-            preview::draw_half_blocks(img, a.preview_inner, f.buffer_mut());
+            // Kitty / sixel pixels would cover any overlay: half-blocks while one is open.
+            match &app.encoded {
+                Some(enc)
+                    if app.graphics.active != Protocol::Halfblock && !app.preview_covered() =>
+                {
+                    f.render_widget(ratatui_image::Image::new(enc), a.preview_inner)
+                }
+                _ => preview::draw_half_blocks(img, a.preview_inner, f.buffer_mut()),
+            }
         }
         (PreviewMode::Wireframe(_), _, Some(cloth)) => f.render_widget(
             Wireframe {
@@ -219,7 +237,7 @@ fn kv(k: &str, v: String) -> Line<'static> {
 fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
     let s = &app.stats;
     let [st, sh, be] = s.spring_breaks_by_kind;
-    let margin_style = if app.margin >= 1.0 {
+    let margin_style = if app.margin > crate::tui::app::WARN_MARGIN {
         Style::new().red().bold()
     } else if app.margin >= 0.5 {
         Style::new().yellow()
@@ -281,6 +299,7 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
             },
         ),
         kv("shader", app.lab.view.shader.name().to_string()),
+        kv("graphics", graphics_line(app)),
         kv(
             "camera",
             format!(
@@ -301,6 +320,18 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
             .block(Block::bordered().title(format!(" {} ", app.file_label()))),
         area,
     );
+}
+
+/// The protocol in use and, when it is not what was asked for, what was: fits the panel.
+fn graphics_line(app: &App) -> String {
+    use crate::tui::graphics::GraphicsChoice;
+    let g = &app.graphics;
+    match g.choice {
+        GraphicsChoice::Halfblock => g.active.name().to_string(),
+        GraphicsChoice::Auto => format!("{} (auto)", g.active.name()),
+        asked if asked.name() == g.active.name() => g.active.name().to_string(),
+        asked => format!("{} (asked {})", g.active.name(), asked.name()),
+    }
 }
 
 /// Scales a series to the sparkline's integer bars (relative to its own maximum).
@@ -354,7 +385,7 @@ fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
 }
 
 /// Key hints in order of importance; the status line shows as many as fit.
-pub const HINTS: [(&str, &str); 12] = [
+pub const HINTS: [(&str, &str); 14] = [
     ("?", "help"),
     ("q", "quit"),
     ("space", "pause"),
@@ -365,6 +396,8 @@ pub const HINTS: [(&str, &str); 12] = [
     ("n", "step"),
     ("r", "reset"),
     ("[]", "speed"),
+    ("v", "study"),
+    ("g", "graphics"),
     ("←→↑↓", "orbit"),
     ("+-", "zoom"),
 ];
@@ -385,6 +418,20 @@ pub fn hints_for(width: u16) -> Vec<(&'static str, &'static str)> {
 }
 
 fn draw_status(f: &mut Frame, app: &App, area: Rect) {
+    // A coming explosion outranks hints and passing messages; the message still follows it.
+    if let Some((warning, severe)) = app.warning() {
+        let style = if severe {
+            Style::new().white().on_red().bold()
+        } else {
+            Style::new().black().on_yellow().bold()
+        };
+        let mut spans = vec![Span::styled(format!(" ⚠ {warning} "), style)];
+        if let Some(msg) = &app.status {
+            spans.push(Span::raw(format!(" {msg}")));
+        }
+        f.render_widget(Paragraph::new(Line::from(spans)), area);
+        return;
+    }
     let line = match &app.status {
         Some(msg) => Line::from(format!(" {msg}")),
         None => {
@@ -469,6 +516,8 @@ fn draw_help(f: &mut Frame, area: Rect) {
         ("+ -", "zoom in / out"),
         ("[ ]", "half / double speed"),
         ("e", "parameter editor"),
+        ("v", "work-precision study of this lab"),
+        ("g", "graphics: half-blocks, kitty, sixel"),
         ("Ctrl-S", "save edits to the lab file"),
         ("?", "this help"),
         ("q, Esc, Ctrl-C", "quit"),
