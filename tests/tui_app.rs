@@ -340,7 +340,7 @@ fn fast_energy_growth_warns_but_free_fall_does_not() {
     app.margin = 0.95;
     let (text, severe) = app.warning().unwrap();
     assert!(
-        !severe && text.contains("0.95× the stability limit: may explode"),
+        !severe && text.contains("near the stability limit (dt 0.95×): may explode"),
         "{text}"
     );
     app.margin = 0.5;

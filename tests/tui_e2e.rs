@@ -61,6 +61,13 @@ fn selected_field(screen: &str) -> Option<String> {
     Some(prompt.split(':').next()?.trim().to_string())
 }
 
+/// The editor's prompt line: "cloth.ks = 80█" while typing, "cloth.ks: spring constant" else.
+fn prompt_line(screen: &str) -> Option<String> {
+    let mut lines = screen.lines();
+    lines.find(|l| l.starts_with("│──"))?;
+    Some(lines.next()?.trim_start_matches('│').trim().to_string())
+}
+
 #[test]
 fn keys_drive_the_lab_and_the_terminal_is_restored() {
     if Command::new("tmux").arg("-V").output().is_err() {
@@ -180,7 +187,9 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
         panel_number(&after, "steps "),
         panel_number(&stepped, "steps ")
     );
+    // Esc, then wait: an Esc written together with the next key reads as Alt+that key.
     t.keys(&["Escape"]);
+    t.wait_for("the editor to close", |s| !s.contains(" parameters "));
     t.keys(&["C-s"]);
     t.wait_for("the save", |s| s.contains("saved 2 edit(s)"));
     let text = std::fs::read_to_string(&lab).unwrap();
@@ -189,6 +198,68 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     assert!(saved.wind.enabled, "{text}");
     // The rest of the file (its comment first) is kept.
     assert!(text.starts_with("# The course's first scene"), "{text}");
+
+    // A double Esc (tmux sends a fast one as one `ESC ESC` key) backs out of the value prompt
+    // only, never further: the editor stays open and the UI runs on.
+    t.keys(&["e"]);
+    t.wait_for("the editor", |s| s.contains(" parameters "));
+    t.keys(&["Enter"]);
+    let typing = |s: &str| prompt_line(s).is_some_and(|p| p.contains(" = "));
+    t.wait_for("the value prompt", typing);
+    t.keys(&["Escape", "Escape"]);
+    t.wait_for("the prompt to close", |s| {
+        !typing(s) && prompt_line(s).is_some()
+    });
+    std::thread::sleep(Duration::from_millis(800));
+    let still = t.capture();
+    assert!(
+        still.contains(" parameters "),
+        "the editor stays open:\n{still}"
+    );
+    assert!(!still.contains("CLOTHLAB-EXITED"), "{still}");
+    // The same double Esc sent as two keys (as a terminal without tmux, or tmux with
+    // escape-time 0, delivers it) does the same: one level, not two.
+    t.keys(&["Enter"]);
+    t.wait_for("the value prompt again", typing);
+    t.keys(&["Escape"]);
+    std::thread::sleep(Duration::from_millis(100));
+    t.keys(&["Escape"]);
+    t.wait_for("the prompt to close again", |s| {
+        !typing(s) && prompt_line(s).is_some()
+    });
+    std::thread::sleep(Duration::from_millis(800));
+    let still = t.capture();
+    assert!(
+        still.contains(" parameters "),
+        "the editor stays open:\n{still}"
+    );
+    assert!(!still.contains("CLOTHLAB-EXITED"), "{still}");
+    // A later Esc closes the editor.
+    t.keys(&["Escape"]);
+    t.wait_for("the editor to close", |s| !s.contains(" parameters "));
+
+    // Graphics: `g` asks for kitty, which tmux does not answer: half-blocks, and the reason.
+    t.keys(&["g"]);
+    let g = t.wait_for("the graphics answer", |s| s.contains("graphics: kitty"));
+    assert!(g.contains("half-blocks"), "{g}");
+    assert!(g.contains("graphics    half-blocks (asked kitty)"), "{g}");
+
+    // The study pane runs a work-precision study of the lab as it is now, in the background (the
+    // simulation keeps running); closing it cancels the study. (Its finished chart is checked
+    // on a small lab in tui_app and tui_snapshots: a 50² study in a debug build takes a while.)
+    t.keys(&["Space"]);
+    t.wait_for("running again", |s| s.contains(" running "));
+    t.keys(&["v"]);
+    let pane = t.wait_for("the study pane", |s| {
+        s.contains("work-precision of") && s.contains("run ")
+    });
+    assert!(pane.contains("studying the lab as it is now"), "{pane}");
+    let before = panel_number(&pane, "sim time").unwrap();
+    t.wait_for("the simulation to go on meanwhile", |s| {
+        panel_number(s, "sim time").is_some_and(|x| x > before)
+    });
+    t.keys(&["v"]);
+    t.wait_for("the pane to close", |s| !s.contains("work-precision of"));
 
     // Quit: exit code 0 and the alternate screen is gone.
     t.keys(&["q"]);

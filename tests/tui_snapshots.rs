@@ -350,7 +350,7 @@ fn a_lab_past_its_stability_limit_warns_before_it_diverges() {
     });
     assert!(a.margin > 1.0, "margin {}", a.margin);
     let s = text(&draw(&a, 100, 30));
-    assert!(s.contains("× the stability limit: will explode"));
+    assert!(s.contains("past the stability limit (dt 1.07×): may explode"));
     assert!(s.contains("lower dt: sim.steps_per_frame ↑, or ks ↓"));
     let t = draw(&a, 100, 30);
     let warn = &t.backend().buffer()[(2, 29)];

@@ -486,15 +486,12 @@ impl App {
             return None; // it has happened: the panel says so
         }
         if self.margin.is_finite() && self.margin > WARN_MARGIN {
-            // Short enough for an 80-column status line, advice included.
-            let outlook = if self.margin >= 1.0 {
-                "will explode"
-            } else {
-                "may explode"
-            };
+            // Short enough for an 80-column status line, advice included. Past the predicted
+            // limit a run may still survive a while (damping, a slack cloth): "may", not "will".
+            let where_ = if self.margin >= 1.0 { "past" } else { "near" };
             return Some((
                 format!(
-                    "dt {:.2}× the stability limit: {outlook} — {WARN_ADVICE}",
+                    "{where_} the stability limit (dt {:.2}×): may explode — {WARN_ADVICE}",
                     self.margin
                 ),
                 self.margin >= 1.0,
