@@ -361,6 +361,7 @@ fn g_cycles_the_graphics_and_says_what_it_got() {
             sixel: true,
             font: (10, 20),
             tmux: false,
+            kitty_shm: false,
             error: None,
         },
     );

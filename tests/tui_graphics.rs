@@ -159,6 +159,7 @@ fn answered(kitty: bool, sixel: bool) -> Capabilities {
         sixel,
         font: (4, 8),
         tmux: false,
+        kitty_shm: false,
         error: None,
     }
 }

@@ -185,6 +185,7 @@ fn graphics_protocol_is_named_with_the_reason() {
         sixel: false,
         font: (10, 20),
         tmux: false,
+        kitty_shm: false,
         error: None,
     };
     a.graphics = Graphics::new(GraphicsChoice::Sixel, caps);
@@ -205,6 +206,7 @@ fn a_sixel_preview_gives_way_to_overlays() {
         sixel: true,
         font: (2, 4),
         tmux: false,
+        kitty_shm: false,
         error: None,
     };
     a.graphics = Graphics::new(GraphicsChoice::Auto, caps);

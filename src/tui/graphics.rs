@@ -21,6 +21,11 @@ pub const QUERY_TIMEOUT: Duration = Duration::from_millis(800);
 /// frame than the simulation.
 pub const MAX_PIXELS: (u32, u32) = (960, 720);
 
+/// Kitty / sixel frames are made at most this often: each costs an encode on the UI thread
+/// (sixel's colour quantisation is ~0.1 s for a 960 × 692 frame) and megabytes to the terminal,
+/// so they go at 15 fps or the encoder's pace, and input is still read between them.
+pub const PIXEL_FRAME_INTERVAL: Duration = Duration::from_millis(66);
+
 /// The image id kitty frames reuse, so that each new frame replaces the last in the terminal's
 /// memory instead of piling up.
 const KITTY_IMAGE_ID: u32 = 0x00c1_07b1;
@@ -91,6 +96,9 @@ pub struct Capabilities {
     pub font: (u16, u16),
     /// inside tmux: escapes go through its passthrough
     pub tmux: bool,
+    /// kitty read a probe image from shared memory: frames go that way, not as base64 text
+    /// (a 960 × 720 frame is 3.5 MB of escape text otherwise)
+    pub kitty_shm: bool,
     /// why the query failed, when it did
     pub error: Option<String>,
 }
@@ -104,6 +112,7 @@ impl Capabilities {
             sixel: false,
             font: (10, 20),
             tmux: false,
+            kitty_shm: false,
             error: Some(why.to_string()),
         }
     }
@@ -122,6 +131,7 @@ impl Capabilities {
             sixel: caps.contains(&Capability::Sixel),
             font: (f.width.max(1), f.height.max(1)),
             tmux: p.tmux_detected(),
+            kitty_shm: caps.contains(&Capability::KittySharedMemory),
             error: if answered {
                 None
             } else {
@@ -137,6 +147,7 @@ impl Capabilities {
 pub fn query(timeout: Duration) -> Capabilities {
     query_with(QueryStdioOptions {
         timeout_ms: timeout.as_millis().min(i32::MAX as u128) as i32,
+        kitty_shared_memory_object: QueryStdioOptions::probe_kitty_smo(),
         ..QueryStdioOptions::default()
     })
 }
@@ -261,8 +272,15 @@ impl Graphics {
         let img = DynamicImage::ImageRgba8(img.clone());
         let r = match self.active {
             Protocol::Halfblock => return None,
-            Protocol::Kitty => Kitty::new(img, size, KITTY_IMAGE_ID, self.caps.tmux, false, false)
-                .map(Encoded::Kitty),
+            Protocol::Kitty => Kitty::new(
+                img,
+                size,
+                KITTY_IMAGE_ID,
+                self.caps.tmux,
+                false,
+                self.caps.kitty_shm,
+            )
+            .map(Encoded::Kitty),
             Protocol::Sixel => Sixel::new(img, size, self.caps.tmux).map(Encoded::Sixel),
         };
         Some(r.map_err(|e| format!("{} encoding failed ({e})", self.active.name())))
@@ -280,6 +298,7 @@ mod tests {
             sixel,
             font: (8, 16),
             tmux: false,
+            kitty_shm: false,
             error: (!answered).then(|| {
                 "the terminal did not answer the graphics query with its cell size".into()
             }),

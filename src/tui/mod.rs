@@ -138,6 +138,7 @@ fn run_loop(
 ) -> Result<(), CmdError> {
     let mut draws: std::collections::VecDeque<Instant> = Default::default();
     let mut esc = keymap::EscMerge::default();
+    let mut last_pixel_frame = Instant::now();
     loop {
         if let Some(snap) = sim.take_latest() {
             app.accept_snapshot(snap);
@@ -154,7 +155,13 @@ fn run_loop(
         if let (Some(areas), Some(r), Some(cloth)) =
             (ui::areas(area), renderer.as_mut(), &app.cloth)
         {
-            if app.needs_render {
+            // Pixel-protocol frames are paced (see PIXEL_FRAME_INTERVAL); half-blocks are not.
+            let paced = app.graphics.active != graphics::Protocol::Halfblock
+                && last_pixel_frame.elapsed() < graphics::PIXEL_FRAME_INTERVAL;
+            if app.needs_render && !paced {
+                if app.graphics.active != graphics::Protocol::Halfblock {
+                    last_pixel_frame = Instant::now();
+                }
                 let (width, height) = app.graphics.frame_size(areas.preview_inner);
                 let input = FrameInput {
                     cloth,
