@@ -269,3 +269,56 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     let alt = Tmux::run(&["display-message", "-p", "-t", &t.session, "#{alternate_on}"]);
     assert_eq!(alt.trim(), "0");
 }
+
+#[test]
+fn the_graphics_flag_is_checked_and_named_on_screen() {
+    // A wrong value is a usage error (exit 2) that lists the right ones.
+    let out = Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(["--graphics", "ascii"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("invalid value 'ascii' for '--graphics <GRAPHICS>'")
+            && err.contains("auto, halfblock, kitty, sixel"),
+        "{err}"
+    );
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("SKIPPED the tmux half of the graphics flag test: tmux is not installed");
+        return;
+    }
+    // In tmux, `--graphics sixel` asks the terminal, which answers (tmux does), and the UI
+    // names what it got and why: sixel where tmux was built with it, else half-blocks.
+    let dir = tempfile::tempdir().unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir_all(&xdg).unwrap();
+    let session = format!("clothlab-e2e-graphics-{}", std::process::id());
+    let cmd = format!(
+        "env XDG_RUNTIME_DIR={} {} --graphics sixel; echo CLOTHLAB-EXITED:$?; sleep 60",
+        xdg.display(),
+        env!("CARGO_BIN_EXE_clothlab"),
+    );
+    Tmux::run(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "120",
+        "-y",
+        "40",
+        &cmd,
+    ]);
+    let t = Tmux { session };
+    let s = t.wait_for("the graphics line", |s| s.contains("graphics: sixel"));
+    if s.contains("graphics: sixel (the terminal answered it)") {
+        assert!(s.contains("graphics    sixel"), "{s}");
+    } else {
+        assert!(s.contains("half-blocks"), "{s}");
+        assert!(s.contains("graphics    half-blocks (asked sixel)"), "{s}");
+    }
+    t.keys(&["q"]);
+    let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
+    assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
+}
