@@ -359,3 +359,21 @@ fn a_lab_past_its_stability_limit_warns_before_it_diverges() {
     assert_eq!(warn.bg, Color::Red, "the warning is coloured");
     insta::assert_snapshot!(s);
 }
+
+#[test]
+fn study_view_shows_its_progress_while_it_runs() {
+    use clothlab::tui::study_view::{plan_for, StudyState, StudyView};
+    let mut a = app();
+    let plan = plan_for(&a.lab);
+    let mut v = StudyView::finished("labs/pinned2.toml", plan, finished_study());
+    v.state = StudyState::Running {
+        done: 5,
+        total: 14,
+        next: "implicit_euler at dt 7.41e-4 s".into(),
+    };
+    a.study = Some(v);
+    let s = text(&draw(&a, 120, 30));
+    assert!(s.contains("run 6/14: implicit_euler at dt 7.41e-4 s"));
+    assert!(s.contains("closing this pane cancels the study"));
+    insta::assert_snapshot!(s);
+}

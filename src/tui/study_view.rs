@@ -75,6 +75,8 @@ pub enum Progress {
         next: String,
     },
     Done(Box<Study>),
+    /// it could not run at all
+    Failed(String),
 }
 
 /// The work-precision study of `lab` under `plan`, stopping (None) as soon as `cancel` is set.
@@ -152,10 +154,11 @@ pub fn run_study(
             .map(|p| p.error)
             .fold(f64::INFINITY, f64::min);
         let ok = re.is_finite() && re < min_error;
-        if ok || refs == REFINE || by_stats || cancel.load(Ordering::Relaxed) {
-            if cancel.load(Ordering::Relaxed) {
-                return None;
-            }
+        if cancel.load(Ordering::Relaxed) {
+            return None;
+        }
+        // Contact and tearing are compared by statistics, which a smaller step does not sharpen.
+        if ok || refs == REFINE || by_stats {
             return Some(Study {
                 points,
                 reference: Reference {
@@ -216,8 +219,10 @@ impl StudyView {
                 let send = |m: Progress| {
                     let _ = tx.send(m);
                 };
-                if let Ok(Some(s)) = with_threads(1, || run_study(&lab, &p, &c, &send)) {
-                    send(Progress::Done(Box::new(s)));
+                match with_threads(1, || run_study(&lab, &p, &c, &send)) {
+                    Ok(Some(s)) => send(Progress::Done(Box::new(s))),
+                    Ok(None) => {} // cancelled: nobody is waiting
+                    Err(e) => send(Progress::Failed(e)),
                 }
             });
         let state = match spawned {
@@ -258,6 +263,11 @@ impl StudyView {
                 }
                 Ok(Progress::Done(s)) => {
                     self.state = StudyState::Done(s);
+                    self.rx = None;
+                    return;
+                }
+                Ok(Progress::Failed(why)) => {
+                    self.state = StudyState::Failed(why);
                     self.rx = None;
                     return;
                 }
