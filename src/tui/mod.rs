@@ -155,11 +155,15 @@ fn run_loop(
         if let (Some(areas), Some(r), Some(cloth)) =
             (ui::areas(area), renderer.as_mut(), &app.cloth)
         {
+            // An overlay just closed over a kitty / sixel preview: make its frame again.
+            let pixels = app.graphics.active != graphics::Protocol::Halfblock;
+            if pixels && app.encoded.is_none() && !app.preview_covered() {
+                app.needs_render = true;
+            }
             // Pixel-protocol frames are paced (see PIXEL_FRAME_INTERVAL); half-blocks are not.
-            let paced = app.graphics.active != graphics::Protocol::Halfblock
-                && last_pixel_frame.elapsed() < graphics::PIXEL_FRAME_INTERVAL;
+            let paced = pixels && last_pixel_frame.elapsed() < graphics::PIXEL_FRAME_INTERVAL;
             if app.needs_render && !paced {
-                if app.graphics.active != graphics::Protocol::Halfblock {
+                if pixels {
                     last_pixel_frame = Instant::now();
                 }
                 let (width, height) = app.graphics.frame_size(areas.preview_inner);
@@ -172,7 +176,13 @@ fn run_loop(
                 };
                 match r.render(&input) {
                     Ok(img) => {
-                        app.encoded = match app.graphics.encode(&img, areas.preview_inner) {
+                        // Under an overlay the preview is half-blocks: no encoding needed.
+                        let encoded = if app.preview_covered() {
+                            None
+                        } else {
+                            app.graphics.encode(&img, areas.preview_inner)
+                        };
+                        app.encoded = match encoded {
                             None => None,
                             Some(Ok(p)) => Some(p),
                             Some(Err(e)) => {
