@@ -331,13 +331,30 @@ fn decade_bounds(values: impl Iterator<Item = f64>) -> [f64; 2] {
     [lo, if hi > lo { hi } else { lo + 1.0 }]
 }
 
-/// Tick labels at every decade from `b[0]` to `b[1]`, at most `max` of them (evenly placed).
+/// Tick labels for the y axis, which ratatui spaces evenly from bottom to top: whole decades
+/// only, so the number of gaps between labels divides the number of decades (at most `max`).
 fn decade_labels(b: [f64; 2], max: usize) -> Vec<Span<'static>> {
-    let n = (b[1] - b[0]).round() as usize + 1;
-    let k = n.min(max.max(2));
-    (0..k)
-        .map(|i| Span::raw(decade(b[0] + (b[1] - b[0]) * i as f64 / (k - 1) as f64)))
+    let decades = ((b[1] - b[0]).round() as usize).max(1);
+    let gaps = (1..=max.saturating_sub(1).max(1))
+        .rev()
+        .find(|g| decades % g == 0)
+        .unwrap_or(1);
+    (0..=gaps)
+        .map(|i| Span::raw(decade(b[0] + (decades / gaps * i) as f64)))
         .collect()
+}
+
+/// Tick labels for the x axis. ratatui centres the inner x labels at (i + 1.5) / n of the width,
+/// not at their values, so only the ends and, for an even number of decades, the middle (which
+/// it does centre) are labelled.
+fn x_decade_labels(b: [f64; 2]) -> Vec<Span<'static>> {
+    let decades = (b[1] - b[0]).round() as i64;
+    let mut v = vec![Span::raw(decade(b[0]))];
+    if decades >= 2 && decades % 2 == 0 {
+        v.push(Span::raw(decade(b[0] + (decades / 2) as f64)));
+    }
+    v.push(Span::raw(decade(b[1])));
+    v
 }
 
 /// Draws the pane into `area` (it covers the preview).
@@ -451,7 +468,7 @@ fn draw_chart(f: &mut Frame, s: &Study, plan: &Plan, area: Rect) {
             Axis::default()
                 .title("cost: wall s per simulated s (log)")
                 .bounds(xb)
-                .labels(decade_labels(xb, 6))
+                .labels(x_decade_labels(xb))
                 .style(Style::new().fg(Color::Gray)),
         )
         .y_axis(
@@ -508,6 +525,26 @@ mod tests {
             .map(|s| s.content.to_string())
             .collect();
         assert_eq!(labels, ["1e-4", "1e-3", "1e-2", "1e-1"]);
+        // Seven decades do not split into at most five even gaps: only the ends, never a
+        // label at a position that is not its value.
+        let labels: Vec<String> = decade_labels([-8.0, -1.0], 6)
+            .iter()
+            .map(|s| s.content.to_string())
+            .collect();
+        assert_eq!(labels, ["1e-8", "1e-1"]);
+        let labels: Vec<String> = decade_labels([-8.0, 0.0], 6)
+            .iter()
+            .map(|s| s.content.to_string())
+            .collect();
+        assert_eq!(labels, ["1e-8", "1e-6", "1e-4", "1e-2", "1e0"]);
+        let x = |b| -> Vec<String> {
+            x_decade_labels(b)
+                .iter()
+                .map(|s| s.content.to_string())
+                .collect()
+        };
+        assert_eq!(x([-2.0, 2.0]), ["1e-2", "1e0", "1e2"]);
+        assert_eq!(x([-2.0, 1.0]), ["1e-2", "1e1"]);
         // A single value still spans one decade; nothing finite gives a default.
         assert_eq!(decade_bounds([2.0].into_iter()), [2.0, 3.0]);
         assert_eq!(decade_bounds([f64::INFINITY].into_iter()), [-1.0, 0.0]);
