@@ -61,6 +61,13 @@ fn selected_field(screen: &str) -> Option<String> {
     Some(prompt.split(':').next()?.trim().to_string())
 }
 
+/// The editor's prompt line: "cloth.ks = 80█" while typing, "cloth.ks: spring constant" else.
+fn prompt_line(screen: &str) -> Option<String> {
+    let mut lines = screen.lines();
+    lines.find(|l| l.starts_with("│──"))?;
+    Some(lines.next()?.trim_start_matches('│').trim().to_string())
+}
+
 #[test]
 fn keys_drive_the_lab_and_the_terminal_is_restored() {
     if Command::new("tmux").arg("-V").output().is_err() {
@@ -180,7 +187,9 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
         panel_number(&after, "steps "),
         panel_number(&stepped, "steps ")
     );
+    // Esc, then wait: an Esc written together with the next key reads as Alt+that key.
     t.keys(&["Escape"]);
+    t.wait_for("the editor to close", |s| !s.contains(" parameters "));
     t.keys(&["C-s"]);
     t.wait_for("the save", |s| s.contains("saved 2 edit(s)"));
     let text = std::fs::read_to_string(&lab).unwrap();
@@ -190,6 +199,68 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     // The rest of the file (its comment first) is kept.
     assert!(text.starts_with("# The course's first scene"), "{text}");
 
+    // A double Esc (tmux sends a fast one as one `ESC ESC` key) backs out of the value prompt
+    // only, never further: the editor stays open and the UI runs on.
+    t.keys(&["e"]);
+    t.wait_for("the editor", |s| s.contains(" parameters "));
+    t.keys(&["Enter"]);
+    let typing = |s: &str| prompt_line(s).is_some_and(|p| p.contains(" = "));
+    t.wait_for("the value prompt", typing);
+    t.keys(&["Escape", "Escape"]);
+    t.wait_for("the prompt to close", |s| {
+        !typing(s) && prompt_line(s).is_some()
+    });
+    std::thread::sleep(Duration::from_millis(800));
+    let still = t.capture();
+    assert!(
+        still.contains(" parameters "),
+        "the editor stays open:\n{still}"
+    );
+    assert!(!still.contains("CLOTHLAB-EXITED"), "{still}");
+    // The same double Esc sent as two keys (as a terminal without tmux, or tmux with
+    // escape-time 0, delivers it) does the same: one level, not two.
+    t.keys(&["Enter"]);
+    t.wait_for("the value prompt again", typing);
+    t.keys(&["Escape"]);
+    std::thread::sleep(Duration::from_millis(100));
+    t.keys(&["Escape"]);
+    t.wait_for("the prompt to close again", |s| {
+        !typing(s) && prompt_line(s).is_some()
+    });
+    std::thread::sleep(Duration::from_millis(800));
+    let still = t.capture();
+    assert!(
+        still.contains(" parameters "),
+        "the editor stays open:\n{still}"
+    );
+    assert!(!still.contains("CLOTHLAB-EXITED"), "{still}");
+    // A later Esc closes the editor.
+    t.keys(&["Escape"]);
+    t.wait_for("the editor to close", |s| !s.contains(" parameters "));
+
+    // Graphics: `g` asks for kitty, which tmux does not answer: half-blocks, and the reason.
+    t.keys(&["g"]);
+    let g = t.wait_for("the graphics answer", |s| s.contains("graphics: kitty"));
+    assert!(g.contains("half-blocks"), "{g}");
+    assert!(g.contains("graphics    half-blocks (asked kitty)"), "{g}");
+
+    // The study pane runs a work-precision study of the lab as it is now, in the background (the
+    // simulation keeps running); closing it cancels the study. (Its finished chart is checked
+    // on a small lab in tui_app and tui_snapshots: a 50² study in a debug build takes a while.)
+    t.keys(&["Space"]);
+    t.wait_for("running again", |s| s.contains(" running "));
+    t.keys(&["v"]);
+    let pane = t.wait_for("the study pane", |s| {
+        s.contains("work-precision of") && s.contains("run ")
+    });
+    assert!(pane.contains("studying the lab as it is now"), "{pane}");
+    let before = panel_number(&pane, "sim time").unwrap();
+    t.wait_for("the simulation to go on meanwhile", |s| {
+        panel_number(s, "sim time").is_some_and(|x| x > before)
+    });
+    t.keys(&["v"]);
+    t.wait_for("the pane to close", |s| !s.contains("work-precision of"));
+
     // Quit: exit code 0 and the alternate screen is gone.
     t.keys(&["q"]);
     let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
@@ -197,4 +268,57 @@ fn keys_drive_the_lab_and_the_terminal_is_restored() {
     assert!(!done.contains("sim time"), "UI left on screen:\n{done}");
     let alt = Tmux::run(&["display-message", "-p", "-t", &t.session, "#{alternate_on}"]);
     assert_eq!(alt.trim(), "0");
+}
+
+#[test]
+fn the_graphics_flag_is_checked_and_named_on_screen() {
+    // A wrong value is a usage error (exit 2) that lists the right ones.
+    let out = Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(["--graphics", "ascii"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("invalid value 'ascii' for '--graphics <GRAPHICS>'")
+            && err.contains("auto, halfblock, kitty, sixel"),
+        "{err}"
+    );
+    if Command::new("tmux").arg("-V").output().is_err() {
+        eprintln!("SKIPPED the tmux half of the graphics flag test: tmux is not installed");
+        return;
+    }
+    // In tmux, `--graphics sixel` asks the terminal, which answers (tmux does), and the UI
+    // names what it got and why: sixel where tmux was built with it, else half-blocks.
+    let dir = tempfile::tempdir().unwrap();
+    let xdg = dir.path().join("xdg");
+    std::fs::create_dir_all(&xdg).unwrap();
+    let session = format!("clothlab-e2e-graphics-{}", std::process::id());
+    let cmd = format!(
+        "env XDG_RUNTIME_DIR={} {} --graphics sixel; echo CLOTHLAB-EXITED:$?; sleep 60",
+        xdg.display(),
+        env!("CARGO_BIN_EXE_clothlab"),
+    );
+    Tmux::run(&[
+        "new-session",
+        "-d",
+        "-s",
+        &session,
+        "-x",
+        "120",
+        "-y",
+        "40",
+        &cmd,
+    ]);
+    let t = Tmux { session };
+    let s = t.wait_for("the graphics line", |s| s.contains("graphics: sixel"));
+    if s.contains("graphics: sixel (the terminal answered it)") {
+        assert!(s.contains("graphics    sixel"), "{s}");
+    } else {
+        assert!(s.contains("half-blocks"), "{s}");
+        assert!(s.contains("graphics    half-blocks (asked sixel)"), "{s}");
+    }
+    t.keys(&["q"]);
+    let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
+    assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
 }
