@@ -157,6 +157,13 @@ pub fn to_json(lab: &Lab, s: &Stats, threads: usize) -> Value {
         "pinned_drift": num(s.pinned_drift),
         "provot_sweeps_max": s.provot_sweeps_max,
         "provot_cap_hits": s.provot_cap_hits,
+        "provot_sweeps_mean": num(if s.steps > 0 {
+            s.provot_sweeps_total as f64 / s.steps as f64
+        } else {
+            0.0
+        }),
+        "provot_fallbacks": s.provot_fallbacks,
+        "provot_fallback_t_min": s.provot_fallback_t_min.map_or(Value::Null, num),
         "stage_times_s": {
             "forces": num(st.forces),
             "integrate": num(st.integrate),
@@ -208,7 +215,7 @@ pub fn summary(lab: &Lab, s: &Stats, threads: usize) -> String {
     }
     if s.provot_cap_hits > 0 {
         out += &format!(
-            "  Provot pass hit its sweep cap in {} steps\n",
+            "  Provot bound not met in {} steps (a step started outside it)\n",
             s.provot_cap_hits
         );
     }

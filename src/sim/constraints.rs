@@ -1,20 +1,55 @@
-//! Provot's constraint pass (SIGGRAPH 1995): no spring longer than (1 + limit) · rest.
+//! Provot's constraint pass (SIGGRAPH 1995): no spring longer than (1 + limit) · rest, guaranteed
+//! after every step.
 //!
-//! One sequential sweep does not guarantee it (fixing one spring stretches its neighbours), so the
-//! pass sweeps until the largest excess found in a sweep is below a tolerance, up to a sweep cap
-//! that is reported when hit. Sweeps go along the grid, alternately forward and backward, so a
-//! correction travels the whole cloth in one sweep (colour-ordered sweeps move it two springs per
-//! sweep and needed the full cap on the default cloth). A heavy cloth hanging from two pins puts
-//! nearly every spring on its limit, where plain alternating projections crawl; corrections are
-//! therefore over-relaxed (× OVER_RELAX) and aim SLACK below the limit. The pass is sequential:
-//! it is a small share of a step at the grid sizes that use it.
+//! A heavy cloth hanging from a few pins puts nearly every spring on its limit, and Gauss–Seidel
+//! projections crawl there: the constraints are nearly redundant (a bending spring is implied by
+//! its two structural springs, at uniform stretch shear and structural springs meet
+//! tangentially), and a sagging chain needs many sweeps to be pulled back up. The pass has three
+//! parts:
+//!
+//! 1. **Long-range attachments** (Kim, Chentanez, Müller 2012): every free point stays within
+//!    (1 + limit) · d of each of its [`ATTACHMENTS`] nearest pins, d the shortest-path rest
+//!    distance through the constrained springs. The spring constraints imply these (triangle
+//!    inequality along the path), so the feasible set is unchanged; one Jacobi pass over the
+//!    points (parallel, each point moved only by itself) takes out the global sag before the
+//!    sweeps. Distances are recomputed whenever a spring tears or the pins change, so a torn-off
+//!    piece is not held to a pin it no longer hangs from. Measured: on 50² pinned2/pinned4 they
+//!    barely change the sweeps per step (the slow cases are local), on 100² they cut the worst
+//!    step's sweeps by a third; they cost one pass over the points.
+//! 2. **Gauss–Seidel sweeps** along the grid, alternately forward and backward, run as a
+//!    worklist: the first sweep visits every spring, later ones only the springs at points that
+//!    moved (see [`Provot::sweeps`]), in the same order, so they do exactly what full sweeps
+//!    would at the cost of what they fix (about 1.5 full sweeps' worth of spring checks per step
+//!    on pinned2/pinned4, against 25–30 full sweeps before). Only springs beyond the tolerance are
+//!    touched, so the bound holds exactly when the worklist runs dry. Corrections aim [`SLACK`]
+//!    below the limit and are over-relaxed by [`OVER_RELAX`]. This departs from PHYSICS.md, which
+//!    shortens a spring to the limit exactly: a spring left on its limit is stretched over it
+//!    again by the next step's gravity, and on the tangent constraints of a hanging cloth plain
+//!    projections converge slowly. Measured on pinned2 (0.5 s): slack 0 doubles the sweeps per
+//!    step, no over-relaxation adds half, and both together hit the cap and fall back.
+//! 3. **A guaranteed finish.** The feasible set F = ∩ {|pa − pb| ≤ (1 + limit + tol) · rest} is
+//!    convex, and the start-of-step positions x0 (`cloth.prev`, which every integrator sets) are
+//!    in it: the previous step ended in F, a cloth at rest is in F, and a tear only drops a
+//!    constraint. If the sweeps stop at their cap with x1 ∉ F, the positions x0 + t (x1 − x0) are
+//!    in F for t the smallest root over violated springs of |d0 + t (d1 − d0)| = L (each spring's
+//!    feasible t is an interval containing 0). One exact pass, so the bound always holds; it is
+//!    reported as a fallback with its t (it takes back part of the step's motion, so the cap is
+//!    set well above what the labs need). Only when x0 itself is outside F (the limit was
+//!    lowered live, or positions were edited between steps) is the bound not met: a cap hit.
+//!
+//! The sweeps are sequential (a colour-parallel order propagates corrections two springs per
+//! sweep); the attachment pass is per point, so it runs in parallel and stays identical on any
+//! thread count.
 
-use crate::sim::Cloth;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
 use glam::DVec3;
 
-/// After every step no spring's strain exceeds the limit by more than this (unless the cap hit).
-/// Springs within it are left alone, so the sweep that finds none beyond it moved nothing and
-/// the bound holds exactly when the pass ends.
+use crate::sim::{par, Cloth};
+
+/// After every step no spring's strain exceeds the limit by more than this (unless a cap hit is
+/// reported). Springs within it are left alone by the sweeps.
 pub const GUARANTEED_TOLERANCE: f64 = 1e-4;
 
 /// A corrected spring ends this strain below its limit.
@@ -23,118 +58,739 @@ pub const SLACK: f64 = 1e-3;
 /// Over-relaxation of each correction (successive over-relaxation of the projections).
 pub const OVER_RELAX: f64 = 1.5;
 
-/// Sweeps per step at most.
-pub const MAX_SWEEPS: u32 = 200;
+/// Gauss–Seidel sweeps per step at most before the exact fallback finishes the pass. The worst
+/// step of a 2 s pinned4 run needs about 400; later sweeps touch only a handful of springs, so a
+/// high cap costs little and keeps the fallback (which takes back motion) for real trouble.
+pub const MAX_SWEEPS: u32 = 1000;
+
+/// Long-range attachments per free point: its nearest pins by rest distance through the springs
+/// (a whole pinned edge adds little beyond the nearest few).
+pub const ATTACHMENTS: usize = 4;
+
+/// The knobs of the pass, defaulting to the constants above (kept as data so they can be measured
+/// against each other).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProvotParams {
+    pub over_relax: f64,
+    pub slack: f64,
+    pub max_sweeps: u32,
+    /// run the long-range attachment pass before the sweeps
+    pub attachments: bool,
+}
+
+impl Default for ProvotParams {
+    fn default() -> Self {
+        ProvotParams {
+            over_relax: OVER_RELAX,
+            slack: SLACK,
+            max_sweeps: MAX_SWEEPS,
+            attachments: true,
+        }
+    }
+}
 
 /// What one Provot pass did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ProvotReport {
+    /// Gauss–Seidel sweeps, the last one being the one that found nothing to fix when converged
     pub sweeps: u32,
-    /// largest strain over the limit seen in the last sweep
+    /// largest strain over the limit left after a fallback (0 when the sweeps met the bound)
     pub max_excess: f64,
-    /// false when the sweep cap was hit first
+    /// the bound holds at the end (false only when the start-of-step positions were outside it)
     pub converged: bool,
+    /// the blend factor t of the exact fallback, when the sweeps hit their cap
+    pub fallback: Option<f64>,
+    /// spring checks done (a full sweep checks every constrained spring once)
+    pub spring_checks: u64,
 }
 
-/// The correction of spring `k` as a vector from its `a` end towards `b` (its excess length), and
-/// that excess as a strain; zero when within the limit, broken, or both ends pinned.
-#[inline]
-fn correction(cloth: &Cloth, k: usize, limit: f64) -> (DVec3, f64) {
-    let s = &cloth.springs;
-    let (a, b) = (s.a[k] as usize, s.b[k] as usize);
-    if !s.alive[k] || (cloth.pinned[a] && cloth.pinned[b]) {
-        return (DVec3::ZERO, 0.0);
-    }
-    let d = cloth.pos[b] - cloth.pos[a];
-    let l = d.length();
-    let max_len = (1.0 + limit) * s.rest[k];
-    if l <= max_len {
-        return (DVec3::ZERO, 0.0);
-    }
-    // shorten a little below the limit: the pass then works inside the feasible set instead of
-    // on its boundary, where neighbouring constraints meet nearly tangentially and alternating
-    // projections crawl
-    let target = (1.0 + limit - SLACK) * s.rest[k];
-    (
-        d * (OVER_RELAX * (l - target) / l),
-        (l - max_len) / s.rest[k],
-    )
+/// The constrained springs (alive, not both ends pinned) in grid order, and the long-range
+/// attachments, cached between steps for one cloth and limit.
+#[derive(Clone, Debug, Default)]
+pub struct Provot {
+    pub params: ProvotParams,
+    key: Option<CacheKey>,
+    limit: f64,
+    a: Vec<u32>,
+    b: Vec<u32>,
+    /// share of a correction each end takes (0.5 / 0.5, or all of it on the free end)
+    wa: Vec<f64>,
+    wb: Vec<f64>,
+    rest: Vec<f64>,
+    /// ((1 + limit + tolerance) · rest)²: longer is fixed, and the bound fails
+    tol2: Vec<f64>,
+    /// (1 + limit − slack) · rest, where a fix aims
+    target: Vec<f64>,
+    /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
+    lra_pin: Vec<u32>,
+    lra_dist: Vec<f64>,
+    lra_radius: Vec<f64>,
+    pins: Vec<u32>,
+    pin_pos: Vec<DVec3>,
+    /// the swept positions while the fallback blends
+    x1: Vec<DVec3>,
+    /// per point, its constrained springs (CSR, indices into `a`/`b`)
+    point_springs_offsets: Vec<u32>,
+    point_springs: Vec<u32>,
+    /// the worklist: this round's springs still to check (by order key), the next round's
+    heap: BinaryHeap<Reverse<u32>>,
+    next: Vec<u32>,
+    /// round counter, and per spring the latest round it is queued for (so no list needs
+    /// clearing and a spring is queued once per round)
+    round: u32,
+    /// the round of this pass's full sweep, which visits every spring without queueing
+    first_round: u32,
+    queued: Vec<u32>,
 }
 
-#[inline]
-fn apply(cloth: &mut Cloth, k: usize, c: DVec3) {
-    let (a, b) = (cloth.springs.a[k] as usize, cloth.springs.b[k] as usize);
-    match (cloth.pinned[a], cloth.pinned[b]) {
-        (false, false) => {
-            cloth.pos[a] += c * 0.5;
-            cloth.pos[b] -= c * 0.5;
+/// What the cached springs and attachments were built from; a change rebuilds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct CacheKey {
+    nx: usize,
+    ny: usize,
+    springs: usize,
+    alive: usize,
+    pins: usize,
+    pin_hash: u64,
+    rest_probe: [u64; 2],
+}
+
+impl CacheKey {
+    fn of(cloth: &Cloth) -> CacheKey {
+        let s = &cloth.springs;
+        let (mut pins, mut pin_hash) = (0, 0u64);
+        for (k, &p) in cloth.pinned.iter().enumerate() {
+            if p {
+                pins += 1;
+                pin_hash = pin_hash.rotate_left(7) ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            }
         }
-        (true, false) => cloth.pos[b] -= c,
-        (false, true) => cloth.pos[a] += c,
-        (true, true) => {}
+        let probe = |k: Option<&f64>| k.map_or(0, |r| r.to_bits());
+        CacheKey {
+            nx: cloth.nx,
+            ny: cloth.ny,
+            springs: s.len(),
+            alive: s.alive.iter().filter(|&&a| a).count(),
+            pins,
+            pin_hash,
+            rest_probe: [probe(s.rest.first()), probe(s.rest.last())],
+        }
     }
 }
 
-/// Runs the pass; `scratch` is kept for a parallel variant and currently unused.
+impl Provot {
+    pub fn new(params: ProvotParams) -> Provot {
+        Provot {
+            params,
+            ..Provot::default()
+        }
+    }
+
+    /// Rebuilds the cached springs and attachments if the cloth's springs, pins or the limit
+    /// changed since the last call.
+    fn refresh(&mut self, cloth: &Cloth, limit: f64) {
+        let key = CacheKey::of(cloth);
+        if self.key != Some(key) {
+            self.build_springs(cloth);
+            self.build_attachments(cloth);
+            self.key = Some(key);
+            self.limit = f64::NAN;
+        }
+        if self.limit.to_bits() != limit.to_bits() {
+            let (hi, aim) = (
+                1.0 + limit + GUARANTEED_TOLERANCE,
+                1.0 + limit - self.params.slack,
+            );
+            self.tol2 = self.rest.iter().map(|r| (hi * r) * (hi * r)).collect();
+            self.target = self.rest.iter().map(|r| aim * r).collect();
+            self.lra_radius = self.lra_dist.iter().map(|d| (1.0 + limit) * d).collect();
+            self.limit = limit;
+        }
+    }
+
+    fn build_springs(&mut self, cloth: &Cloth) {
+        let s = &cloth.springs;
+        let order: Vec<usize> = if s.grid_order.len() == s.len() {
+            s.grid_order.iter().map(|&k| k as usize).collect()
+        } else {
+            (0..s.len()).collect()
+        };
+        (
+            self.a.clear(),
+            self.b.clear(),
+            self.wa.clear(),
+            self.wb.clear(),
+        );
+        self.rest.clear();
+        for k in order {
+            let (a, b) = (s.a[k], s.b[k]);
+            let (pa, pb) = (cloth.pinned[a as usize], cloth.pinned[b as usize]);
+            if !s.alive[k] || (pa && pb) {
+                continue;
+            }
+            let (wa, wb) = match (pa, pb) {
+                (false, false) => (0.5, 0.5),
+                (true, _) => (0.0, 1.0),
+                (_, true) => (1.0, 0.0),
+            };
+            self.a.push(a);
+            self.b.push(b);
+            self.wa.push(wa);
+            self.wb.push(wb);
+            self.rest.push(s.rest[k]);
+        }
+        let n = cloth.point_count();
+        let mut offsets = vec![0u32; n + 1];
+        for k in 0..self.a.len() {
+            offsets[self.a[k] as usize + 1] += 1;
+            offsets[self.b[k] as usize + 1] += 1;
+        }
+        for p in 0..n {
+            offsets[p + 1] += offsets[p];
+        }
+        let mut fill = offsets.clone();
+        self.point_springs = vec![0; 2 * self.a.len()];
+        for k in 0..self.a.len() {
+            for p in [self.a[k], self.b[k]] {
+                self.point_springs[fill[p as usize] as usize] = k as u32;
+                fill[p as usize] += 1;
+            }
+        }
+        self.point_springs_offsets = offsets;
+        self.queued = vec![0; self.a.len()];
+        self.round = 0;
+    }
+
+    fn build_attachments(&mut self, cloth: &Cloth) {
+        let n = cloth.point_count();
+        self.pins = (0..n as u32)
+            .filter(|&p| cloth.pinned[p as usize])
+            .collect();
+        let nearest = nearest_pins(cloth, ATTACHMENTS);
+        self.lra_pin = vec![u32::MAX; n * ATTACHMENTS];
+        self.lra_dist = vec![0.0; n * ATTACHMENTS];
+        for (p, list) in nearest.iter().enumerate() {
+            if cloth.pinned[p] {
+                continue;
+            }
+            for (slot, &(pin, d)) in list.iter().enumerate() {
+                let i = self.pins.binary_search(&pin).expect("a pin") as u32;
+                self.lra_pin[p * ATTACHMENTS + slot] = i;
+                self.lra_dist[p * ATTACHMENTS + slot] = d;
+            }
+        }
+    }
+
+    /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
+    pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
+        self.refresh(cloth, limit);
+        if self.params.attachments && !self.pins.is_empty() {
+            self.attach(&mut cloth.pos);
+        }
+        let mut report = ProvotReport::default();
+        if self.sweeps(&mut cloth.pos, &mut report) {
+            report.converged = true;
+            return report;
+        }
+        // the cap: blend back towards the start of the step, which is inside the bound
+        let t = self.fallback(cloth);
+        report.fallback = t;
+        report.max_excess = self.excess(&cloth.pos);
+        report.converged = report.max_excess <= GUARANTEED_TOLERANCE;
+        report
+    }
+
+    /// One Jacobi pass of the long-range attachments: each free point moves itself onto each of
+    /// its attachment spheres it is outside of.
+    fn attach(&mut self, pos: &mut [DVec3]) {
+        self.pin_pos.clear();
+        self.pin_pos
+            .extend(self.pins.iter().map(|&p| pos[p as usize]));
+        let (pin, radius, pin_pos) = (&self.lra_pin, &self.lra_radius, &self.pin_pos);
+        par::fill_in_place(pos, |p, x| {
+            for s in p * ATTACHMENTS..(p + 1) * ATTACHMENTS {
+                let i = pin[s];
+                if i == u32::MAX {
+                    break;
+                }
+                let q = pin_pos[i as usize];
+                let d = *x - q;
+                let l2 = d.length_squared();
+                let r = radius[s];
+                if l2 > r * r {
+                    *x = q + d * (r / l2.sqrt());
+                }
+            }
+        });
+    }
+
+    /// Gauss–Seidel rounds until none fixes anything (true) or the cap is reached (false).
+    ///
+    /// The first round visits every spring in grid order. A fix queues the springs at the points
+    /// it moved: those still ahead in this round's order join this round (so a correction runs
+    /// down a whole chain in one round, as in a full sweep), those behind wait for the next round,
+    /// which runs the other way. A round costs what it fixes, not the whole cloth; and when a
+    /// round ends with nothing queued, every spring was checked after its ends last moved.
+    fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
+        let n = self.a.len() as u32;
+        if self.round >= u32::MAX - 2 {
+            self.queued.fill(0);
+            self.round = 0;
+        }
+        self.round += 1;
+        self.first_round = self.round;
+        self.next.clear();
+        for k in 0..n {
+            self.fix(pos, k, true, k);
+        }
+        report.sweeps = 1;
+        report.spring_checks = n as u64;
+        let mut forward = true;
+        while !self.next.is_empty() {
+            if report.sweeps >= self.params.max_sweeps {
+                return false;
+            }
+            forward = !forward;
+            self.round += 1;
+            let round = self.round;
+            // the order key: grid order forward, reversed backward, smallest first
+            let key = |k: u32| if forward { k } else { n - 1 - k };
+            self.heap.clear();
+            // each listed once: the last round stamped them with this round's number
+            debug_assert!(self.next.iter().all(|&k| self.queued[k as usize] == round));
+            self.heap.extend(self.next.iter().map(|&k| Reverse(key(k))));
+            self.next.clear();
+            while let Some(Reverse(at)) = self.heap.pop() {
+                let k = key(at);
+                report.spring_checks += 1;
+                self.fix(pos, k, forward, at);
+            }
+            report.sweeps += 1;
+        }
+        true
+    }
+
+    /// Checks spring `k` (at order key `at` of this round) and, when it is beyond the bound,
+    /// shortens it towards `target` (over-relaxed), queueing the springs at the points it moved.
+    #[inline]
+    fn fix(&mut self, pos: &mut [DVec3], k: u32, forward: bool, at: u32) {
+        let ku = k as usize;
+        let (a, b) = (self.a[ku] as usize, self.b[ku] as usize);
+        let d = pos[b] - pos[a];
+        let l2 = d.length_squared();
+        if l2 <= self.tol2[ku] {
+            return;
+        }
+        let l = l2.sqrt();
+        let c = d * (self.params.over_relax * (l - self.target[ku]) / l);
+        let n = self.a.len() as u32;
+        let round = self.round;
+        for (p, w) in [(a, self.wa[ku]), (b, -self.wb[ku])] {
+            if w == 0.0 {
+                continue;
+            }
+            pos[p] += c * w;
+            let range =
+                self.point_springs_offsets[p] as usize..self.point_springs_offsets[p + 1] as usize;
+            for &s in &self.point_springs[range] {
+                if s == k {
+                    continue;
+                }
+                let key = if forward { s } else { n - 1 - s };
+                if key > at {
+                    // still ahead in this round: the first round visits all of them anyway
+                    if round != self.first_round && self.queued[s as usize] != round {
+                        self.queued[s as usize] = round;
+                        self.heap.push(Reverse(key));
+                    }
+                } else if self.queued[s as usize] != round + 1 {
+                    self.queued[s as usize] = round + 1;
+                    self.next.push(s);
+                }
+            }
+        }
+    }
+
+    /// Largest strain over the limit among the constrained springs (0 when none).
+    fn excess(&self, pos: &[DVec3]) -> f64 {
+        let lim = 1.0 + self.limit;
+        (0..self.a.len())
+            .map(|k| {
+                let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
+                (l / self.rest[k] - lim).max(0.0)
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// Moves `cloth.pos` to prev + t (pos − prev) with the largest t that meets the bound, or
+    /// leaves it when the start-of-step positions `prev` break the bound themselves. Returns t.
+    fn fallback(&mut self, cloth: &mut Cloth) -> Option<f64> {
+        let (x0, x1) = (&cloth.prev, &cloth.pos);
+        if (0..self.a.len())
+            .any(|k| x0[self.b[k] as usize].distance_squared(x0[self.a[k] as usize]) > self.tol2[k])
+        {
+            return None;
+        }
+        let hi = 1.0 + self.limit + GUARANTEED_TOLERANCE;
+        // aim a hair inside the bound so rounding in the blend cannot land outside it
+        let inside = 1.0 + self.limit + GUARANTEED_TOLERANCE * (1.0 - 1e-6);
+        let mut t = 1.0f64;
+        for k in 0..self.a.len() {
+            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+            let d0 = x0[b] - x0[a];
+            let d1 = x1[b] - x1[a];
+            if d1.length_squared() <= self.tol2[k] {
+                continue;
+            }
+            let l = if d0.length() <= inside * self.rest[k] {
+                inside * self.rest[k]
+            } else {
+                hi * self.rest[k]
+            };
+            t = t.min(blend_root(d0, d1, l));
+        }
+        let mut t = t.clamp(0.0, 1.0);
+        // the root is exact up to rounding; shrink it until the check agrees (t = 0 is x0 itself)
+        self.x1.clear();
+        self.x1.extend_from_slice(&cloth.pos);
+        let x1 = &self.x1;
+        for _ in 0..64 {
+            for (p, (x, &x0)) in cloth.pos.iter_mut().zip(cloth.prev.iter()).enumerate() {
+                *x = x0 + t * (x1[p] - x0);
+            }
+            if (0..self.a.len()).all(|k| {
+                cloth.pos[self.b[k] as usize].distance_squared(cloth.pos[self.a[k] as usize])
+                    <= self.tol2[k]
+            }) {
+                return Some(t);
+            }
+            t = if t < 1e-12 { 0.0 } else { t * 0.5 };
+        }
+        cloth.pos.copy_from_slice(&cloth.prev);
+        Some(0.0)
+    }
+}
+
+/// The largest t ≥ 0 with |d0 + t (d1 − d0)| ≤ l, given |d0| ≤ l < |d1| (the feasible t of one
+/// spring is an interval containing 0; this is its upper end).
+pub fn blend_root(d0: DVec3, d1: DVec3, l: f64) -> f64 {
+    let e = d1 - d0;
+    let (qa, qb, qc) = (e.length_squared(), d0.dot(e), d0.length_squared() - l * l);
+    if qa == 0.0 {
+        return 1.0;
+    }
+    let disc = (qb * qb - qa * qc).max(0.0).sqrt();
+    // the two forms of the same root, each free of cancellation on its side
+    if qb <= 0.0 {
+        (disc - qb) / qa
+    } else {
+        (-qc / (qb + disc)).max(0.0)
+    }
+}
+
+/// For every point, its `k` nearest pins by shortest-path rest distance through the springs the
+/// pass constrains (alive, not both ends pinned), nearest first: a Dijkstra that lets each point
+/// settle up to `k` distinct sources. A pinned point keeps only itself.
+pub fn nearest_pins(cloth: &Cloth, k: usize) -> Vec<Vec<(u32, f64)>> {
+    let n = cloth.point_count();
+    let s = &cloth.springs;
+    if s.incidence_offsets.len() != n + 1 {
+        let mut springs = s.clone();
+        springs.build_incidence(n);
+        return nearest_pins_in(cloth, &springs, k);
+    }
+    nearest_pins_in(cloth, s, k)
+}
+
+fn nearest_pins_in(cloth: &Cloth, s: &crate::sim::Springs, k: usize) -> Vec<Vec<(u32, f64)>> {
+    let mut found: Vec<Vec<(u32, f64)>> = vec![Vec::new(); cloth.point_count()];
+    let has =
+        |list: &Vec<(u32, f64)>, src: u32| list.len() >= k || list.iter().any(|&(q, _)| q == src);
+    // non-negative f64s order like their bit patterns, so the heap needs no float wrapper; ties
+    // break on (point, pin), so the result never depends on anything but the cloth
+    let mut heap: BinaryHeap<Reverse<(u64, u32, u32)>> = BinaryHeap::new();
+    for p in 0..cloth.point_count() {
+        if cloth.pinned[p] {
+            heap.push(Reverse((0f64.to_bits(), p as u32, p as u32)));
+        }
+    }
+    while let Some(Reverse((bits, p, src))) = heap.pop() {
+        let pu = p as usize;
+        // a path through another pin is never nearer than that pin itself
+        if has(&found[pu], src) || (cloth.pinned[pu] && p != src) {
+            continue;
+        }
+        let d = f64::from_bits(bits);
+        found[pu].push((src, d));
+        for &e in s.incident(pu) {
+            let spring = (e >> 1) as usize;
+            let other = if e & 1 == 0 { s.b[spring] } else { s.a[spring] };
+            if !s.alive[spring] || (cloth.pinned[pu] && cloth.pinned[other as usize]) {
+                continue;
+            }
+            if !has(&found[other as usize], src) {
+                heap.push(Reverse(((d + s.rest[spring]).to_bits(), other, src)));
+            }
+        }
+    }
+    found
+}
+
+/// Runs the pass once with fresh caches; `scratch` is unused (kept for callers of the first
+/// version). A `Stepper` keeps a [`Provot`] instead, so the caches live across steps.
 pub fn provot(cloth: &mut Cloth, limit: f64, scratch: &mut Vec<DVec3>) -> ProvotReport {
     provot_sweeps(cloth, limit, scratch, MAX_SWEEPS)
 }
 
-/// The pass with a given sweep cap.
+/// The pass with a given sweep cap (fresh caches).
 pub fn provot_sweeps(
     cloth: &mut Cloth,
     limit: f64,
     _scratch: &mut Vec<DVec3>,
     max_sweeps: u32,
 ) -> ProvotReport {
-    let order = std::mem::take(&mut cloth.springs.grid_order);
-    let n = cloth.springs.len();
-    let mut report = ProvotReport::default();
-    let fix = |cloth: &mut Cloth, k: usize, max_excess: &mut f64| {
-        let (v, e) = correction(cloth, k, limit);
-        if e > GUARANTEED_TOLERANCE {
-            apply(cloth, k, v);
-        }
-        *max_excess = max_excess.max(e);
-    };
-    for sweep in 1..=max_sweeps {
-        let mut max_excess = 0.0f64;
-        let forward = sweep % 2 == 1;
-        if order.len() == n {
-            if forward {
-                for &k in &order {
-                    fix(cloth, k as usize, &mut max_excess);
-                }
-            } else {
-                for &k in order.iter().rev() {
-                    fix(cloth, k as usize, &mut max_excess);
-                }
-            }
-        } else if forward {
-            for k in 0..n {
-                fix(cloth, k, &mut max_excess);
-            }
-        } else {
-            for k in (0..n).rev() {
-                fix(cloth, k, &mut max_excess);
-            }
-        }
-        report = ProvotReport {
-            sweeps: sweep,
-            max_excess,
-            converged: max_excess <= GUARANTEED_TOLERANCE,
-        };
-        if report.converged {
-            break;
-        }
-    }
-    cloth.springs.grid_order = order;
-    report
+    Provot::new(ProvotParams {
+        max_sweeps,
+        ..ProvotParams::default()
+    })
+    .run(cloth, limit)
 }
 
 /// Largest strain over the limit of any spring the pass can fix (the check tests and `check` use).
 pub fn max_excess_strain(cloth: &Cloth, limit: f64) -> f64 {
-    (0..cloth.springs.len())
-        .map(|k| correction(cloth, k, limit).1)
+    let s = &cloth.springs;
+    (0..s.len())
+        .filter(|&k| {
+            s.alive[k] && !(cloth.pinned[s.a[k] as usize] && cloth.pinned[s.b[k] as usize])
+        })
+        .map(|k| {
+            let l = cloth.pos[s.a[k] as usize].distance(cloth.pos[s.b[k] as usize]);
+            (l / s.rest[k] - (1.0 + limit)).max(0.0)
+        })
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lab::Lab;
+    use crate::sim::build::{build_cloth, SplitMix64};
+
+    const LIMIT: f64 = 0.1;
+
+    fn cloth(nx: usize, ny: usize, pinned: Vec<[usize; 2]>) -> Cloth {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny, lab.cloth.pinned) = (nx, ny, pinned);
+        build_cloth(&lab)
+    }
+
+    /// Moves every free point by a seeded random offset of up to `amount` metres per axis.
+    fn shake(cloth: &mut Cloth, amount: f64, seed: u64) {
+        let mut rng = SplitMix64(seed);
+        for k in 0..cloth.point_count() {
+            if !cloth.pinned[k] {
+                let r = DVec3::new(
+                    rng.uniform(-1.0, 1.0),
+                    rng.uniform(-1.0, 1.0),
+                    rng.uniform(-1.0, 1.0),
+                );
+                cloth.pos[k] += r * amount;
+            }
+        }
+    }
+
+    #[test]
+    fn the_fallback_blends_to_the_exact_root_and_meets_the_bound() {
+        // one structural spring: a pinned end at the origin, the free end pulled 50 % past rest
+        // (and off to the side) by a step the sweeps are not allowed to fix
+        let mut c = cloth(2, 1, vec![[0, 0]]);
+        let rest = c.springs.rest[0];
+        let (a, b) = (c.springs.a[0] as usize, c.springs.b[0] as usize);
+        let free = if c.pinned[a] { b } else { a };
+        let pin = a + b - free;
+        let x0 = c.pos[free];
+        let step = (x0 - c.pos[pin]) * 0.5 + DVec3::new(0.0, 0.3 * rest, 0.0);
+        c.prev = c.pos.clone();
+        c.pos[free] = x0 + step;
+        let mut p = Provot::default();
+        p.refresh(&c, LIMIT);
+        let t = p.fallback(&mut c).expect("x0 is feasible");
+        // the root of |d0 + t·step| = (1 + limit + tol·(1 − 1e-6))·rest, solved by bisection
+        let d0 = x0 - c.prev[pin];
+        let l = (1.0 + LIMIT + GUARANTEED_TOLERANCE * (1.0 - 1e-6)) * rest;
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if (d0 + step * mid).length() <= l {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        assert!((t - lo).abs() < 1e-12, "t = {t}, bisection {lo}");
+        assert!(t > 0.1 && t < 0.5, "t = {t}");
+        assert_eq!(c.pos[free], x0 + t * step);
+        assert_eq!(c.pos[pin], c.prev[pin], "the pin stays");
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn the_fallback_keeps_a_shaken_cloth_within_the_bound_when_the_sweeps_may_not_finish() {
+        let mut c = cloth(8, 8, vec![[0, 7], [7, 7]]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.02, 7);
+        assert!(
+            max_excess_strain(&c, LIMIT) > 0.1,
+            "the shake breaks the bound"
+        );
+        let mut p = Provot::new(ProvotParams {
+            max_sweeps: 1,
+            ..ProvotParams::default()
+        });
+        let r = p.run(&mut c, LIMIT);
+        let t = r.fallback.expect("one sweep cannot fix it");
+        assert!((0.0..1.0).contains(&t));
+        assert!(r.converged);
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn a_start_outside_the_bound_is_reported_not_hidden() {
+        let mut c = cloth(6, 6, vec![[0, 5], [5, 5]]);
+        shake(&mut c, 0.05, 3);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 4);
+        let mut p = Provot::new(ProvotParams {
+            max_sweeps: 1,
+            ..ProvotParams::default()
+        });
+        let r = p.run(&mut c, LIMIT);
+        assert_eq!(r.fallback, None);
+        assert!(!r.converged);
+        assert!(r.max_excess > GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn the_default_pass_meets_the_bound_on_a_shaken_cloth() {
+        let mut c = cloth(12, 10, vec![[0, 9], [11, 9]]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 11);
+        let r = Provot::default().run(&mut c, LIMIT);
+        assert!(r.converged && r.fallback.is_none(), "{r:?}");
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    /// Alternating full sweeps over every constrained spring, the plain form of the worklist.
+    fn full_sweeps(p: &Provot, pos: &mut [DVec3]) -> u32 {
+        for sweep in 1.. {
+            let mut fixed = false;
+            let order: Vec<usize> = if sweep % 2 == 1 {
+                (0..p.a.len()).collect()
+            } else {
+                (0..p.a.len()).rev().collect()
+            };
+            for k in order {
+                let (a, b) = (p.a[k] as usize, p.b[k] as usize);
+                let d = pos[b] - pos[a];
+                let l2 = d.length_squared();
+                if l2 > p.tol2[k] {
+                    let l = l2.sqrt();
+                    let c = d * (p.params.over_relax * (l - p.target[k]) / l);
+                    pos[a] += c * p.wa[k];
+                    pos[b] += c * -p.wb[k];
+                    fixed = true;
+                }
+            }
+            if !fixed {
+                return sweep;
+            }
+        }
+        unreachable!()
+    }
+
+    #[test]
+    fn the_worklist_moves_every_point_exactly_as_full_sweeps_do() {
+        let mut c = cloth(15, 11, vec![[0, 10], [14, 10], [7, 0]]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.012, 5);
+        let mut p = Provot::new(ProvotParams {
+            attachments: false,
+            ..ProvotParams::default()
+        });
+        let mut reference = c.pos.clone();
+        p.refresh(&c, LIMIT);
+        let sweeps = full_sweeps(&p, &mut reference);
+        let r = p.run(&mut c, LIMIT);
+        assert!(sweeps >= 3, "the shake needs several sweeps ({sweeps})");
+        assert_eq!(r.sweeps, sweeps);
+        assert!(r.spring_checks < sweeps as u64 * p.a.len() as u64);
+        assert_eq!(c.pos, reference);
+    }
+
+    /// Shortest rest distances from every pin by Floyd–Warshall, paths not passing through
+    /// another pin (the metric `nearest_pins` uses).
+    fn brute_force(c: &Cloth) -> Vec<Vec<f64>> {
+        let n = c.point_count();
+        let mut d = vec![vec![f64::INFINITY; n]; n];
+        for (p, row) in d.iter_mut().enumerate() {
+            row[p] = 0.0;
+        }
+        let s = &c.springs;
+        for k in 0..s.len() {
+            let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+            if s.alive[k] && !(c.pinned[a] && c.pinned[b]) {
+                d[a][b] = d[a][b].min(s.rest[k]);
+                d[b][a] = d[b][a].min(s.rest[k]);
+            }
+        }
+        for m in (0..n).filter(|&m| !c.pinned[m]) {
+            for i in 0..n {
+                for j in 0..n {
+                    if d[i][m] + d[m][j] < d[i][j] {
+                        d[i][j] = d[i][m] + d[m][j];
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn attachment_distances_equal_brute_force_shortest_paths() {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (7, 6);
+        lab.cloth.pinned = vec![[0, 5], [6, 5], [3, 5], [6, 0], [2, 2]];
+        let mut c = build_cloth(&lab);
+        // tear a few springs so paths must go around
+        let mut rng = SplitMix64(9);
+        for _ in 0..12 {
+            let k = (rng.next_u64() % c.springs.len() as u64) as usize;
+            c.springs.alive[k] = false;
+        }
+        let d = brute_force(&c);
+        let pins: Vec<usize> = (0..c.point_count()).filter(|&p| c.pinned[p]).collect();
+        let found = nearest_pins(&c, ATTACHMENTS);
+        for p in 0..c.point_count() {
+            if c.pinned[p] {
+                assert_eq!(found[p], vec![(p as u32, 0.0)]);
+                continue;
+            }
+            let mut want: Vec<f64> = pins
+                .iter()
+                .map(|&q| d[q][p])
+                .filter(|x| x.is_finite())
+                .collect();
+            want.sort_by(f64::total_cmp);
+            want.truncate(ATTACHMENTS);
+            assert_eq!(found[p].len(), want.len(), "point {p}");
+            for (i, &(q, dist)) in found[p].iter().enumerate() {
+                assert!((dist - d[q as usize][p]).abs() < 1e-12, "point {p} pin {q}");
+                assert!(
+                    (dist - want[i]).abs() < 1e-12,
+                    "point {p}: {:?} vs {want:?}",
+                    found[p]
+                );
+            }
+        }
+    }
 }

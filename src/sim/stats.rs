@@ -66,8 +66,17 @@ pub struct Stats {
     /// Provot sweeps in the latest step, and the most in any step
     pub provot_sweeps: u32,
     pub provot_sweeps_max: u32,
-    /// steps whose Provot pass hit the sweep cap before meeting its tolerance
+    /// steps whose Provot pass ended with a spring over the bound (only possible when a step
+    /// started outside it, e.g. after the limit was lowered live)
     pub provot_cap_hits: u64,
+    /// Provot sweeps summed over all steps (mean = total / steps)
+    pub provot_sweeps_total: u64,
+    /// springs the Provot pass checked, summed over all steps (a full sweep checks each once)
+    pub provot_spring_checks_total: u64,
+    /// steps whose sweeps hit their cap and the exact blend towards the start of the step finished
+    pub provot_fallbacks: u64,
+    /// the smallest blend factor t a fallback used (None when none ran; 0 undoes a whole step)
+    pub provot_fallback_t_min: Option<f64>,
     /// J: the most kinetic energy the run may reach at its current time before it counts as
     /// diverged (set from the initial state at the first step)
     pub energy_bound: f64,

@@ -21,7 +21,8 @@ pub struct Stepper {
     triangle_alive: Vec<bool>,
     /// positions right after integration (symplectic Euler turns later corrections into velocity)
     integrated: Vec<DVec3>,
-    provot: Vec<DVec3>,
+    /// the Provot pass: its tunables, cached springs and long-range attachments
+    pub provot: constraints::Provot,
     hash: SpatialHash,
     pushes: Vec<self_collision::Push>,
     /// the integrators' own buffers and tunables (`integrate::Scratch`)
@@ -107,9 +108,16 @@ impl Stepper {
 
         // 6. Provot
         if let Some(limit) = scene.provot {
-            let r = constraints::provot(cloth, limit, &mut self.provot);
+            let r = self.provot.run(cloth, limit);
             stats.provot_sweeps = r.sweeps;
             stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
+            stats.provot_sweeps_total += r.sweeps as u64;
+            stats.provot_spring_checks_total += r.spring_checks;
+            if let Some(t) = r.fallback {
+                stats.provot_fallbacks += 1;
+                stats.provot_fallback_t_min =
+                    Some(stats.provot_fallback_t_min.map_or(t, |m| m.min(t)));
+            }
             if !r.converged {
                 stats.provot_cap_hits += 1;
             }
