@@ -37,7 +37,8 @@ fn stiff_lab_exits_3_with_a_diverged_object() {
 
 #[test]
 fn tear_lab_breaks_springs_and_pinned2_breaks_none() {
-    let out = clothlab(&["run", "labs/tear.toml", "--seconds", "0.2", "--json"]);
+    // the tear lab starts to rip after 0.3 s
+    let out = clothlab(&["run", "labs/tear.toml", "--seconds", "0.6", "--json"]);
     assert_eq!(out.status.code(), Some(0));
     let v = json_of(&out);
     assert!(v["spring_breaks"].as_u64().unwrap() > 0, "{v}");
