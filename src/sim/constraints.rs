@@ -18,15 +18,16 @@
 //!    step's sweeps by a third; they cost one pass over the points.
 //! 2. **Gauss–Seidel sweeps** along the grid, alternately forward and backward, run as a
 //!    worklist: the first sweep visits every spring, later ones only the springs at points that
-//!    moved (see [`Provot::sweeps`]), in the same order, so they do exactly what full sweeps
-//!    would at the cost of what they fix (about 1.5 full sweeps' worth of spring checks per step
-//!    on pinned2/pinned4, against 25–30 full sweeps before). Only springs beyond the tolerance are
-//!    touched, so the bound holds exactly when the worklist runs dry. Corrections aim [`SLACK`]
-//!    below the limit and are over-relaxed by [`OVER_RELAX`]. This departs from PHYSICS.md, which
-//!    shortens a spring to the limit exactly: a spring left on its limit is stretched over it
-//!    again by the next step's gravity, and on the tangent constraints of a hanging cloth plain
-//!    projections converge slowly. Measured on pinned2 (0.5 s): slack 0 doubles the sweeps per
-//!    step, no over-relaxation adds half, and both together hit the cap and fall back.
+//!    moved (`Provot::sweeps` below), in the same order, so they do exactly what full sweeps
+//!    would at the cost of what they fix: on pinned2/pinned4 (2 s) about 1.4–1.7 full sweeps'
+//!    worth of spring checks per step, for the 26–30 sweeps a step still needs on average. Only
+//!    springs beyond the tolerance are touched, so the bound holds exactly when the worklist runs
+//!    dry. Corrections aim [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`]. This
+//!    departs from PHYSICS.md, which shortens a spring to the limit exactly: a spring left on its
+//!    limit is stretched over it again by the next step's gravity, and on the tangent constraints
+//!    of a hanging cloth plain projections converge slowly. Measured on pinned2 (2 s, spring
+//!    checks per step against these constants): no over-relaxation 1.2×, no slack 2.5×, neither
+//!    (PHYSICS.md's projection) 4.2×, and 5× the sweeps.
 //! 3. **A guaranteed finish.** The feasible set F = ∩ {|pa − pb| ≤ (1 + limit + tol) · rest} is
 //!    convex, and the start-of-step positions x0 (`cloth.prev`, which every integrator sets) are
 //!    in it: the previous step ended in F, a cloth at rest is in F, and a tear only drops a
