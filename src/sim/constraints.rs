@@ -341,8 +341,12 @@ impl Provot {
         self.round += 1;
         self.first_round = self.round;
         self.next.clear();
-        for k in 0..n {
-            self.fix(pos, k, true, k);
+        // the full sweep: a tight check of every spring, the fix (rare per spring) out of line
+        for k in 0..n as usize {
+            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+            if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                self.fix(pos, k as u32, true, k as u32);
+            }
         }
         report.sweeps = 1;
         report.spring_checks = n as u64;
