@@ -133,15 +133,20 @@ pub struct Provot {
     /// per point, its constrained springs (CSR, indices into `a`/`b`)
     point_springs_offsets: Vec<u32>,
     point_springs: Vec<u32>,
-    /// the worklist: this round's springs still to check (by order key), the next round's
-    heap: BinaryHeap<Reverse<u32>>,
-    next: Vec<u32>,
-    /// round counter, and per spring the latest round it is queued for (so no list needs
-    /// clearing and a spring is queued once per round)
-    round: u32,
-    /// the round of this pass's full sweep, which visits every spring without queueing
-    first_round: u32,
-    queued: Vec<u32>,
+    /// the worklist: bitsets over the springs to check in this round and in the next, and how
+    /// many the next one holds
+    this_round: Vec<u64>,
+    next_round: Vec<u64>,
+    next_count: usize,
+}
+
+/// The order of a round of sweeps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Order {
+    /// the first round: every spring, forward
+    Full,
+    Forward,
+    Backward,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -258,8 +263,6 @@ impl Provot {
             }
         }
         self.point_springs_offsets = offsets;
-        self.queued = vec![0; self.a.len()];
-        self.round = 0;
     }
 
     fn build_attachments(&mut self, cloth: &Cloth) {
@@ -330,87 +333,99 @@ impl Provot {
     /// The first round visits every spring in grid order. A fix queues the springs at the points
     /// it moved: those still ahead in this round's order join this round (so a correction runs
     /// down a whole chain in one round, as in a full sweep), those behind wait for the next round,
-    /// which runs the other way. A round costs what it fixes, not the whole cloth; and when a
-    /// round ends with nothing queued, every spring was checked after its ends last moved.
+    /// which runs the other way. The queues are bitsets over the springs, scanned in order, so a
+    /// round costs a pass over n/64 words plus what it fixes; and when a round ends with nothing
+    /// queued, every spring was checked after its ends last moved.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
-        let n = self.a.len() as u32;
-        if self.round >= u32::MAX - 2 {
-            self.queued.fill(0);
-            self.round = 0;
-        }
-        self.round += 1;
-        self.first_round = self.round;
-        self.next.clear();
+        let n = self.a.len();
+        let words = n.div_ceil(64);
+        self.this_round.clear();
+        self.this_round.resize(words, 0);
+        self.next_round.clear();
+        self.next_round.resize(words, 0);
+        self.next_count = 0;
         // the full sweep: a tight check of every spring, the fix (rare per spring) out of line
-        for k in 0..n as usize {
+        for k in 0..n {
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
             if pos[b].distance_squared(pos[a]) > self.tol2[k] {
-                self.fix(pos, k as u32, true, k as u32);
+                self.fix(pos, k, Order::Full);
             }
         }
         report.sweeps = 1;
         report.spring_checks = n as u64;
         let mut forward = true;
-        while !self.next.is_empty() {
+        while self.next_count > 0 {
             if report.sweeps >= self.params.max_sweeps {
                 return false;
             }
             forward = !forward;
-            self.round += 1;
-            let round = self.round;
-            // the order key: grid order forward, reversed backward, smallest first
-            let key = |k: u32| if forward { k } else { n - 1 - k };
-            self.heap.clear();
-            // each listed once: the last round stamped them with this round's number
-            debug_assert!(self.next.iter().all(|&k| self.queued[k as usize] == round));
-            self.heap.extend(self.next.iter().map(|&k| Reverse(key(k))));
-            self.next.clear();
-            while let Some(Reverse(at)) = self.heap.pop() {
-                let k = key(at);
-                report.spring_checks += 1;
-                self.fix(pos, k, forward, at);
+            // the next round's queue becomes this one's (which the last round emptied)
+            std::mem::swap(&mut self.this_round, &mut self.next_round);
+            self.next_count = 0;
+            let order = if forward {
+                Order::Forward
+            } else {
+                Order::Backward
+            };
+            for step in 0..words {
+                let w = if forward { step } else { words - 1 - step };
+                // re-read the word after every fix: a fix may queue springs further on in it
+                while self.this_round[w] != 0 {
+                    let bits = self.this_round[w];
+                    let bit = if forward {
+                        bits.trailing_zeros()
+                    } else {
+                        63 - bits.leading_zeros()
+                    };
+                    self.this_round[w] &= !(1u64 << bit);
+                    let k = w * 64 + bit as usize;
+                    report.spring_checks += 1;
+                    let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+                    if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                        self.fix(pos, k, order);
+                    }
+                }
             }
             report.sweeps += 1;
         }
         true
     }
 
-    /// Checks spring `k` (at order key `at` of this round) and, when it is beyond the bound,
-    /// shortens it towards `target` (over-relaxed), queueing the springs at the points it moved.
-    #[inline]
-    fn fix(&mut self, pos: &mut [DVec3], k: u32, forward: bool, at: u32) {
-        let ku = k as usize;
-        let (a, b) = (self.a[ku] as usize, self.b[ku] as usize);
+    /// Shortens spring `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
+    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
+    /// behind it into the next.
+    #[inline(never)]
+    fn fix(&mut self, pos: &mut [DVec3], k: usize, order: Order) {
+        let (a, b) = (self.a[k] as usize, self.b[k] as usize);
         let d = pos[b] - pos[a];
-        let l2 = d.length_squared();
-        if l2 <= self.tol2[ku] {
-            return;
-        }
-        let l = l2.sqrt();
-        let c = d * (self.params.over_relax * (l - self.target[ku]) / l);
-        let n = self.a.len() as u32;
-        let round = self.round;
-        for (p, w) in [(a, self.wa[ku]), (b, -self.wb[ku])] {
+        let l = d.length();
+        let c = d * (self.params.over_relax * (l - self.target[k]) / l);
+        for (p, w) in [(a, self.wa[k]), (b, -self.wb[k])] {
             if w == 0.0 {
                 continue;
             }
             pos[p] += c * w;
             let range =
                 self.point_springs_offsets[p] as usize..self.point_springs_offsets[p + 1] as usize;
-            for &s in &self.point_springs[range] {
-                if s == k {
-                    continue;
-                }
-                let key = if forward { s } else { n - 1 - s };
-                if key > at {
-                    // still ahead in this round: the first round visits all of them anyway
-                    if round != self.first_round && self.queued[s as usize] != round {
-                        self.queued[s as usize] = round;
-                        self.heap.push(Reverse(key));
+            for i in range {
+                let s = self.point_springs[i] as usize;
+                let ahead = match order {
+                    // the full sweep visits every spring ahead anyway
+                    Order::Full => {
+                        if s > k {
+                            continue;
+                        }
+                        false
                     }
-                } else if self.queued[s as usize] != round + 1 {
-                    self.queued[s as usize] = round + 1;
-                    self.next.push(s);
+                    Order::Forward => s > k,
+                    Order::Backward => s < k,
+                };
+                let (w, bit) = (s / 64, 1u64 << (s % 64));
+                if ahead {
+                    self.this_round[w] |= bit;
+                } else if s != k && self.next_round[w] & bit == 0 {
+                    self.next_round[w] |= bit;
+                    self.next_count += 1;
                 }
             }
         }
