@@ -94,3 +94,27 @@ fn a_strip_cut_off_falls_freely_instead_of_hanging_from_stale_attachments() {
     );
     assert_eq!(run.stats.provot_cap_hits, 0);
 }
+
+#[test]
+fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
+    // 70 × 70 points: enough for the attachment pass to split across threads
+    let mut lab = shipped("pinned2.toml");
+    (lab.cloth.nx, lab.cloth.ny) = (70, 70);
+    lab.cloth.pinned = vec![[0, 69], [69, 69]];
+    let run_on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut run = Run::new(&lab);
+                for _ in 0..250 {
+                    run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+                }
+                (run.cloth.pos, run.stats.provot_sweeps_total)
+            })
+    };
+    let (one, sweeps) = run_on(1);
+    assert!(sweeps > 250, "the pass had work to do ({sweeps} sweeps in 250 steps)");
+    assert_eq!(one, run_on(2).0);
+}
