@@ -115,6 +115,9 @@ fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
             })
     };
     let (one, sweeps) = run_on(1);
-    assert!(sweeps > 250, "the pass had work to do ({sweeps} sweeps in 250 steps)");
+    assert!(
+        sweeps > 250,
+        "the pass had work to do ({sweeps} sweeps in 250 steps)"
+    );
     assert_eq!(one, run_on(2).0);
 }
