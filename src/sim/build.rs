@@ -100,6 +100,7 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
         springs.alive.push(true);
     }
     springs.build_incidence(nx * ny);
+    springs.stencil = crate::sim::stencil::Stencil::of(&springs, nx, ny).map(std::sync::Arc::new);
 
     Cloth {
         nx,

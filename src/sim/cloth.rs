@@ -43,6 +43,10 @@ pub struct Springs {
     /// spring indices in grid order (by point, then family): the Provot pass sweeps along it, forward
     /// and backward, so a correction travels the whole grid in one sweep
     pub grid_order: Vec<u32>,
+    /// the springs by grid family and slot, when they are exactly `build_cloth`'s grid pattern
+    /// (set by `build_cloth`; the force pass then runs the stencil kernel). Whoever changes `a`,
+    /// `b`, `kind` or `rest` afterwards must clear it (`alive` may change freely).
+    pub stencil: Option<std::sync::Arc<crate::sim::stencil::Stencil>>,
 }
 
 impl Springs {

@@ -1,13 +1,32 @@
 //! The force model shared by every integrator: gravity · m, Hooke springs of the enabled types
 //! (bending × bending_scale), damping along each spring, and wind per triangle.
 //!
-//! Forces are computed per spring (and per triangle) into buffers, then each point gathers its own
-//! sum in a fixed order: no atomics, and the same bits on any number of threads.
+//! Every point sums weight, then its springs in ascending spring index, then its wind shares: one
+//! fixed order, no atomics, the same bits on any number of threads. Cloths on `build_cloth`'s grid
+//! run the stencil kernel (`sim::stencil`, fused with symplectic Euler or Verlet when the scene
+//! uses them); any other spring set runs the generic passes here, which give the same bits.
 
 use glam::DVec3;
 
+use crate::lab::Integrator;
 use crate::sim::build::triangle_points;
+use crate::sim::integrate::{symplectic_euler, verlet};
+use crate::sim::stencil::{self, Finish, ForceModel, Rows};
 use crate::sim::{par, Cloth, Scene, Springs};
+
+/// Buffers of the force pass kept from step to step (the stencil kernel's snapshot and blocks).
+#[derive(Default)]
+pub struct ForceKernel {
+    stencil: stencil::Scratch,
+}
+
+fn model(scene: &Scene) -> ForceModel {
+    ForceModel {
+        k: stiffness(scene),
+        kd: scene.spring_damping,
+        weight: scene.gravity * scene.point_mass,
+    }
+}
 
 /// Below this many springs the fused pass runs on the calling thread: a colour-by-colour parallel
 /// pass costs one rayon join per colour (12 a step), which outweighs the work on small grids.
@@ -85,6 +104,73 @@ impl SharedForces {
 /// Large cloths run colour by colour in parallel (a colour's springs share no point, and colours
 /// follow index order), so the bits do not depend on the number of threads either.
 pub fn total_forces(cloth: &Cloth, scene: &Scene, wind_share: Option<&[DVec3]>, out: &mut [DVec3]) {
+    total_forces_with(cloth, scene, wind_share, &mut ForceKernel::default(), out);
+}
+
+/// [`total_forces`] with buffers kept from step to step: the stencil kernel when the cloth has
+/// one, else the generic pass.
+pub fn total_forces_with(
+    cloth: &Cloth,
+    scene: &Scene,
+    wind_share: Option<&[DVec3]>,
+    kernel: &mut ForceKernel,
+    out: &mut [DVec3],
+) {
+    if let Some(st) = &cloth.springs.stencil {
+        let k = &mut kernel.stencil;
+        k.load(st, &cloth.pos, &cloth.vel, &cloth.springs.alive);
+        let rows = Rows {
+            out,
+            pos: &mut [],
+            vel: &mut [],
+            prev: &mut [],
+        };
+        let m = model(scene);
+        stencil::run(st, k, &m, wind_share, Finish::Store, &cloth.pinned, rows);
+        return;
+    }
+    generic_total_forces(cloth, scene, wind_share, out);
+}
+
+/// Forces and the integration step in one pass, each point integrated right after its force sum
+/// (the same bits as [`total_forces`] then `integrate::advance`). Only for symplectic Euler and
+/// Verlet on a cloth with a stencil; returns false, having done nothing, otherwise.
+pub fn forces_and_integrate(
+    cloth: &mut Cloth,
+    scene: &Scene,
+    wind_share: Option<&[DVec3]>,
+    kernel: &mut ForceKernel,
+) -> bool {
+    let finish = match scene.integrator {
+        Integrator::SymplecticEuler => {
+            Finish::SymplecticEuler(symplectic_euler::Coefficients::of(scene))
+        }
+        Integrator::Verlet => Finish::Verlet(verlet::Coefficients::of(scene)),
+        _ => return false,
+    };
+    let Some(st) = cloth.springs.stencil.clone() else {
+        return false;
+    };
+    let k = &mut kernel.stencil;
+    k.load(&st, &cloth.pos, &cloth.vel, &cloth.springs.alive);
+    let rows = Rows {
+        out: &mut [],
+        pos: &mut cloth.pos,
+        vel: &mut cloth.vel,
+        prev: &mut cloth.prev,
+    };
+    let m = model(scene);
+    stencil::run(&st, k, &m, wind_share, finish, &cloth.pinned, rows);
+    true
+}
+
+/// The generic fused pass: each spring's force added to both its ends, in spring index order.
+fn generic_total_forces(
+    cloth: &Cloth,
+    scene: &Scene,
+    wind_share: Option<&[DVec3]>,
+    out: &mut [DVec3],
+) {
     let s = &cloth.springs;
     let (pos, vel) = (&cloth.pos[..], &cloth.vel[..]);
     let (k_of, kd) = (stiffness(scene), scene.spring_damping);
@@ -125,13 +211,19 @@ pub fn total_forces(cloth: &Cloth, scene: &Scene, wind_share: Option<&[DVec3]>, 
     }
 }
 
+/// [`add_wind`], for tests that build the expected forces by hand.
+#[cfg(test)]
+pub(crate) fn add_wind_for_tests(nx: usize, ny: usize, w: &[DVec3], out: &mut [DVec3]) {
+    add_wind(nx, ny, w, out)
+}
+
 /// Adds each point's up to six triangle wind shares, in the fixed order [`gather`] uses.
 fn add_wind(nx: usize, ny: usize, w: &[DVec3], out: &mut [DVec3]) {
     par::fill_in_place(out, |p, f| *f += wind_at_point(nx, ny, w, p));
 }
 
 #[inline]
-fn wind_at_point(nx: usize, ny: usize, w: &[DVec3], p: usize) -> DVec3 {
+pub(crate) fn wind_at_point(nx: usize, ny: usize, w: &[DVec3], p: usize) -> DVec3 {
     let (i, j) = (p % nx, p / nx);
     let cell = |ci: usize, cj: usize| 2 * (cj * (nx - 1) + ci);
     let mut f = DVec3::ZERO;
@@ -236,6 +328,8 @@ mod tests {
         for k in (0..cloth.springs.len()).step_by(17) {
             cloth.springs.alive[k] = false;
         }
+        // the generic pass (sim::stencil's tests compare the stencil kernel against it)
+        cloth.springs.stencil = None;
         (cloth, scene)
     }
 

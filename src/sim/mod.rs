@@ -11,6 +11,7 @@ pub mod par;
 pub mod run;
 pub mod scene;
 pub mod stats;
+pub mod stencil;
 pub mod stepper;
 pub mod tear;
 

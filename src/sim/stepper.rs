@@ -17,6 +17,7 @@ use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene,
 #[derive(Default)]
 pub struct Stepper {
     force: Vec<DVec3>,
+    kernel: forces::ForceKernel,
     wind_share: Vec<DVec3>,
     triangle_alive: Vec<bool>,
     /// positions right after integration (symplectic Euler turns later corrections into velocity)
@@ -60,17 +61,24 @@ impl Stepper {
             }
             _ => None,
         };
-        forces::total_forces(cloth, scene, wind, &mut self.force);
+        // symplectic Euler and Verlet integrate each point right after its force sum (their time
+        // counts as forces); the other methods take the force buffer
+        let fused = forces::forces_and_integrate(cloth, scene, wind, &mut self.kernel);
+        if !fused {
+            forces::total_forces_with(cloth, scene, wind, &mut self.kernel, &mut self.force);
+        }
         stats.stage.forces += lap(&mut t);
 
         // 2. integrate
-        integrate::advance(
-            cloth,
-            scene,
-            &self.force,
-            stats.sim_time_s,
-            &mut self.method,
-        );
+        if !fused {
+            integrate::advance(
+                cloth,
+                scene,
+                &self.force,
+                stats.sim_time_s,
+                &mut self.method,
+            );
+        }
         let velocity_state = integrate::has_velocity_state(scene.integrator);
         let corrects =
             scene.self_collision.is_some() || !scene.colliders.is_empty() || scene.provot.is_some();

@@ -5,22 +5,48 @@ use glam::DVec3;
 
 use crate::sim::{par, Cloth, Scene};
 
+/// The per-step constants of the update, computed once per step.
+#[derive(Clone, Copy, Debug)]
+pub struct Coefficients {
+    dt: f64,
+    /// dt / m
+    dt_over_m: f64,
+    /// c · dt
+    drag: f64,
+}
+
+impl Coefficients {
+    pub fn of(scene: &Scene) -> Self {
+        let dt = scene.dt;
+        Coefficients {
+            dt,
+            dt_over_m: (1.0 / scene.point_mass) * dt,
+            drag: super::drag_rate(scene) * dt,
+        }
+    }
+}
+
+/// One point's update from its total force: the one formula of both the buffered pass
+/// ([`advance`]) and the stencil kernel, which integrates each point right after its force sum.
+#[inline(always)]
+pub fn step_point(c: &Coefficients, pinned: bool, force: DVec3, x: &mut DVec3, v: &mut DVec3) {
+    if pinned {
+        *v = DVec3::ZERO;
+    } else {
+        let before = *v;
+        *v += force * c.dt_over_m;
+        if c.drag != 0.0 {
+            *v -= before * c.drag;
+        }
+        *x += *v * c.dt;
+    }
+}
+
 pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3]) {
-    let dt = scene.dt;
-    let inv_m = 1.0 / scene.point_mass;
-    let drag = super::drag_rate(scene) * dt;
+    let c = Coefficients::of(scene);
     let pinned = &cloth.pinned;
     cloth.prev.copy_from_slice(&cloth.pos);
     par::zip2(&mut cloth.pos, &mut cloth.vel, |k, x, v| {
-        if pinned[k] {
-            *v = DVec3::ZERO;
-        } else {
-            let before = *v;
-            *v += force[k] * (inv_m * dt);
-            if drag != 0.0 {
-                *v -= before * drag;
-            }
-            *x += *v * dt;
-        }
+        step_point(&c, pinned[k], force[k], x, v)
     });
 }

@@ -4,15 +4,38 @@ use glam::DVec3;
 
 use crate::sim::{par, Cloth, Scene};
 
+/// The per-step constants of the update, computed once per step.
+#[derive(Clone, Copy, Debug)]
+pub struct Coefficients {
+    /// 1 − d/100
+    keep: f64,
+    /// dt² / m
+    scale: f64,
+}
+
+impl Coefficients {
+    pub fn of(scene: &Scene) -> Self {
+        Coefficients {
+            keep: 1.0 - scene.damping_percent / 100.0,
+            scale: scene.dt * scene.dt / scene.point_mass,
+        }
+    }
+}
+
+/// One point's update from its total force (shared by [`advance`] and the stencil kernel).
+#[inline(always)]
+pub fn step_point(c: &Coefficients, pinned: bool, force: DVec3, x: &mut DVec3, prev: &mut DVec3) {
+    let now = *x;
+    if !pinned {
+        *x = now + c.keep * (now - *prev) + force * c.scale;
+    }
+    *prev = now;
+}
+
 pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3]) {
-    let keep = 1.0 - scene.damping_percent / 100.0;
-    let scale = scene.dt * scene.dt / scene.point_mass;
+    let c = Coefficients::of(scene);
     let pinned = &cloth.pinned;
     par::zip2(&mut cloth.pos, &mut cloth.prev, |k, x, prev| {
-        let now = *x;
-        if !pinned[k] {
-            *x = now + keep * (now - *prev) + force[k] * scale;
-        }
-        *prev = now;
+        step_point(&c, pinned[k], force[k], x, prev)
     });
 }
