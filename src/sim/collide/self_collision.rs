@@ -17,6 +17,10 @@ pub struct Push {
     pub near: u32,
 }
 
+/// From this many points the pushes are computed on all threads: each point scans dozens of
+/// candidates (microseconds of work), so even a 32 × 32 cloth gains (docs/speed.md).
+pub const PAR_MIN_POINTS: usize = 256;
+
 /// Hash cell side for a thickness: twice the reach (2·thickness), so each query visits the
 /// 2 × 2 × 2 cells around its bounding box. On a cloth, a surface, the candidates grow with the
 /// cells' area (8 · 4 = 32 reach² here, 27 reach² for 27 cells of one reach) while the bucket
@@ -36,7 +40,7 @@ pub fn compute_pushes(
     let reach = 2.0 * thickness;
     pushes.resize(cloth.point_count(), Push::default());
     let pos = &cloth.pos;
-    par::fill(pushes, 0, |i| {
+    par::fill_heavy(pushes, 0, PAR_MIN_POINTS, |i| {
         let mut p = Push::default();
         hash.for_each_near(pos, i, reach, |_, d, d2| {
             p.near += 1;

@@ -18,7 +18,21 @@ pub struct SpatialHash {
     /// bucket b holds `sorted[starts[b]..starts[b + 1]]`
     starts: Vec<u32>,
     sorted: Vec<u32>,
+    /// `pos[sorted[k]]`: a query scans a bucket's candidates contiguously, without indirection
+    sorted_pos: Vec<DVec3>,
     bucket_of: Vec<u32>,
+}
+
+/// `x.floor() as i64` without a libm call (baseline x86-64 has no rounding instruction): the same
+/// value for every input, NaN and the saturated ends included.
+#[inline(always)]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
 }
 
 /// The write-up's cell key (PHYSICS.md), finished with a 64-bit mix so the low bits used as the
@@ -42,9 +56,9 @@ impl SpatialHash {
 
     #[inline]
     fn cell_of(&self, p: DVec3) -> [i64; 3] {
-        let c = (p / self.cell).floor();
-        // `as` saturates, so even non-finite positions land in some cell
-        [c.x as i64, c.y as i64, c.z as i64]
+        let c = p / self.cell;
+        // saturating, so even non-finite positions land in some cell
+        [floor_i64(c.x), floor_i64(c.y), floor_i64(c.z)]
     }
 
     /// Sorts `pos` into cells of side `cell` (must be ≥ the radius later queried).
@@ -75,10 +89,14 @@ impl SpatialHash {
         // `starts[b + 1]` now holds the start of bucket b; shift back to the usual layout
         self.starts.rotate_left(1);
         self.starts[size] = n as u32;
+        self.sorted_pos.clear();
+        self.sorted_pos
+            .extend(self.sorted.iter().map(|&i| pos[i as usize]));
     }
 
     /// Calls `f(j, pos[i] − pos[j], squared distance)` for every j ≠ i closer than `radius` to
-    /// point i, in a fixed order.
+    /// point i, in a fixed order. `pos` must be the positions the hash was built over (the
+    /// candidates' positions come from the hash's own sorted copy).
     ///
     /// The cells holding the ball's bounding box hold every neighbour: with cells at least
     /// 2·radius wide that is a 2 × 2 × 2 block (8 buckets, not 27); with cells between radius and
@@ -127,13 +145,17 @@ impl SpatialHash {
                     }
                     seen[n_seen] = b;
                     n_seen += 1;
-                    let (lo, hi) = (self.starts[b as usize], self.starts[b as usize + 1]);
-                    for &j in &self.sorted[lo as usize..hi as usize] {
+                    let (lo, hi) = (
+                        self.starts[b as usize] as usize,
+                        self.starts[b as usize + 1] as usize,
+                    );
+                    let near = self.sorted[lo..hi].iter().zip(&self.sorted_pos[lo..hi]);
+                    for (&j, &xj) in near {
                         let j = j as usize;
                         if j == i {
                             continue;
                         }
-                        let d = xi - pos[j];
+                        let d = xi - xj;
                         let d2 = d.length_squared();
                         if d2 < r2 {
                             f(j, d, d2);
@@ -171,4 +193,36 @@ pub fn brute_force_pairs(pos: &[DVec3], radius: f64) -> Vec<(u32, u32)> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn floor_without_libm_equals_floor_as_i64_everywhere() {
+        let cases = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            -1e-300,
+            2.999_999_999,
+            -2.000_000_001,
+            4.5e15,
+            -4.5e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MAX,
+            f64::MIN,
+        ];
+        for x in cases {
+            assert_eq!(floor_i64(x), x.floor() as i64, "x = {x:e}");
+        }
+    }
 }
