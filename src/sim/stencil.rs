@@ -350,7 +350,9 @@ pub fn run(
             let je = (jb + block_rows).min(r1);
             block_forces(st, soa, live, model, jb, je, buf);
             let at = Block { jb, je, r0 };
-            block_finish(st, model, wind_share, finish, pinned, at, buf, &mut rows);
+            block_finish(
+                st, soa, model, wind_share, finish, pinned, at, buf, &mut rows,
+            );
             jb = je;
         }
     };
@@ -529,9 +531,11 @@ fn family_forces_portable(a: &FamilyArgs, out: [&mut [f64]; 3]) {
 }
 
 /// Sums each point of rows `jb..je` (weight, its springs in the generic order, its wind shares)
-/// and finishes it.
+/// into a row buffer, then finishes the row.
+#[allow(clippy::too_many_arguments)]
 fn block_finish(
     st: &Stencil,
+    soa: &[Vec<f64>; 6],
     model: &ForceModel,
     wind_share: Option<&[DVec3]>,
     finish: Finish,
@@ -555,35 +559,125 @@ fn block_finish(
             gather_interior(st, model.weight, buf, lp0, j, &mut row);
         }
         for i in 0..nx {
-            let p = j * nx + i;
-            let mut f = if interior_row && i >= 2 && i + 2 < nx {
-                DVec3::new(row[0][i], row[1][i], row[2][i])
-            } else {
-                sum_point(st, model.weight, buf, p - base, i, j)
-            };
-            if let Some(w) = wind_share {
-                f += crate::sim::forces::wind_at_point(nx, ny, w, p);
+            if !(interior_row && i >= 2 && i + 2 < nx) {
+                let f = sum_point(st, model.weight, buf, lp0 + i, i, j);
+                [row[0][i], row[1][i], row[2][i]] = f.to_array();
             }
-            let q = p - r0 * nx;
-            match finish {
-                Finish::Store => rows.out[q] = f,
-                Finish::SymplecticEuler(c) => {
-                    rows.prev[q] = rows.pos[q];
-                    symplectic_euler::step_point(
-                        &c,
-                        pinned[p],
-                        f,
-                        &mut rows.pos[q],
-                        &mut rows.vel[q],
-                    );
+        }
+        if let Some(w) = wind_share {
+            for i in 0..nx {
+                let f = crate::sim::forces::wind_at_point(nx, ny, w, j * nx + i);
+                row[0][i] += f.x;
+                row[1][i] += f.y;
+                row[2][i] += f.z;
+            }
+        }
+        let (p0, q0) = (j * nx, (j - r0) * nx);
+        let force = |i: usize| DVec3::new(row[0][i], row[1][i], row[2][i]);
+        match finish {
+            Finish::Store => {
+                for (i, o) in rows.out[q0..q0 + nx].iter_mut().enumerate() {
+                    *o = force(i);
                 }
-                Finish::Verlet(c) => {
-                    verlet::step_point(&c, pinned[p], f, &mut rows.pos[q], &mut rows.prev[q])
+            }
+            Finish::SymplecticEuler(c) => {
+                let line = SymplecticRow {
+                    c,
+                    pinned: &pinned[p0..p0 + nx],
+                    force: [&row[0][..], &row[1][..], &row[2][..]],
+                    x: [0, 1, 2].map(|k| &soa[k][p0..p0 + nx]),
+                    v: [3, 4, 5].map(|k| &soa[k][p0..p0 + nx]),
+                };
+                let q = q0..q0 + nx;
+                symplectic_row(
+                    &line,
+                    &mut rows.pos[q.clone()],
+                    &mut rows.vel[q.clone()],
+                    &mut rows.prev[q],
+                );
+            }
+            Finish::Verlet(c) => {
+                for i in 0..nx {
+                    let q = q0 + i;
+                    let (x, prev) = (&mut rows.pos[q], &mut rows.prev[q]);
+                    verlet::step_point(&c, pinned[p0 + i], force(i), x, prev)
                 }
             }
         }
     }
     buf.row = row;
+}
+
+/// One row's inputs to symplectic Euler: its points' forces, and positions and velocities from the
+/// snapshot (the same values `pos` and `vel` held when the step began).
+struct SymplecticRow<'a> {
+    c: symplectic_euler::Coefficients,
+    pinned: &'a [bool],
+    force: [&'a [f64]; 3],
+    x: [&'a [f64]; 3],
+    v: [&'a [f64]; 3],
+}
+
+fn symplectic_row(r: &SymplecticRow, pos: &mut [DVec3], vel: &mut [DVec3], prev: &mut [DVec3]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { symplectic_row_avx512(r, pos, vel, prev) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { symplectic_row_avx2(r, pos, vel, prev) };
+        }
+    }
+    symplectic_row_portable(r, pos, vel, prev)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn symplectic_row_avx512(
+    r: &SymplecticRow,
+    pos: &mut [DVec3],
+    vel: &mut [DVec3],
+    prev: &mut [DVec3],
+) {
+    symplectic_row_portable(r, pos, vel, prev)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn symplectic_row_avx2(
+    r: &SymplecticRow,
+    pos: &mut [DVec3],
+    vel: &mut [DVec3],
+    prev: &mut [DVec3],
+) {
+    symplectic_row_portable(r, pos, vel, prev)
+}
+
+/// `symplectic_euler::step_point` for each point of the row (the one formula), laid out so the
+/// loop vectorises.
+#[inline(always)]
+fn symplectic_row_portable(
+    r: &SymplecticRow,
+    pos: &mut [DVec3],
+    vel: &mut [DVec3],
+    prev: &mut [DVec3],
+) {
+    let m = pos.len();
+    for c in r.force.iter().chain(&r.x).chain(&r.v) {
+        assert!(c.len() >= m);
+    }
+    assert!(vel.len() == m && prev.len() == m && r.pinned.len() == m);
+    for t in 0..m {
+        let mut x = DVec3::new(r.x[0][t], r.x[1][t], r.x[2][t]);
+        let mut v = DVec3::new(r.v[0][t], r.v[1][t], r.v[2][t]);
+        prev[t] = x;
+        let f = DVec3::new(r.force[0][t], r.force[1][t], r.force[2][t]);
+        symplectic_euler::step_point(&r.c, r.pinned[t], f, &mut x, &mut v);
+        pos[t] = x;
+        vel[t] = v;
+    }
 }
 
 /// The spring sums of the interior points i = 2 .. nx − 2 of row j (all six families present)
