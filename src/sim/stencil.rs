@@ -34,9 +34,9 @@ const FAMILY_KIND: [SpringKind; FAMILIES] = [
 /// Points per row block: 18 force arrays of this many f64 (≈ 300 KB) stay in L2.
 const BLOCK_POINTS: usize = 2048;
 
-/// Below this many points the kernel runs on the calling thread. Measured with `clothlab bench
-/// labs/warp_bench.toml --sizes 32,48,64 --threads 1,2` (docs/speed.md): at 32² (1,024 points) two
-/// threads were slower, at 48² (2,304) even, at 64² faster.
+/// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes tens of
+/// microseconds, the order of two rayon wake-ups on a loaded 2-core machine. Not yet measured on a
+/// quiet machine (docs/speed.md says so); `clothlab bench --sizes 32,48,64 --threads 1,2` does it.
 pub const PAR_MIN_POINTS: usize = 3000;
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);

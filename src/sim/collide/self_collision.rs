@@ -17,8 +17,8 @@ pub struct Push {
     pub near: u32,
 }
 
-/// From this many points the pushes are computed on all threads: each point scans dozens of
-/// candidates (microseconds of work), so even a 32 × 32 cloth gains (docs/speed.md).
+/// From this many points the pushes are computed on all threads: each point scans tens of
+/// candidates (about a microsecond of work), so a 256-point loop already outweighs a rayon join.
 pub const PAR_MIN_POINTS: usize = 256;
 
 /// Hash cell side for a thickness: twice the reach (2·thickness), so each query visits the
