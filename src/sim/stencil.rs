@@ -158,9 +158,10 @@ impl Stencil {
             }
         }
         // the order at every point: families ascending, within a family as `a_first` says
+        let (mut expected, mut actual) = (Vec::with_capacity(12), Vec::with_capacity(12));
         for p in 0..n {
             let (i, j) = (p % nx, p / nx);
-            let mut expected = Vec::with_capacity(12);
+            expected.clear();
             for f in (0..FAMILIES).filter(|&f| present[f]) {
                 let a = has_a(nx, f, i, j).then(|| spring_of[f][p]);
                 let b = has_b(nx, ny, f, i, j).then(|| spring_of[f][p + offset(nx, f)]);
@@ -170,7 +171,8 @@ impl Stencil {
                     expected.extend(b.into_iter().chain(a));
                 }
             }
-            let actual: Vec<u32> = s.incident(p).iter().map(|&e| e >> 1).collect();
+            actual.clear();
+            actual.extend(s.incident(p).iter().map(|&e| e >> 1));
             if actual != expected {
                 return None;
             }
@@ -303,8 +305,8 @@ impl Scratch {
 }
 
 /// Total spring + weight (+ wind) force on every point from the snapshot in `scratch` (taken by
-/// [`Scratch::load`]), then `finish` for each point into `rows`; one parallel region, rows split
-/// into consecutive ranges, one per thread.
+/// [`Scratch::load`]), then `finish` for each point into `rows`; the rows split into one
+/// consecutive range per thread (halved recursively with `rayon::join`, so nothing is allocated).
 pub fn run(
     st: &Stencil,
     scratch: &mut Scratch,
@@ -314,61 +316,78 @@ pub fn run(
     pinned: &[bool],
     rows: Rows,
 ) {
-    let (nx, ny) = (st.nx, st.ny);
-    let threads = task_count(nx, ny);
-    let per = ny.div_ceil(threads);
-    let ranges: Vec<(usize, usize)> = (0..threads)
-        .map(|t| (t * per, ((t + 1) * per).min(ny)))
-        .filter(|r| r.0 < r.1)
-        .collect();
-    scratch
-        .blocks
-        .resize_with(ranges.len(), BlockForces::default);
-    let Rows {
-        mut out,
-        mut pos,
-        mut vel,
-        mut prev,
-    } = rows;
-    let tasks: Vec<Rows> = ranges
-        .iter()
-        .map(|&(r0, r1)| {
-            let len = (r1 - r0) * nx;
-            Rows {
-                out: take_front(&mut out, len),
-                pos: take_front(&mut pos, len),
-                vel: take_front(&mut vel, len),
-                prev: take_front(&mut prev, len),
-            }
-        })
-        .collect();
-    let (soa, live) = (&scratch.soa, &scratch.live);
-    let work = |((mut rows, &(r0, r1)), buf): ((Rows, &(usize, usize)), &mut BlockForces)| {
-        let block_rows = (BLOCK_POINTS / nx).max(4);
-        let mut jb = r0;
-        while jb < r1 {
-            let je = (jb + block_rows).min(r1);
-            block_forces(st, soa, live, model, jb, je, buf);
-            let at = Block { jb, je, r0 };
-            block_finish(
-                st, soa, model, wind_share, finish, pinned, at, buf, &mut rows,
-            );
-            jb = je;
-        }
+    let tasks = task_count(st.nx, st.ny);
+    if scratch.blocks.len() < tasks {
+        scratch.blocks.resize_with(tasks, BlockForces::default);
+    }
+    let ctx = Kernel {
+        st,
+        soa: &scratch.soa,
+        live: &scratch.live,
+        model,
+        wind_share,
+        finish,
+        pinned,
     };
-    if tasks.len() > 1 {
-        use rayon::prelude::*;
-        tasks
-            .into_par_iter()
-            .zip(ranges.par_iter())
-            .zip(scratch.blocks.par_iter_mut())
-            .for_each(work);
-    } else {
-        tasks
-            .into_iter()
-            .zip(ranges.iter())
-            .zip(scratch.blocks.iter_mut())
-            .for_each(work);
+    run_rows(&ctx, rows, 0, st.ny, tasks, &mut scratch.blocks[..tasks]);
+}
+
+/// What every task of one [`run`] shares.
+struct Kernel<'a> {
+    st: &'a Stencil,
+    soa: &'a [Vec<f64>; 6],
+    live: &'a [Vec<f64>; FAMILIES],
+    model: &'a ForceModel,
+    wind_share: Option<&'a [DVec3]>,
+    finish: Finish,
+    pinned: &'a [bool],
+}
+
+impl<'a> Rows<'a> {
+    /// The first `len` points of each output, and the rest.
+    fn split_at(self, len: usize) -> (Rows<'a>, Rows<'a>) {
+        let (mut out, mut pos, mut vel, mut prev) = (self.out, self.pos, self.vel, self.prev);
+        let head = Rows {
+            out: take_front(&mut out, len),
+            pos: take_front(&mut pos, len),
+            vel: take_front(&mut vel, len),
+            prev: take_front(&mut prev, len),
+        };
+        (
+            head,
+            Rows {
+                out,
+                pos,
+                vel,
+                prev,
+            },
+        )
+    }
+}
+
+/// Rows `r0..r1` (whose outputs `rows` holds) on `tasks` threads, each with its own buffers.
+fn run_rows(k: &Kernel, rows: Rows, r0: usize, r1: usize, tasks: usize, bufs: &mut [BlockForces]) {
+    let nx = k.st.nx;
+    if tasks > 1 {
+        let left = tasks / 2;
+        let mid = r0 + (r1 - r0) * left / tasks;
+        let (lrows, rrows) = rows.split_at((mid - r0) * nx);
+        let (lbuf, rbuf) = bufs.split_at_mut(left);
+        rayon::join(
+            || run_rows(k, lrows, r0, mid, left, lbuf),
+            || run_rows(k, rrows, mid, r1, tasks - left, rbuf),
+        );
+        return;
+    }
+    let (mut rows, buf) = (rows, &mut bufs[0]);
+    let block_rows = (BLOCK_POINTS / nx).max(4);
+    let mut jb = r0;
+    while jb < r1 {
+        let je = (jb + block_rows).min(r1);
+        block_forces(k.st, k.soa, k.live, k.model, jb, je, buf);
+        let at = Block { jb, je, r0 };
+        block_finish(k, at, buf, &mut rows);
+        jb = je;
     }
 }
 
@@ -382,22 +401,57 @@ struct Block {
 
 /// `x[p], y[p], z[p] = src[p]`, in two halves on two threads when `parallel`.
 fn split_xyz(src: &[DVec3], [x, y, z]: [&mut Vec<f64>; 3], parallel: bool) {
-    let copy = |s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]| {
-        for (k, p) in s.iter().enumerate() {
-            x[k] = p.x;
-            y[k] = p.y;
-            z[k] = p.z;
-        }
-    };
     if parallel {
         let half = src.len() / 2;
         let (s0, s1) = src.split_at(half);
         let (x0, x1) = x.split_at_mut(half);
         let (y0, y1) = y.split_at_mut(half);
         let (z0, z1) = z.split_at_mut(half);
-        rayon::join(|| copy(s0, x0, y0, z0), || copy(s1, x1, y1, z1));
+        rayon::join(|| split(s0, x0, y0, z0), || split(s1, x1, y1, z1));
     } else {
-        copy(src, x, y, z);
+        split(src, x, y, z);
+    }
+}
+
+fn split(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { split_avx512(s, x, y, z) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { split_avx2(s, x, y, z) };
+        }
+    }
+    split_portable(s, x, y, z)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn split_avx512(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    split_portable(s, x, y, z)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn split_avx2(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    split_portable(s, x, y, z)
+}
+
+/// A plain copy, written as zipped iterators so it carries no bounds checks and vectorises.
+#[inline(always)]
+fn split_portable(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    for (((p, x), y), z) in s
+        .iter()
+        .zip(x.iter_mut())
+        .zip(y.iter_mut())
+        .zip(z.iter_mut())
+    {
+        *x = p.x;
+        *y = p.y;
+        *z = p.z;
     }
 }
 
@@ -532,18 +586,16 @@ fn family_forces_portable(a: &FamilyArgs, out: [&mut [f64]; 3]) {
 
 /// Sums each point of rows `jb..je` (weight, its springs in the generic order, its wind shares)
 /// into a row buffer, then finishes the row.
-#[allow(clippy::too_many_arguments)]
-fn block_finish(
-    st: &Stencil,
-    soa: &[Vec<f64>; 6],
-    model: &ForceModel,
-    wind_share: Option<&[DVec3]>,
-    finish: Finish,
-    pinned: &[bool],
-    at: Block,
-    buf: &mut BlockForces,
-    rows: &mut Rows,
-) {
+fn block_finish(k: &Kernel, at: Block, buf: &mut BlockForces, rows: &mut Rows) {
+    let Kernel {
+        st,
+        soa,
+        model,
+        wind_share,
+        finish,
+        pinned,
+        ..
+    } = *k;
     let (nx, ny) = (st.nx, st.ny);
     let Block { jb, je, r0 } = at;
     let base = jb * nx;
