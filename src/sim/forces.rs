@@ -28,7 +28,7 @@ fn model(scene: &Scene) -> ForceModel {
     }
 }
 
-/// Below this many springs the fused pass runs on the calling thread: a colour-by-colour parallel
+/// Below this many springs the generic pass runs on the calling thread: a colour-by-colour parallel
 /// pass costs one rayon join per colour (12 a step), which outweighs the work on small grids.
 pub const PAR_MIN_SPRINGS: usize = 60_000;
 

@@ -7,9 +7,9 @@
 //! cloth is cut into row blocks small enough that a block's family forces stay in cache; a block
 //! computes the forces of its rows and the two rows after them (a point is the `b` end of springs
 //! up to two rows further on), then sums and, for the explicit integrators, integrates each point
-//! right away. Threads take consecutive halves of the rows, one parallel region per step; every
-//! point is computed by the same code from the same inputs, so the bits never depend on the number
-//! of threads.
+//! right away (symplectic Euler, Verlet). Threads take consecutive ranges of rows, in one parallel
+//! region for the kernel (plus one for the x/y/z snapshot); every point is computed by the same
+//! code from the same inputs, so the bits never depend on the number of threads.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
