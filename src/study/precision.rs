@@ -98,27 +98,13 @@ pub fn study(
         let coarse = trajectory(lab, Integrator::Rk4, ref_dt, opts);
         let fine = trajectory(lab, Integrator::Rk4, ref_dt / 2.0, opts);
         let (re, rf) = errors(&coarse, &fine, by_stats, size, springs);
-        let points: Vec<Point> = runs
-            .iter()
-            .map(|(t, cost)| {
-                let (e, ef) = errors(t, &fine, by_stats, size, springs);
-                Point {
-                    method: t.method.name(),
-                    dt: t.dt,
-                    steps: t.steps,
-                    error: e,
-                    error_frames: ef,
-                    cost: *cost,
-                    exploded: t.exploded.is_some(),
-                    reason: t.exploded.clone(),
-                }
-            })
-            .collect();
-        let min_error = points
-            .iter()
-            .filter(|p| !p.exploded && p.error > 0.0)
-            .map(|p| p.error)
-            .fold(f64::INFINITY, f64::min);
+        let (points, min_error) = score(
+            runs.iter().map(|(t, cost)| (t, *cost)),
+            &fine,
+            by_stats,
+            size,
+            springs,
+        );
         let ok = re.is_finite() && re < min_error;
         refs += 1;
         if ok || refs > REFINE || by_stats {
@@ -141,6 +127,40 @@ pub fn study(
         }
         ref_dt /= 2.0;
     }
+}
+
+/// Each run's point against the reference `fine` (cost in wall seconds per simulated second), and
+/// the smallest error of a run that did not explode (infinite when there is none): the number
+/// the reference's own error must stay below.
+pub fn score<'a>(
+    runs: impl IntoIterator<Item = (&'a Trajectory, f64)>,
+    fine: &Trajectory,
+    by_stats: bool,
+    size: f64,
+    springs: f64,
+) -> (Vec<Point>, f64) {
+    let points: Vec<Point> = runs
+        .into_iter()
+        .map(|(t, cost)| {
+            let (e, ef) = errors(t, fine, by_stats, size, springs);
+            Point {
+                method: t.method.name(),
+                dt: t.dt,
+                steps: t.steps,
+                error: e,
+                error_frames: ef,
+                cost,
+                exploded: t.exploded.is_some(),
+                reason: t.exploded.clone(),
+            }
+        })
+        .collect();
+    let min_error = points
+        .iter()
+        .filter(|p| !p.exploded && p.error > 0.0)
+        .map(|p| p.error)
+        .fold(f64::INFINITY, f64::min);
+    (points, min_error)
 }
 
 /// The study as CSV: a header, then one line per method and step.

@@ -17,7 +17,7 @@ use ratatui::widgets::{Axis, Block, Chart, Clear, Dataset, Gauge, GraphType, Par
 use ratatui::Frame;
 
 use crate::lab::{Integrator, Lab};
-use crate::study::precision::{Point, Reference, Study};
+use crate::study::precision::{score, Reference, Study};
 use crate::study::{
     cloth_size, compared_by_statistics, errors, trajectory, with_threads, Options, Trajectory,
 };
@@ -132,27 +132,13 @@ pub fn run_study(
         }
         let fine = step("fine", ref_dt / 2.0);
         let (re, rf) = errors(&c, &fine, by_stats, size, springs);
-        let points: Vec<Point> = runs
-            .iter()
-            .map(|t| {
-                let (e, ef) = errors(t, &fine, by_stats, size, springs);
-                Point {
-                    method: t.method.name(),
-                    dt: t.dt,
-                    steps: t.steps,
-                    error: e,
-                    error_frames: ef,
-                    cost: t.wall_s / opts.until,
-                    exploded: t.exploded.is_some(),
-                    reason: t.exploded.clone(),
-                }
-            })
-            .collect();
-        let min_error = points
-            .iter()
-            .filter(|p| !p.exploded && p.error > 0.0)
-            .map(|p| p.error)
-            .fold(f64::INFINITY, f64::min);
+        let (points, min_error) = score(
+            runs.iter().map(|t| (t, t.wall_s / opts.until)),
+            &fine,
+            by_stats,
+            size,
+            springs,
+        );
         let ok = re.is_finite() && re < min_error;
         if cancel.load(Ordering::Relaxed) {
             return None;
