@@ -56,13 +56,7 @@ pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {
             y[a] += f;
             y[b] -= f;
         }
-        for p in 0..n {
-            y[p] = if cloth.pinned[p] {
-                DVec3::ZERO
-            } else {
-                y[p] * inv_m
-            };
-        }
+        forces_to_accelerations(cloth, inv_m, y);
     };
     let mut x = checkerboard(cloth);
     let norm = |x: &[DVec3]| x.iter().map(|v| v.length_squared()).sum::<f64>().sqrt();
@@ -125,13 +119,7 @@ pub fn loaded_omega_squared(cloth: &Cloth, scene: &Scene) -> f64 {
             y[a] += f;
             y[b] -= f;
         }
-        for p in 0..n {
-            y[p] = if cloth.pinned[p] {
-                DVec3::ZERO
-            } else {
-                y[p] * inv_m
-            };
-        }
+        forces_to_accelerations(cloth, inv_m, &mut y);
         let next: f64 = x.iter().zip(&y).map(|(a, b)| a.dot(*b)).sum();
         std::mem::swap(&mut x, &mut y);
         let done = (next - lambda).abs() <= POWER_TOLERANCE * next.abs();
@@ -141,6 +129,18 @@ pub fn loaded_omega_squared(cloth: &Cloth, scene: &Scene) -> f64 {
         }
     }
     lambda.max(0.0)
+}
+
+/// Turns the forces `y` of a stiffness product into accelerations, M⁻¹ y with pinned points
+/// held (zero): the one step both power iterations share.
+fn forces_to_accelerations(cloth: &Cloth, inv_m: f64, y: &mut [DVec3]) {
+    for (p, v) in y.iter_mut().enumerate() {
+        *v = if cloth.pinned[p] {
+            DVec3::ZERO
+        } else {
+            *v * inv_m
+        };
+    }
 }
 
 /// The power iteration's start: near the highest-frequency pattern (neighbours opposite), plus
