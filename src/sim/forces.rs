@@ -1,17 +1,18 @@
 //! The force model shared by every integrator: gravity · m, Hooke springs of the enabled types
 //! (bending × bending_scale), damping along each spring, and wind per triangle.
 //!
-//! Every point sums weight, then its springs in ascending spring index, then its wind shares: one
-//! fixed order, no atomics, the same bits on any number of threads. Cloths on `build_cloth`'s grid
-//! run the stencil kernel (`sim::stencil`, fused with symplectic Euler or Verlet when the scene
-//! uses them); any other spring set runs the generic passes here, which give the same bits.
+//! Every point sums weight, then its springs in a fixed order, then its wind shares: no atomics,
+//! the same bits on any number of threads. Cloths on `build_cloth`'s grid run the stencil kernel
+//! (`sim::stencil`, fused with symplectic Euler or Verlet when the scene uses them, springs summed
+//! row by row); any other spring set runs the generic passes here (springs in ascending index),
+//! which agree with it to rounding.
 
 use glam::DVec3;
 
 use crate::lab::Integrator;
 use crate::sim::build::triangle_points;
 use crate::sim::integrate::{symplectic_euler, verlet};
-use crate::sim::stencil::{self, Finish, ForceModel, Rows};
+use crate::sim::stencil::{self, Finish, ForceModel, Io};
 use crate::sim::{par, Cloth, Scene, Springs};
 
 /// Buffers of the force pass kept from step to step (the stencil kernel's snapshot and blocks).
@@ -118,22 +119,23 @@ pub fn total_forces_with(
 ) {
     if let Some(st) = &cloth.springs.stencil {
         let k = &mut kernel.stencil;
-        k.load(st, &cloth.pos, &cloth.vel, &cloth.springs.alive);
-        let rows = Rows {
+        k.refresh_live(st, &cloth.springs.alive);
+        let io = Io {
+            pos: &cloth.pos,
+            vel: &cloth.vel,
             out,
-            pos: &mut [],
-            vel: &mut [],
-            prev: &mut [],
+            out_vel: &mut [],
         };
         let m = model(scene);
-        stencil::run(st, k, &m, wind_share, Finish::Store, &cloth.pinned, rows);
+        stencil::run(st, k, &m, wind_share, Finish::Store, &cloth.pinned, io);
         return;
     }
     generic_total_forces(cloth, scene, wind_share, out);
 }
 
 /// Forces and the integration step in one pass, each point integrated right after its force sum
-/// (the same bits as [`total_forces`] then `integrate::advance`). Only for symplectic Euler and
+/// (the same bits as [`total_forces`] then `integrate::advance`; `pos`, `prev` and, for
+/// symplectic Euler, `vel` come back as other buffers, swapped in). Only for symplectic Euler and
 /// Verlet on a cloth with a stencil; returns false, having done nothing, otherwise.
 pub fn forces_and_integrate(
     cloth: &mut Cloth,
@@ -152,15 +154,26 @@ pub fn forces_and_integrate(
         return false;
     };
     let k = &mut kernel.stencil;
-    k.load(&st, &cloth.pos, &cloth.vel, &cloth.springs.alive);
-    let rows = Rows {
-        out: &mut [],
-        pos: &mut cloth.pos,
-        vel: &mut cloth.vel,
-        prev: &mut cloth.prev,
-    };
+    k.refresh_live(&st, &cloth.springs.alive);
     let m = model(scene);
-    stencil::run(&st, k, &m, wind_share, finish, &cloth.pinned, rows);
+    // the kernel reads the start-of-step state throughout and writes the next positions into
+    // `prev` (Verlet reads each point's own `prev` first) and symplectic Euler's velocities into
+    // the spare buffer; swapping them in leaves `prev` holding the start-of-step positions
+    let mut vel_next = std::mem::take(&mut k.vel_next);
+    let symplectic = matches!(finish, Finish::SymplecticEuler(_));
+    vel_next.resize(if symplectic { cloth.pos.len() } else { 0 }, DVec3::ZERO);
+    let io = Io {
+        pos: &cloth.pos,
+        vel: &cloth.vel,
+        out: &mut cloth.prev,
+        out_vel: &mut vel_next,
+    };
+    stencil::run(&st, k, &m, wind_share, finish, &cloth.pinned, io);
+    std::mem::swap(&mut cloth.pos, &mut cloth.prev);
+    if symplectic {
+        std::mem::swap(&mut cloth.vel, &mut vel_next);
+    }
+    k.vel_next = vel_next;
     true
 }
 

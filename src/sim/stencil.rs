@@ -1,15 +1,21 @@
 //! The grid stencil force kernel: on `build_cloth`'s regular grid every spring family is a fixed
-//! index offset, so spring forces are computed family by family over contiguous slots (no index
-//! indirection, SIMD friendly), and each point then sums its up to 12 spring forces in exactly the
-//! order of the generic pass (ascending spring index), so both give the same bits.
+//! (column, row) step, so the cloth is streamed row by row through buffers that stay in L1.
 //!
-//! A family's slot p holds the spring whose `a` end is point p; its `b` end is p − offset. The
-//! cloth is cut into row blocks small enough that a block's family forces stay in cache; a block
-//! computes the forces of its rows and the two rows after them (a point is the `b` end of springs
-//! up to two rows further on), then sums and, for the explicit integrators, integrates each point
-//! right away (symplectic Euler, Verlet). Threads take consecutive ranges of rows, in one parallel
-//! region for the kernel (plus one for the x/y/z snapshot); every point is computed by the same
-//! code from the same inputs, so the bits never depend on the number of threads.
+//! For each row j the kernel copies the row's positions (and velocities, when springs are damped)
+//! into a three-row ring of x, y, z arrays, computes every family's forces of the springs whose
+//! `a` end lies in row j (their `b` ends lie in rows j, j − 1 or j − 2) over contiguous, padded
+//! arrays without index indirection, and adds them to a three-row ring of force sums. Row j − 2
+//! then has all its springs, and is finished at once: stored, or integrated (symplectic Euler,
+//! Verlet) into the other state buffer, which the caller swaps in afterwards, so the positions
+//! every row reads stay those of the start of the step. Per step the kernel touches each point's
+//! state a few times from memory and everything else in L1.
+//!
+//! Each point receives weight, then its springs in a fixed order (those of its own row family by
+//! family, then those from the next row, then from the row after), then its wind shares. Threads
+//! take consecutive ranges of rows; a range also computes the springs of the two rows above it,
+//! for the `b` ends it owns, by the same code from the same inputs, so every point gets the same
+//! sums in the same order on any number of threads, and the bits never depend on it. (They differ
+//! from the generic pass's, which sums in spring index order, in the last bits.)
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -31,13 +37,52 @@ const FAMILY_KIND: [SpringKind; FAMILIES] = [
     SpringKind::Bending,
 ];
 
-/// Points per row block: 18 force arrays of this many f64 (≈ 300 KB) stay in L2.
-const BLOCK_POINTS: usize = 2048;
+/// Per family, (dx, dy): the spring with its `a` end at (i, j) has its `b` end at (i − dx, j − dy).
+const STEP: [(isize, usize); FAMILIES] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
 
-/// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes tens of
-/// microseconds, the order of two rayon wake-ups on a loaded 2-core machine. Not yet measured on a
-/// quiet machine (docs/speed.md says so); `clothlab bench --sizes 32,48,64 --threads 1,2` does it.
+/// Zeros on each side of a ring row, so a family's `b` ends (up to two columns off) are read
+/// without bounds tests; slots without a spring are masked to a zero force.
+const PAD: usize = 2;
+
+/// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few
+/// tens of microseconds, the order of two rayon wake-ups on a loaded 2-core machine
+/// (docs/speed.md has the measurements).
 pub const PAR_MIN_POINTS: usize = 3000;
+
+/// Defines `fn $name` that runs its body compiled for the widest vector unit the CPU has
+/// (AVX-512, AVX2, or baseline): the same IEEE operations in the same order, no FMA, so every
+/// path gives the same bits. Slices come in as arguments so the compiler knows they do not alias.
+macro_rules! widest_simd {
+    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$doc])*
+        fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn portable($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx512f")]
+            unsafe fn avx512($($arg: $ty),*) {
+                portable($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) {
+                portable($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::arch::is_x86_feature_detected!("avx512f") {
+                    // SAFETY: the CPU has AVX-512F (checked above)
+                    return unsafe { avx512($($arg),*) };
+                }
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the CPU has AVX2 (checked above)
+                    return unsafe { avx2($($arg),*) };
+                }
+            }
+            portable($($arg),*)
+        }
+    };
+}
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
@@ -68,68 +113,26 @@ impl std::fmt::Debug for Stencil {
 
 /// Index offset from a family's `a` end to its `b` end (b = a − offset).
 fn offset(nx: usize, f: usize) -> usize {
-    match f {
-        0 => 1,
-        1 => nx,
-        2 => nx + 1,
-        3 => nx - 1,
-        4 => 2,
-        _ => 2 * nx,
-    }
+    let (dx, dy) = STEP[f];
+    (dy * nx).wrapping_add_signed(dx)
 }
 
 /// Whether family `f` has a spring whose `a` end is (i, j).
-#[inline(always)]
 fn has_a(nx: usize, f: usize, i: usize, j: usize) -> bool {
-    match f {
-        0 => i >= 1,
-        1 => j >= 1,
-        2 => i >= 1 && j >= 1,
-        3 => i + 1 < nx && j >= 1,
-        4 => i >= 2,
-        _ => j >= 2,
-    }
-}
-
-/// Whether family `f` has a spring whose `b` end is (i, j) (its `a` end is (i, j) + offset).
-#[inline(always)]
-fn has_b(nx: usize, ny: usize, f: usize, i: usize, j: usize) -> bool {
-    match f {
-        0 => i + 1 < nx,
-        1 => j + 1 < ny,
-        2 => i + 1 < nx && j + 1 < ny,
-        3 => i >= 1 && j + 1 < ny,
-        4 => i + 2 < nx,
-        _ => j + 2 < ny,
-    }
-}
-
-/// Whether, at point (i, j), family `f`'s spring with its `a` end here comes before the one with
-/// its `b` end here: `build_cloth` colours a family's springs by a parity bit of their `a` end and
-/// colour 0 comes first.
-#[inline(always)]
-fn a_first(f: usize, i: usize, j: usize) -> bool {
-    let bit = match f {
-        0 | 2 | 3 => i,
-        1 => j,
-        4 => i / 2,
-        _ => j / 2,
-    };
-    bit.is_multiple_of(2)
+    let (dx, dy) = STEP[f];
+    let b_col = i as isize - dx;
+    j >= dy && b_col >= 0 && (b_col as usize) < nx
 }
 
 impl Stencil {
     /// The stencil of `s` on an nx × ny grid, or `None` unless every spring is one of the six grid
-    /// families (with its kind), every present family is complete, and at every point the springs
-    /// come in the order [`a_first`] and the family order give (so the sums match the generic
-    /// pass to the bit). Needs `s`'s incidence lists.
+    /// families (with its kind), at most one per slot, and every present family is complete.
     pub fn of(s: &Springs, nx: usize, ny: usize) -> Option<Stencil> {
         let n = nx * ny;
-        if s.incidence_offsets.len() != n + 1 || nx < 2 || ny < 2 {
+        if nx < 2 || ny < 2 {
             return None;
         }
         let mut spring_of: [Vec<u32>; FAMILIES] = std::array::from_fn(|_| vec![u32::MAX; n]);
-        let mut slot_family = vec![0u8; s.len()];
         for k in 0..s.len() {
             let (a, b) = (s.a[k] as usize, s.b[k] as usize);
             if a >= n || b >= n {
@@ -137,16 +140,12 @@ impl Stencil {
             }
             let (i, j) = (a % nx, a / nx);
             let f = (0..FAMILIES).find(|&f| {
-                FAMILY_KIND[f] == s.kind[k]
-                    && has_a(nx, f, i, j)
-                    && a >= offset(nx, f)
-                    && b == a - offset(nx, f)
+                FAMILY_KIND[f] == s.kind[k] && has_a(nx, f, i, j) && b == a - offset(nx, f)
             })?;
             if spring_of[f][a] != u32::MAX {
                 return None;
             }
             spring_of[f][a] = k as u32;
-            slot_family[k] = f as u8;
         }
         let present: [bool; FAMILIES] =
             std::array::from_fn(|f| spring_of[f].iter().any(|&k| k != u32::MAX));
@@ -155,26 +154,6 @@ impl Stencil {
                 if has_a(nx, f, p % nx, p / nx) != (spring_of[f][p] != u32::MAX) {
                     return None;
                 }
-            }
-        }
-        // the order at every point: families ascending, within a family as `a_first` says
-        let (mut expected, mut actual) = (Vec::with_capacity(12), Vec::with_capacity(12));
-        for p in 0..n {
-            let (i, j) = (p % nx, p / nx);
-            expected.clear();
-            for f in (0..FAMILIES).filter(|&f| present[f]) {
-                let a = has_a(nx, f, i, j).then(|| spring_of[f][p]);
-                let b = has_b(nx, ny, f, i, j).then(|| spring_of[f][p + offset(nx, f)]);
-                if a_first(f, i, j) {
-                    expected.extend(a.into_iter().chain(b));
-                } else {
-                    expected.extend(b.into_iter().chain(a));
-                }
-            }
-            actual.clear();
-            actual.extend(s.incident(p).iter().map(|&e| e >> 1));
-            if actual != expected {
-                return None;
             }
         }
         let rest = std::array::from_fn(|f| {
@@ -213,35 +192,63 @@ pub struct ForceModel {
 pub enum Finish {
     /// store it in the output buffer
     Store,
-    /// symplectic Euler right away (the output buffer is left untouched)
+    /// symplectic Euler right away: new positions and velocities into the two output buffers
     SymplecticEuler(symplectic_euler::Coefficients),
-    /// position Verlet right away
+    /// position Verlet right away: the output buffer holds the previous positions on entry and
+    /// the new ones on return
     Verlet(verlet::Coefficients),
 }
 
-/// One task's family force buffers for a row block (x, y, z per family).
+/// The state one [`run`] reads (the start of the step; never written during it) and the
+/// per-point buffers it writes, as [`Finish`] says (unused ones may be empty).
+pub struct Io<'a> {
+    pub pos: &'a [DVec3],
+    pub vel: &'a [DVec3],
+    pub out: &'a mut [DVec3],
+    pub out_vel: &'a mut [DVec3],
+}
+
+/// One task's rows in L1, each padded by [`PAD`]: the position (x, y, z) and velocity (u, v, w)
+/// ring, the force-sum ring, and one family's forces along one row.
 #[derive(Default)]
-struct BlockForces {
-    f: [[Vec<f64>; 3]; FAMILIES],
-    /// one row's spring sums (x, y, z) from the vectorised interior gather
-    row: [Vec<f64>; 3],
+struct TaskBuffers {
+    state: [[Vec<f64>; 6]; 3],
+    sum: [[Vec<f64>; 3]; 3],
+    force: [Vec<f64>; 3],
+}
+
+impl TaskBuffers {
+    fn fit(&mut self, nx: usize) {
+        let padded = nx + 2 * PAD;
+        let rows = self.state.iter_mut().flatten();
+        for v in rows
+            .chain(self.sum.iter_mut().flatten())
+            .chain(&mut self.force)
+        {
+            if v.len() != padded {
+                v.clear();
+                v.resize(padded, 0.0);
+            }
+        }
+    }
 }
 
 /// Buffers the kernel reuses from step to step (kept by the caller, e.g. the `Stepper`).
 #[derive(Default)]
 pub struct Scratch {
-    /// positions and velocities as separate x, y, z arrays (contiguous loads in the kernel)
-    soa: [Vec<f64>; 6],
     /// per family, 1 where the slot's spring is alive, 0 elsewhere
     live: [Vec<f64>; FAMILIES],
     /// `springs.alive` and the stencil `live` was derived from
     alive_seen: Vec<bool>,
     live_of: u64,
-    blocks: Vec<BlockForces>,
+    tasks: Vec<TaskBuffers>,
+    /// the other velocity buffer of symplectic Euler (the caller swaps it with the cloth's)
+    pub vel_next: Vec<DVec3>,
 }
 
 impl Scratch {
-    fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
+    /// Refreshes the live masks from `alive` (cheap when nothing tore since the last call).
+    pub fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
         if self.live_of == st.id && self.alive_seen == alive {
             return;
         }
@@ -261,13 +268,73 @@ impl Scratch {
     }
 }
 
-/// The per-point outputs [`run`] writes, each split into the tasks' rows (those `finish` does not
-/// use may be empty).
-pub struct Rows<'a> {
-    pub out: &'a mut [DVec3],
-    pub pos: &'a mut [DVec3],
-    pub vel: &'a mut [DVec3],
-    pub prev: &'a mut [DVec3],
+/// How many tasks (row ranges) the kernel splits an nx × ny cloth into.
+fn task_count(nx: usize, ny: usize) -> usize {
+    if nx * ny >= PAR_MIN_POINTS {
+        rayon::current_num_threads().clamp(1, ny)
+    } else {
+        1
+    }
+}
+
+/// Total spring + weight (+ wind) force on every point of `io.pos`, then `finish` for each point
+/// into `io`'s outputs; the rows split into one consecutive range per thread (halved recursively
+/// with `rayon::join`, so nothing is allocated). [`Scratch::refresh_live`] must have seen the
+/// springs' current `alive`.
+pub fn run(
+    st: &Stencil,
+    scratch: &mut Scratch,
+    model: &ForceModel,
+    wind_share: Option<&[DVec3]>,
+    finish: Finish,
+    pinned: &[bool],
+    io: Io,
+) {
+    let n = st.nx * st.ny;
+    assert!(io.pos.len() == n && io.vel.len() == n && pinned.len() == n);
+    let outputs = match finish {
+        Finish::Store | Finish::Verlet(_) => (n, 0),
+        Finish::SymplecticEuler(_) => (n, n),
+    };
+    assert_eq!((io.out.len(), io.out_vel.len()), outputs);
+    assert!(scratch.live_of == st.id, "refresh_live before run");
+    let tasks = task_count(st.nx, st.ny);
+    if scratch.tasks.len() < tasks {
+        scratch.tasks.resize_with(tasks, TaskBuffers::default);
+    }
+    let ctx = Kernel {
+        st,
+        live: &scratch.live,
+        model,
+        wind_share,
+        finish,
+        pinned,
+        pos: io.pos,
+        vel: io.vel,
+    };
+    let rows = Outputs {
+        out: io.out,
+        vel: io.out_vel,
+    };
+    run_rows(&ctx, rows, 0, st.ny, tasks, &mut scratch.tasks[..tasks]);
+}
+
+/// What every task of one [`run`] shares.
+struct Kernel<'a> {
+    st: &'a Stencil,
+    live: &'a [Vec<f64>; FAMILIES],
+    model: &'a ForceModel,
+    wind_share: Option<&'a [DVec3]>,
+    finish: Finish,
+    pinned: &'a [bool],
+    pos: &'a [DVec3],
+    vel: &'a [DVec3],
+}
+
+/// A task's share of the outputs: the points of its rows.
+struct Outputs<'a> {
+    out: &'a mut [DVec3],
+    vel: &'a mut [DVec3],
 }
 
 /// The first `len` elements of `s`, leaving the rest in `s` (empty slices stay empty).
@@ -278,100 +345,31 @@ fn take_front<'a>(s: &mut &'a mut [DVec3], len: usize) -> &'a mut [DVec3] {
     head
 }
 
-/// How many tasks (row ranges) the kernel splits an nx × ny cloth into.
-fn task_count(nx: usize, ny: usize) -> usize {
-    if nx * ny >= PAR_MIN_POINTS {
-        rayon::current_num_threads().clamp(1, ny)
-    } else {
-        1
-    }
-}
-
-impl Scratch {
-    /// Snapshots positions and velocities as x, y, z arrays and refreshes the live masks: the
-    /// kernel reads only this snapshot, so [`run`] may integrate `pos` in place.
-    pub fn load(&mut self, st: &Stencil, pos: &[DVec3], vel: &[DVec3], alive: &[bool]) {
-        let n = st.nx * st.ny;
-        assert!(pos.len() == n && vel.len() == n);
-        self.refresh_live(st, alive);
-        let parallel = task_count(st.nx, st.ny) > 1;
-        let [x, y, z, u, v, w] = &mut self.soa;
-        for c in [&mut *x, &mut *y, &mut *z, &mut *u, &mut *v, &mut *w] {
-            c.resize(n, 0.0);
-        }
-        split_xyz(pos, [x, y, z], parallel);
-        split_xyz(vel, [u, v, w], parallel);
-    }
-}
-
-/// Total spring + weight (+ wind) force on every point from the snapshot in `scratch` (taken by
-/// [`Scratch::load`]), then `finish` for each point into `rows`; the rows split into one
-/// consecutive range per thread (halved recursively with `rayon::join`, so nothing is allocated).
-pub fn run(
-    st: &Stencil,
-    scratch: &mut Scratch,
-    model: &ForceModel,
-    wind_share: Option<&[DVec3]>,
-    finish: Finish,
-    pinned: &[bool],
-    rows: Rows,
-) {
-    let tasks = task_count(st.nx, st.ny);
-    if scratch.blocks.len() < tasks {
-        scratch.blocks.resize_with(tasks, BlockForces::default);
-    }
-    let ctx = Kernel {
-        st,
-        soa: &scratch.soa,
-        live: &scratch.live,
-        model,
-        wind_share,
-        finish,
-        pinned,
-    };
-    run_rows(&ctx, rows, 0, st.ny, tasks, &mut scratch.blocks[..tasks]);
-}
-
-/// What every task of one [`run`] shares.
-struct Kernel<'a> {
-    st: &'a Stencil,
-    soa: &'a [Vec<f64>; 6],
-    live: &'a [Vec<f64>; FAMILIES],
-    model: &'a ForceModel,
-    wind_share: Option<&'a [DVec3]>,
-    finish: Finish,
-    pinned: &'a [bool],
-}
-
-impl<'a> Rows<'a> {
+impl<'a> Outputs<'a> {
     /// The first `len` points of each output, and the rest.
-    fn split_at(self, len: usize) -> (Rows<'a>, Rows<'a>) {
-        let (mut out, mut pos, mut vel, mut prev) = (self.out, self.pos, self.vel, self.prev);
-        let head = Rows {
+    fn split_at(self, len: usize) -> (Outputs<'a>, Outputs<'a>) {
+        let (mut out, mut vel) = (self.out, self.vel);
+        let head = Outputs {
             out: take_front(&mut out, len),
-            pos: take_front(&mut pos, len),
             vel: take_front(&mut vel, len),
-            prev: take_front(&mut prev, len),
         };
-        (
-            head,
-            Rows {
-                out,
-                pos,
-                vel,
-                prev,
-            },
-        )
+        (head, Outputs { out, vel })
     }
 }
 
 /// Rows `r0..r1` (whose outputs `rows` holds) on `tasks` threads, each with its own buffers.
-fn run_rows(k: &Kernel, rows: Rows, r0: usize, r1: usize, tasks: usize, bufs: &mut [BlockForces]) {
-    let nx = k.st.nx;
+fn run_rows(
+    k: &Kernel,
+    rows: Outputs,
+    r0: usize,
+    r1: usize,
+    tasks: usize,
+    bufs: &mut [TaskBuffers],
+) {
     if tasks > 1 {
         let left = tasks / 2;
         let mid = r0 + (r1 - r0) * left / tasks;
-        let (lrows, rrows) = rows.split_at((mid - r0) * nx);
+        let (lrows, rrows) = rows.split_at((mid - r0) * k.st.nx);
         let (lbuf, rbuf) = bufs.split_at_mut(left);
         rayon::join(
             || run_rows(k, lrows, r0, mid, left, lbuf),
@@ -379,193 +377,227 @@ fn run_rows(k: &Kernel, rows: Rows, r0: usize, r1: usize, tasks: usize, bufs: &m
         );
         return;
     }
-    let (mut rows, buf) = (rows, &mut bufs[0]);
-    let block_rows = (BLOCK_POINTS / nx).max(4);
-    let mut jb = r0;
-    while jb < r1 {
-        let je = (jb + block_rows).min(r1);
-        block_forces(k.st, k.soa, k.live, k.model, jb, je, buf);
-        let at = Block { jb, je, r0 };
-        block_finish(k, at, buf, &mut rows);
-        jb = je;
+    task(k, r0, r1, &mut bufs[0], rows);
+}
+
+/// Rows `r0..r1`: spring rows `r0 .. r1 + 2` (the two above only for the `b` ends in the range),
+/// each row finished as soon as the springs of the row two above it are in.
+fn task(k: &Kernel, r0: usize, r1: usize, buf: &mut TaskBuffers, mut rows: Outputs) {
+    let (nx, ny) = (k.st.nx, k.st.ny);
+    let damped = k.model.kd != 0.0;
+    buf.fit(nx);
+    for r in r0.saturating_sub(2)..r0 {
+        load_row(k, r, damped, &mut buf.state[r % 3]);
     }
-}
-
-/// A row block `jb..je` of a task whose rows start at `r0`.
-#[derive(Clone, Copy)]
-struct Block {
-    jb: usize,
-    je: usize,
-    r0: usize,
-}
-
-/// `x[p], y[p], z[p] = src[p]`, in two halves on two threads when `parallel`.
-fn split_xyz(src: &[DVec3], [x, y, z]: [&mut Vec<f64>; 3], parallel: bool) {
-    if parallel {
-        let half = src.len() / 2;
-        let (s0, s1) = src.split_at(half);
-        let (x0, x1) = x.split_at_mut(half);
-        let (y0, y1) = y.split_at_mut(half);
-        let (z0, z1) = z.split_at_mut(half);
-        rayon::join(|| split(s0, x0, y0, z0), || split(s1, x1, y1, z1));
-    } else {
-        split(src, x, y, z);
-    }
-}
-
-fn split(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { split_avx512(s, x, y, z) };
+    let end = (r1 + 2).min(ny);
+    for j in r0..end {
+        load_row(k, j, damped, &mut buf.state[j % 3]);
+        let own_a = j < r1;
+        if own_a {
+            for (c, s) in buf.sum[j % 3].iter_mut().enumerate() {
+                s.fill(k.model.weight[c]);
+            }
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { split_avx2(s, x, y, z) };
+        for f in (0..FAMILIES).filter(|&f| k.st.present[f]) {
+            let (dx, dy) = STEP[f];
+            if j < dy {
+                continue;
+            }
+            let jb = j - dy;
+            let own_b = (r0..r1).contains(&jb);
+            if !own_a && !own_b {
+                continue;
+            }
+            let TaskBuffers { state, sum, force } = &mut *buf;
+            let ends = ends_of(k, f, j, state);
+            if dy == 0 {
+                // a point's own slot, then the slot dx on whose b end it is: the b ends wait for
+                // the whole row's forces
+                let row = &mut sum[j % 3];
+                let a = Some(columns(row, 0));
+                spring_row(&ends, damped, a, None, columns(force, 0), true);
+                for (s, f) in columns(row, 0).into_iter().zip(&*force) {
+                    sub(s, &f[PAD + dx as usize..][..nx]);
+                }
+            } else {
+                let (ra, rb) = two_rows(sum, j % 3, jb % 3);
+                let a = own_a.then(|| columns(ra, 0));
+                let b = own_b.then(|| columns(rb, -dx));
+                spring_row(&ends, damped, a, b, columns(force, 0), false);
+            }
+        }
+        if j >= r0 + 2 && j - 2 < r1 {
+            finish_row(k, j - 2, r0, buf, &mut rows);
         }
     }
-    split_portable(s, x, y, z)
+    for q in end.saturating_sub(2).max(r0)..r1 {
+        finish_row(k, q, r0, buf, &mut rows);
+    }
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn split_avx512(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    split_portable(s, x, y, z)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn split_avx2(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    split_portable(s, x, y, z)
-}
-
-/// A plain copy, written as zipped iterators so it carries no bounds checks and vectorises.
+/// Distinct mutable access to ring rows `a` and `b` (a ≠ b).
 #[inline(always)]
-fn split_portable(s: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    for (((p, x), y), z) in s
-        .iter()
-        .zip(x.iter_mut())
-        .zip(y.iter_mut())
-        .zip(z.iter_mut())
-    {
-        *x = p.x;
-        *y = p.y;
-        *z = p.z;
+fn two_rows<T>(ring: &mut [T; 3], a: usize, b: usize) -> (&mut T, &mut T) {
+    let [r0, r1, r2] = ring;
+    match (a, b) {
+        (0, 1) => (r0, r1),
+        (0, 2) => (r0, r2),
+        (1, 0) => (r1, r0),
+        (1, 2) => (r1, r2),
+        (2, 0) => (r2, r0),
+        (2, 1) => (r2, r1),
+        _ => unreachable!("ring rows {a} and {b}"),
     }
 }
 
-/// Family forces for the slots of rows `jb .. je + 2` (clamped to the grid) into `buf`, indexed
-/// from the block's first point.
-fn block_forces(
-    st: &Stencil,
-    soa: &[Vec<f64>; 6],
-    live: &[Vec<f64>; FAMILIES],
-    model: &ForceModel,
-    jb: usize,
-    je: usize,
-    buf: &mut BlockForces,
-) {
-    let nx = st.nx;
-    let base = jb * nx;
-    let end = (je + 2).min(st.ny) * nx;
-    for f in (0..FAMILIES).filter(|&f| st.present[f]) {
-        let o = offset(nx, f);
-        let lo = base.max(o);
-        let [fx, fy, fz] = &mut buf.f[f];
-        for v in [&mut *fx, &mut *fy, &mut *fz] {
-            v.resize(end - base, 0.0);
+/// Row `r`'s positions (and velocities when `damped`) into a ring row, between the pads.
+#[inline(always)]
+fn load_row(k: &Kernel, r: usize, damped: bool, dst: &mut [Vec<f64>; 6]) {
+    let nx = k.st.nx;
+    let [x, y, z, u, v, w] = dst;
+    let m = PAD..PAD + nx;
+    split(
+        &k.pos[r * nx..(r + 1) * nx],
+        &mut x[m.clone()],
+        &mut y[m.clone()],
+        &mut z[m.clone()],
+    );
+    if damped {
+        split(
+            &k.vel[r * nx..(r + 1) * nx],
+            &mut u[m.clone()],
+            &mut v[m.clone()],
+            &mut w[m],
+        );
+    }
+}
+
+widest_simd! {
+    /// `x[i], y[i], z[i] = src[i]`, as zipped iterators so the loop carries no bounds checks.
+    fn split(src: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+        for (((p, x), y), z) in src
+            .iter()
+            .zip(x.iter_mut())
+            .zip(y.iter_mut())
+            .zip(z.iter_mut())
+        {
+            *x = p.x;
+            *y = p.y;
+            *z = p.z;
         }
-        let k = model.k[FAMILY_KIND[f] as usize];
-        let args = FamilyArgs {
-            pos: [&soa[0], &soa[1], &soa[2]],
-            vel: [&soa[3], &soa[4], &soa[5]],
-            rest: &st.rest[f],
-            live: &live[f],
-            lo,
-            hi: end,
-            o,
-            k,
-            kd: model.kd,
-        };
-        let out = [
-            &mut fx[lo - base..],
-            &mut fy[lo - base..],
-            &mut fz[lo - base..],
-        ];
-        family_forces(&args, out);
     }
 }
 
-struct FamilyArgs<'a> {
-    pos: [&'a [f64]; 3],
-    vel: [&'a [f64]; 3],
+/// Family `f`'s springs with their `a` ends in row `j`, from the ring rows.
+#[inline(always)]
+fn ends_of<'a>(k: &'a Kernel, f: usize, j: usize, state: &'a [[Vec<f64>; 6]; 3]) -> Ends<'a> {
+    let nx = k.st.nx;
+    let (dx, dy) = STEP[f];
+    let p0 = j * nx;
+    let (a, b) = (&state[j % 3], &state[(j - dy) % 3]);
+    let bo = (PAD as isize - dx) as usize;
+    Ends {
+        a: std::array::from_fn(|c| &a[c][PAD..PAD + nx]),
+        b: std::array::from_fn(|c| &b[c][bo..bo + nx]),
+        rest: &k.st.rest[f][p0..p0 + nx],
+        live: &k.live[f][p0..p0 + nx],
+        k: k.model.k[FAMILY_KIND[f] as usize],
+        kd: k.model.kd,
+    }
+}
+
+/// Columns `shift .. shift + nx` of a padded row (x, y, z), as one slice each.
+#[inline(always)]
+fn columns(row: &mut [Vec<f64>; 3], shift: isize) -> [&mut [f64]; 3] {
+    let from = (PAD as isize + shift) as usize;
+    row.each_mut().map(|c| {
+        let nx = c.len() - 2 * PAD;
+        &mut c[from..from + nx]
+    })
+}
+
+/// One family's springs along a row: both ends' positions and velocities (x, y, z, u, v, w),
+/// rest lengths, live masks.
+struct Ends<'a> {
+    a: [&'a [f64]; 6],
+    b: [&'a [f64]; 6],
     rest: &'a [f64],
     live: &'a [f64],
-    lo: usize,
-    hi: usize,
-    o: usize,
     k: f64,
     kd: f64,
 }
 
-/// Runs the family loop with the widest vector unit the CPU has (the same IEEE operations, no
-/// FMA, so every path gives the same bits).
-fn family_forces(a: &FamilyArgs, out: [&mut [f64]; 3]) {
+/// Sums of one family's spring forces along a row: each `a` end gains its slot's force, each
+/// `b` end (a row pre-shifted so column t is slot t's `b` end) loses it; either may be another
+/// task's (`None`).
+struct Targets<'a> {
+    a: Option<[&'a mut [f64]; 3]>,
+    b: Option<[&'a mut [f64]; 3]>,
+}
+
+/// Hooke (+ damping) forces of one family's springs along a row, added to their ends' sums, and
+/// kept in `force` when `keep` (or on any path that needs it), with the widest vector unit the
+/// CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root estimate
+/// refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square root
+/// and a division, which cost several times as much and bound the loop; elsewhere it is 1 / √.
+/// Either way each spring's force, and each sum's order of additions, is a fixed function of the
+/// inputs on a given CPU, so the bits never depend on the number of threads.
+fn spring_row(
+    e: &Ends,
+    damped: bool,
+    a: Option<[&mut [f64]; 3]>,
+    b: Option<[&mut [f64]; 3]>,
+    force: [&mut [f64]; 3],
+    keep: bool,
+) {
+    let m = e.rest.len();
+    let same = |s: &[f64]| s.len() == m;
+    let sums = a.iter().chain(&b).flatten();
+    assert!(
+        e.a.iter().chain(&e.b).all(|s| same(s))
+            && same(e.live)
+            && force.iter().all(|s| same(s))
+            && sums.clone().all(|s| same(s))
+    );
+    let targets = Targets { a, b };
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { family_forces_avx512(a, out) };
+            // SAFETY: the CPU has AVX-512F (checked above); every slice is m long (asserted)
+            return unsafe { spring_row_avx512(e, damped, targets, force, keep) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { family_forces_avx2(a, out) };
+            return unsafe { spring_row_avx2(e, damped, targets, force) };
         }
     }
-    family_forces_portable(a, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn family_forces_avx512(a: &FamilyArgs, out: [&mut [f64]; 3]) {
-    family_forces_portable(a, out)
+    spring_row_portable(e, damped, targets, force)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn family_forces_avx2(a: &FamilyArgs, out: [&mut [f64]; 3]) {
-    family_forces_portable(a, out)
+unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets, force: [&mut [f64]; 3]) {
+    spring_row_portable(e, damped, targets, force)
 }
 
-/// The Hooke + damping force of each slot's spring on its `a` end, the formula of
-/// `forces::spring_force` operation for operation (so the bits match).
+/// The formula of `forces::spring_force`, slot by slot into `force`, then the sums.
 #[inline(always)]
-fn family_forces_portable(a: &FamilyArgs, out: [&mut [f64]; 3]) {
-    let (lo, hi, o) = (a.lo, a.hi, a.o);
-    let m = hi - lo;
-    let [xa, ya, za] = a.pos.map(|c| &c[lo..hi]);
-    let [xb, yb, zb] = a.pos.map(|c| &c[lo - o..hi - o]);
-    let [ua, va, wa] = a.vel.map(|c| &c[lo..hi]);
-    let [ub, vb, wb] = a.vel.map(|c| &c[lo - o..hi - o]);
-    let (rest, live) = (&a.rest[lo..hi], &a.live[lo..hi]);
-    let [fx, fy, fz] = out;
+fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f64]; 3]) {
+    let m = e.rest.len();
+    let ([xa, ya, za, ua, va, wa], [xb, yb, zb, ub, vb, wb]) = (e.a, e.b);
+    let (rest, live, k, kd) = (&e.rest[..m], &e.live[..m], e.k, e.kd);
+    let [fx, fy, fz] = force;
     let (fx, fy, fz) = (&mut fx[..m], &mut fy[..m], &mut fz[..m]);
-    let (k, kd) = (a.k, a.kd);
-    // equal lengths stated up front, so the loops carry no bounds checks and vectorise
-    for c in [xa, ya, za, xb, yb, zb, ua, va, wa, ub, vb, wb, rest, live] {
-        assert_eq!(c.len(), m);
-    }
-    assert!(fy.len() == m && fz.len() == m);
-    if kd != 0.0 {
+    let (xa, ya, za, xb, yb, zb) = (&xa[..m], &ya[..m], &za[..m], &xb[..m], &yb[..m], &zb[..m]);
+    if damped {
+        let (ua, va, wa, ub, vb, wb) = (&ua[..m], &va[..m], &wa[..m], &ub[..m], &vb[..m], &wb[..m]);
         for t in 0..m {
             let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
             let l = (dx * dx + dy * dy + dz * dz).sqrt();
             let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
             let scale = if live[t] != 0.0 { inv_l } else { 0.0 };
             let dot = dx * (ub[t] - ua[t]) + dy * (vb[t] - va[t]) + dz * (wb[t] - wa[t]);
-            let f = k * (l - rest[t]) + kd * dot * inv_l;
-            let s = f * scale;
+            let s = (k * (l - rest[t]) + kd * dot * inv_l) * scale;
             fx[t] = dx * s;
             fy[t] = dy * s;
             fz[t] = dz * s;
@@ -582,290 +614,218 @@ fn family_forces_portable(a: &FamilyArgs, out: [&mut [f64]; 3]) {
             fz[t] = dz * s;
         }
     }
-}
-
-/// Sums each point of rows `jb..je` (weight, its springs in the generic order, its wind shares)
-/// into a row buffer, then finishes the row.
-fn block_finish(k: &Kernel, at: Block, buf: &mut BlockForces, rows: &mut Rows) {
-    let Kernel {
-        st,
-        soa,
-        model,
-        wind_share,
-        finish,
-        pinned,
-        ..
-    } = *k;
-    let (nx, ny) = (st.nx, st.ny);
-    let Block { jb, je, r0 } = at;
-    let base = jb * nx;
-    let all = st.present.iter().all(|&p| p);
-    let mut row = std::mem::take(&mut buf.row);
-    for r in &mut row {
-        r.resize(nx, 0.0);
-    }
-    for j in jb..je {
-        let lp0 = j * nx - base;
-        let interior_row = all && j >= 2 && j + 2 < ny && nx >= 5;
-        if interior_row {
-            gather_interior(st, model.weight, buf, lp0, j, &mut row);
-        }
-        for i in 0..nx {
-            if !(interior_row && i >= 2 && i + 2 < nx) {
-                let f = sum_point(st, model.weight, buf, lp0 + i, i, j);
-                [row[0][i], row[1][i], row[2][i]] = f.to_array();
-            }
-        }
-        if let Some(w) = wind_share {
-            for i in 0..nx {
-                let f = crate::sim::forces::wind_at_point(nx, ny, w, j * nx + i);
-                row[0][i] += f.x;
-                row[1][i] += f.y;
-                row[2][i] += f.z;
-            }
-        }
-        let (p0, q0) = (j * nx, (j - r0) * nx);
-        let force = |i: usize| DVec3::new(row[0][i], row[1][i], row[2][i]);
-        match finish {
-            Finish::Store => {
-                for (i, o) in rows.out[q0..q0 + nx].iter_mut().enumerate() {
-                    *o = force(i);
-                }
-            }
-            Finish::SymplecticEuler(c) => {
-                let line = SymplecticRow {
-                    c,
-                    pinned: &pinned[p0..p0 + nx],
-                    force: [&row[0][..], &row[1][..], &row[2][..]],
-                    x: [0, 1, 2].map(|k| &soa[k][p0..p0 + nx]),
-                    v: [3, 4, 5].map(|k| &soa[k][p0..p0 + nx]),
-                };
-                let q = q0..q0 + nx;
-                symplectic_row(
-                    &line,
-                    &mut rows.pos[q.clone()],
-                    &mut rows.vel[q.clone()],
-                    &mut rows.prev[q],
-                );
-            }
-            Finish::Verlet(c) => {
-                for i in 0..nx {
-                    let q = q0 + i;
-                    let (x, prev) = (&mut rows.pos[q], &mut rows.prev[q]);
-                    verlet::step_point(&c, pinned[p0 + i], force(i), x, prev)
-                }
-            }
+    let f = [&*fx, &*fy, &*fz];
+    if let Some(a) = targets.a {
+        for (s, f) in a.into_iter().zip(f) {
+            add(s, f);
         }
     }
-    buf.row = row;
-}
-
-/// One row's inputs to symplectic Euler: its points' forces, and positions and velocities from the
-/// snapshot (the same values `pos` and `vel` held when the step began).
-struct SymplecticRow<'a> {
-    c: symplectic_euler::Coefficients,
-    pinned: &'a [bool],
-    force: [&'a [f64]; 3],
-    x: [&'a [f64]; 3],
-    v: [&'a [f64]; 3],
-}
-
-fn symplectic_row(r: &SymplecticRow, pos: &mut [DVec3], vel: &mut [DVec3], prev: &mut [DVec3]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { symplectic_row_avx512(r, pos, vel, prev) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { symplectic_row_avx2(r, pos, vel, prev) };
+    if let Some(b) = targets.b {
+        for (s, f) in b.into_iter().zip(f) {
+            sub(s, f);
         }
     }
-    symplectic_row_portable(r, pos, vel, prev)
 }
 
+/// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
+/// sums right away, with the inverse length y of l² from `vrsqrt14pd` (relative error < 2⁻¹⁴)
+/// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
+///
+/// # Safety
+/// The CPU must have AVX-512F, and every slice [`spring_row`] checks must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn symplectic_row_avx512(
-    r: &SymplecticRow,
-    pos: &mut [DVec3],
-    vel: &mut [DVec3],
-    prev: &mut [DVec3],
+unsafe fn spring_row_avx512(
+    e: &Ends,
+    damped: bool,
+    targets: Targets,
+    force: [&mut [f64]; 3],
+    keep: bool,
 ) {
-    symplectic_row_portable(r, pos, vel, prev)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn symplectic_row_avx2(
-    r: &SymplecticRow,
-    pos: &mut [DVec3],
-    vel: &mut [DVec3],
-    prev: &mut [DVec3],
-) {
-    symplectic_row_portable(r, pos, vel, prev)
-}
-
-/// `symplectic_euler::step_point` for each point of the row (the one formula), laid out so the
-/// loop vectorises.
-#[inline(always)]
-fn symplectic_row_portable(
-    r: &SymplecticRow,
-    pos: &mut [DVec3],
-    vel: &mut [DVec3],
-    prev: &mut [DVec3],
-) {
-    let m = pos.len();
-    for c in r.force.iter().chain(&r.x).chain(&r.v) {
-        assert!(c.len() >= m);
-    }
-    assert!(vel.len() == m && prev.len() == m && r.pinned.len() == m);
-    for t in 0..m {
-        let mut x = DVec3::new(r.x[0][t], r.x[1][t], r.x[2][t]);
-        let mut v = DVec3::new(r.v[0][t], r.v[1][t], r.v[2][t]);
-        prev[t] = x;
-        let f = DVec3::new(r.force[0][t], r.force[1][t], r.force[2][t]);
-        symplectic_euler::step_point(&r.c, r.pinned[t], f, &mut x, &mut v);
-        pos[t] = x;
-        vel[t] = v;
-    }
-}
-
-/// The spring sums of the interior points i = 2 .. nx − 2 of row j (all six families present)
-/// into `row` (x, y, z): component by component, each family's two springs in the order
-/// [`a_first`] gives, as selects rather than branches so the loop vectorises.
-fn gather_interior(
-    st: &Stencil,
-    weight: DVec3,
-    buf: &BlockForces,
-    lp0: usize,
-    j: usize,
-    row: &mut [Vec<f64>; 3],
-) {
-    let nx = st.nx;
-    let offsets: [usize; FAMILIES] = std::array::from_fn(|f| offset(nx, f));
-    for (c, out) in row.iter_mut().enumerate() {
-        let fam: [&[f64]; FAMILIES] = std::array::from_fn(|f| &buf.f[f][c][..]);
-        let args = RowArgs {
-            fam,
-            offsets,
-            lp0,
-            row_first: [j.is_multiple_of(2), (j / 2).is_multiple_of(2)],
-            w: weight[c],
-        };
-        gather_row(&args, &mut out[..nx]);
-    }
-}
-
-struct RowArgs<'a> {
-    fam: [&'a [f64]; FAMILIES],
-    offsets: [usize; FAMILIES],
-    lp0: usize,
-    /// `a_first` of the two y families (1 and 5), constant along a row
-    row_first: [bool; 2],
-    w: f64,
-}
-
-fn gather_row(a: &RowArgs, out: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { gather_row_avx512(a, out) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { gather_row_avx2(a, out) };
-        }
-    }
-    gather_row_portable(a, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-unsafe fn gather_row_avx512(a: &RowArgs, out: &mut [f64]) {
-    gather_row_portable(a, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn gather_row_avx2(a: &RowArgs, out: &mut [f64]) {
-    gather_row_portable(a, out)
-}
-
-#[inline(always)]
-fn gather_row_portable(a: &RowArgs, out: &mut [f64]) {
-    let nx = out.len();
-    let m = nx - 4;
-    let lo = a.lp0 + 2;
-    // per family: its own slots (a ends) and the slots `offset` further on (b ends)
-    let own: [&[f64]; FAMILIES] = std::array::from_fn(|f| &a.fam[f][lo..lo + m]);
-    let far: [&[f64]; FAMILIES] =
-        std::array::from_fn(|f| &a.fam[f][lo + a.offsets[f]..lo + a.offsets[f] + m]);
-    let out = &mut out[2..2 + m];
-    for c in own.iter().chain(&far) {
-        assert_eq!(c.len(), m);
-    }
-    let [f1, f5] = a.row_first;
-    // the pair in order: a end first (+A, then −B) or b end first (−B, then +A)
-    let pair = |acc: f64, first: bool, own: f64, far: f64| {
-        let (x, y) = if first { (own, -far) } else { (-far, own) };
-        acc + x + y
-    };
-    for t in 0..m {
-        // i = t + 2: families 0, 2, 3 alternate with i, family 4 every two
-        let i = t + 2;
-        let even = i % 2 == 0;
-        let quad = (i / 2) % 2 == 0;
-        let mut acc = a.w;
-        acc = pair(acc, even, own[0][t], far[0][t]);
-        acc = pair(acc, f1, own[1][t], far[1][t]);
-        acc = pair(acc, even, own[2][t], far[2][t]);
-        acc = pair(acc, even, own[3][t], far[3][t]);
-        acc = pair(acc, quad, own[4][t], far[4][t]);
-        acc = pair(acc, f5, own[5][t], far[5][t]);
-        out[t] = acc;
-    }
-}
-
-/// Weight plus the springs at point (i, j) (block index `lp`), in the generic pass's order, each
-/// checked for existence (the edge points, and cloths missing a family).
-fn sum_point(
-    st: &Stencil,
-    weight: DVec3,
-    buf: &BlockForces,
-    lp: usize,
-    i: usize,
-    j: usize,
-) -> DVec3 {
-    let (nx, ny) = (st.nx, st.ny);
-    let mut acc = weight;
-    for f in 0..FAMILIES {
-        if !st.present[f] {
-            continue;
-        }
-        let [fx, fy, fz] = &buf.f[f];
-        let at = |q: usize| DVec3::new(fx[q], fy[q], fz[q]);
-        let o = offset(nx, f);
-        let (ha, hb) = (has_a(nx, f, i, j), has_b(nx, ny, f, i, j));
-        if a_first(f, i, j) {
-            if ha {
-                acc += at(lp);
-            }
-            if hb {
-                acc -= at(lp + o);
-            }
+    use std::arch::x86_64::*;
+    let m = e.rest.len();
+    let (zero, half, three_halves) = (
+        _mm512_setzero_pd(),
+        _mm512_set1_pd(0.5),
+        _mm512_set1_pd(1.5),
+    );
+    let (k, kd) = (_mm512_set1_pd(e.k), _mm512_set1_pd(e.kd));
+    let ptrs = |s: Option<[&mut [f64]; 3]>| s.map(|s| s.map(|c| c.as_mut_ptr()));
+    let (sa, sb, fo) = (
+        ptrs(targets.a),
+        ptrs(targets.b),
+        force.map(|c| c.as_mut_ptr()),
+    );
+    let mut t = 0;
+    while t < m {
+        let mask: __mmask8 = if m - t >= 8 {
+            0xff
         } else {
-            if hb {
-                acc -= at(lp + o);
-            }
-            if ha {
-                acc += at(lp);
+            (1u8 << (m - t)) - 1
+        };
+        // SAFETY: lanes t .. t + 8 masked to the slices' length m
+        let ld = |s: &[f64]| unsafe { _mm512_maskz_loadu_pd(mask, s.as_ptr().add(t)) };
+        let dx = _mm512_sub_pd(ld(e.b[0]), ld(e.a[0]));
+        let dy = _mm512_sub_pd(ld(e.b[1]), ld(e.a[1]));
+        let dz = _mm512_sub_pd(ld(e.b[2]), ld(e.a[2]));
+        let l2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+            _mm512_mul_pd(dz, dz),
+        );
+        let h = _mm512_mul_pd(half, l2);
+        let mut y = _mm512_rsqrt14_pd(l2);
+        for _ in 0..2 {
+            let hyy = _mm512_mul_pd(_mm512_mul_pd(h, y), y);
+            y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, hyy));
+        }
+        let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(l2, zero);
+        let inv_l = _mm512_maskz_mov_pd(positive, y);
+        let l = _mm512_mul_pd(l2, inv_l);
+        let live = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(ld(e.live), zero);
+        let scale = _mm512_maskz_mov_pd(live, inv_l);
+        let mut f = _mm512_mul_pd(k, _mm512_sub_pd(l, ld(e.rest)));
+        if damped {
+            let du = _mm512_sub_pd(ld(e.b[3]), ld(e.a[3]));
+            let dv = _mm512_sub_pd(ld(e.b[4]), ld(e.a[4]));
+            let dw = _mm512_sub_pd(ld(e.b[5]), ld(e.a[5]));
+            let dot = _mm512_add_pd(
+                _mm512_add_pd(_mm512_mul_pd(dx, du), _mm512_mul_pd(dy, dv)),
+                _mm512_mul_pd(dz, dw),
+            );
+            f = _mm512_add_pd(f, _mm512_mul_pd(_mm512_mul_pd(kd, dot), inv_l));
+        }
+        let s = _mm512_mul_pd(f, scale);
+        let fv = [
+            _mm512_mul_pd(dx, s),
+            _mm512_mul_pd(dy, s),
+            _mm512_mul_pd(dz, s),
+        ];
+        // SAFETY: as the loads
+        unsafe {
+            for c in 0..3 {
+                if let Some(sa) = sa {
+                    let p = sa[c].add(t);
+                    let v = _mm512_add_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
+                    _mm512_mask_storeu_pd(p, mask, v);
+                }
+                if let Some(sb) = sb {
+                    let p = sb[c].add(t);
+                    let v = _mm512_sub_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
+                    _mm512_mask_storeu_pd(p, mask, v);
+                }
+                if keep {
+                    _mm512_mask_storeu_pd(fo[c].add(t), mask, fv[c]);
+                }
             }
         }
+        t += 8;
     }
-    acc
+}
+
+widest_simd! {
+    /// `s[i] += a[i]`.
+    fn add(s: &mut [f64], a: &[f64]) {
+        for (s, a) in s.iter_mut().zip(a) {
+            *s += *a;
+        }
+    }
+}
+
+widest_simd! {
+    /// `s[i] -= b[i]`.
+    fn sub(s: &mut [f64], b: &[f64]) {
+        for (s, b) in s.iter_mut().zip(b) {
+            *s -= *b;
+        }
+    }
+}
+
+/// Row `q` has all its springs: add wind, then store or integrate each point into the task's
+/// outputs (whose rows start at `r0`).
+#[inline(always)]
+fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut Outputs) {
+    let (nx, ny) = (k.st.nx, k.st.ny);
+    let p0 = q * nx;
+    let [sx, sy, sz] = columns(&mut buf.sum[q % 3], 0);
+    if let Some(w) = k.wind_share {
+        for i in 0..nx {
+            let f = crate::sim::forces::wind_at_point(nx, ny, w, p0 + i);
+            sx[i] += f.x;
+            sy[i] += f.y;
+            sz[i] += f.z;
+        }
+    }
+    let line = Line {
+        force: [sx, sy, sz],
+        pinned: &k.pinned[p0..p0 + nx],
+        pos: &k.pos[p0..p0 + nx],
+        vel: &k.vel[p0..p0 + nx],
+    };
+    let l = (q - r0) * nx..(q - r0 + 1) * nx;
+    match k.finish {
+        Finish::Store => store_row(&line, &mut rows.out[l]),
+        Finish::Verlet(c) => verlet_row(&line, c, &mut rows.out[l]),
+        Finish::SymplecticEuler(c) => {
+            symplectic_row(&line, c, &mut rows.out[l.clone()], &mut rows.vel[l])
+        }
+    }
+}
+
+/// One finished row: its points' total forces (x, y, z) and start-of-step state.
+struct Line<'a> {
+    force: [&'a [f64]; 3],
+    pinned: &'a [bool],
+    pos: &'a [DVec3],
+    vel: &'a [DVec3],
+}
+
+impl Line<'_> {
+    #[inline(always)]
+    fn force(&self, i: usize) -> DVec3 {
+        DVec3::new(self.force[0][i], self.force[1][i], self.force[2][i])
+    }
+
+    /// Every input as long as `m`, so the loops carry no bounds checks.
+    #[inline(always)]
+    fn check(&self, m: usize) {
+        assert!(self.force.iter().all(|f| f.len() == m));
+        assert!(self.pinned.len() == m && self.pos.len() == m && self.vel.len() == m);
+    }
+}
+
+widest_simd! {
+    fn store_row(line: &Line, out: &mut [DVec3]) {
+        line.check(out.len());
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = line.force(i);
+        }
+    }
+}
+
+widest_simd! {
+    /// `out` holds the previous positions on entry, the next ones on return.
+    fn verlet_row(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
+        line.check(out.len());
+        for (i, x) in out.iter_mut().enumerate() {
+            *x = verlet::next(&c, line.pinned[i], line.force(i), line.pos[i], *x);
+        }
+    }
+}
+
+widest_simd! {
+    fn symplectic_row(
+        line: &Line,
+        c: symplectic_euler::Coefficients,
+        out: &mut [DVec3],
+        out_vel: &mut [DVec3],
+    ) {
+        line.check(out.len());
+        assert_eq!(out_vel.len(), out.len());
+        for (i, (x, v)) in out.iter_mut().zip(out_vel.iter_mut()).enumerate() {
+            (*x, *v) =
+                symplectic_euler::next(&c, line.pinned[i], line.force(i), line.pos[i], line.vel[i]);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -929,8 +889,20 @@ mod tests {
         })
     }
 
+    /// The stencil kernel sums in another order (and on AVX-512 inverts lengths differently) than
+    /// the generic pass: equal to rounding, relative to the largest force on the cloth.
+    fn assert_close(stencil: &[DVec3], generic: &[DVec3], what: &str) {
+        let scale = generic.iter().map(|f| f.length()).fold(0.0, f64::max);
+        for (p, (a, b)) in stencil.iter().zip(generic).enumerate() {
+            assert!(
+                (*a - *b).length() <= 1e-12 * scale,
+                "{what}: point {p}: stencil {a} vs generic {b} (largest force {scale})"
+            );
+        }
+    }
+
     #[test]
-    fn stencil_forces_give_the_generic_bits_on_one_and_two_threads() {
+    fn stencil_forces_match_the_generic_pass_and_are_the_same_bits_on_one_and_two_threads() {
         // 70 × 60 points is above PAR_MIN_POINTS, so two threads split the rows
         let (cloth, scene, wind) = busy(70, 60, |_| {});
         let [one, generic] = both_ways(&cloth, &scene, &wind, 1);
@@ -939,8 +911,8 @@ mod tests {
             one.iter().any(|f| f.length() > 1.0),
             "forces too small to test"
         );
-        assert_eq!(bits(&one), bits(&generic), "stencil vs generic, 1 thread");
-        assert_eq!(bits(&two), bits(&generic), "stencil vs generic, 2 threads");
+        assert_close(&one, &generic, "1 thread");
+        assert_eq!(bits(&two), bits(&one), "stencil on 2 threads vs 1");
     }
 
     #[test]
@@ -953,7 +925,7 @@ mod tests {
                 lab.cloth.bending = bending;
             });
             let [stencil, generic] = both_ways(&cloth, &scene, &wind, 1);
-            assert_eq!(bits(&stencil), bits(&generic), "{n}×{m}");
+            assert_close(&stencil, &generic, &format!("{n}×{m}"));
         }
     }
 

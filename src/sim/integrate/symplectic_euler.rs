@@ -26,20 +26,26 @@ impl Coefficients {
     }
 }
 
-/// One point's update from its total force: the one formula of both the buffered pass
-/// ([`advance`]) and the stencil kernel, which integrates each point right after its force sum.
+/// One point's next position and velocity from its total force, position and velocity: the one
+/// formula of the buffered pass ([`advance`]) and the stencil kernel, which integrates each point
+/// right after its force sum.
+#[inline(always)]
+pub fn next(c: &Coefficients, pinned: bool, force: DVec3, x: DVec3, v: DVec3) -> (DVec3, DVec3) {
+    if pinned {
+        (x, DVec3::ZERO)
+    } else {
+        let mut v1 = v + force * c.dt_over_m;
+        if c.drag != 0.0 {
+            v1 -= v * c.drag;
+        }
+        (x + v1 * c.dt, v1)
+    }
+}
+
+/// One point's update in place ([`next`]).
 #[inline(always)]
 pub fn step_point(c: &Coefficients, pinned: bool, force: DVec3, x: &mut DVec3, v: &mut DVec3) {
-    if pinned {
-        *v = DVec3::ZERO;
-    } else {
-        let before = *v;
-        *v += force * c.dt_over_m;
-        if c.drag != 0.0 {
-            *v -= before * c.drag;
-        }
-        *x += *v * c.dt;
-    }
+    (*x, *v) = next(c, pinned, force, *x, *v);
 }
 
 pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3]) {

@@ -22,13 +22,22 @@ impl Coefficients {
     }
 }
 
-/// One point's update from its total force (shared by [`advance`] and the stencil kernel).
+/// One point's next position from its total force, position and previous position: the one
+/// formula of [`advance`] and the stencil kernel.
+#[inline(always)]
+pub fn next(c: &Coefficients, pinned: bool, force: DVec3, x: DVec3, prev: DVec3) -> DVec3 {
+    if pinned {
+        x
+    } else {
+        x + c.keep * (x - prev) + force * c.scale
+    }
+}
+
+/// One point's update in place ([`next`], and the position it leaves becomes `prev`).
 #[inline(always)]
 pub fn step_point(c: &Coefficients, pinned: bool, force: DVec3, x: &mut DVec3, prev: &mut DVec3) {
     let now = *x;
-    if !pinned {
-        *x = now + c.keep * (now - *prev) + force * c.scale;
-    }
+    *x = next(c, pinned, force, now, *prev);
     *prev = now;
 }
 
