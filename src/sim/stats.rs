@@ -8,6 +8,9 @@
 
 use serde::Serialize;
 
+use glam::DVec3;
+
+use crate::sim::simd::widest_simd;
 use crate::sim::{Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
@@ -142,44 +145,104 @@ impl EnergyBudget {
 /// springs, no allocation).
 pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     let m = scene.point_mass;
-    let (mut ke, mut grav, mut max_v2, mut min_y, mut drift) =
-        (0.0, 0.0, 0.0f64, f64::INFINITY, 0.0f64);
-    for k in 0..cloth.point_count() {
-        let (x, v) = (cloth.pos[k], cloth.vel[k]);
-        let v2 = v.length_squared();
-        ke += 0.5 * m * v2;
-        grav -= m * scene.gravity.dot(x);
-        max_v2 = max_v2.max(v2);
-        min_y = min_y.min(x.y);
-        if cloth.pinned[k] {
-            drift = drift.max(x.distance(cloth.rest_pos[k]));
-        }
+    let p = point_sums(&cloth.pos, &cloth.vel, scene.gravity);
+    let mut drift = 0.0f64;
+    for k in (0..cloth.point_count()).filter(|&k| cloth.pinned[k]) {
+        drift = drift.max(cloth.pos[k].distance(cloth.rest_pos[k]));
     }
     let s = &cloth.springs;
-    let (mut elastic, mut max_strain, mut active) = (0.0, 0.0f64, 0);
-    for k in 0..s.len() {
-        if !s.alive[k] {
-            continue;
-        }
-        active += 1;
-        let l = cloth.pos[s.a[k] as usize].distance(cloth.pos[s.b[k] as usize]);
-        let stretch = l - s.rest[k];
-        elastic += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;
-        if s.rest[k] > 0.0 {
-            max_strain = max_strain.max(stretch / s.rest[k]);
-        }
-    }
+    let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
+    let e = spring_sums(&cloth.pos, &s.a, &s.b, &s.rest, &s.kind, &s.alive, k_of);
     stats.points = cloth.point_count();
     stats.springs = s.len();
-    stats.active_springs = active;
-    stats.kinetic_energy = ke;
-    stats.elastic_energy = elastic;
-    stats.potential_energy = grav + elastic;
-    stats.max_speed = max_v2.sqrt();
-    stats.min_y = if min_y.is_finite() { min_y } else { 0.0 };
+    stats.active_springs = e.active;
+    stats.kinetic_energy = 0.5 * m * p.v2;
+    stats.elastic_energy = 0.5 * e.k_stretch2;
+    let grav = -m * p.g_dot_x;
+    stats.potential_energy = grav + stats.elastic_energy;
+    stats.max_speed = p.max_v2.sqrt();
+    stats.min_y = if p.min_y.is_finite() { p.min_y } else { 0.0 };
     stats.pinned_drift = drift;
-    stats.max_strain = max_strain;
+    stats.max_strain = e.max_strain;
     stats.energy_bound = stats.budget.bound(stats.sim_time_s, grav);
+}
+
+/// Sums and extremes are taken in this many interleaved lanes (point or spring k in lane k % 8),
+/// combined in lane order: vectorisable, and one fixed order, whatever the thread count.
+const LANES: usize = 8;
+
+/// Σ |v|², Σ g·x, max |v|², min y over the points.
+struct PointSums {
+    v2: f64,
+    g_dot_x: f64,
+    max_v2: f64,
+    min_y: f64,
+}
+
+widest_simd! {
+    fn point_sums(pos: &[DVec3], vel: &[DVec3], g: DVec3) -> PointSums {
+        let (mut v2s, mut gx) = ([0.0; LANES], [0.0; LANES]);
+        let (mut max_v2, mut min_y) = ([0.0f64; LANES], [f64::INFINITY; LANES]);
+        let n = pos.len().min(vel.len());
+        for (x, v) in pos[..n].chunks(LANES).zip(vel[..n].chunks(LANES)) {
+            for l in 0..x.len().min(v.len()) {
+                let v2 = v[l].length_squared();
+                v2s[l] += v2;
+                gx[l] += g.dot(x[l]);
+                max_v2[l] = max_v2[l].max(v2);
+                min_y[l] = min_y[l].min(x[l].y);
+            }
+        }
+        PointSums {
+            v2: v2s.iter().sum(),
+            g_dot_x: gx.iter().sum(),
+            max_v2: max_v2.iter().fold(0.0, |a, &b| a.max(b)),
+            min_y: min_y.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
+        }
+    }
+}
+
+/// Σ k·stretch², max strain (springs with a rest length) and the count over the live springs.
+struct SpringSums {
+    k_stretch2: f64,
+    max_strain: f64,
+    active: usize,
+}
+
+widest_simd! {
+    fn spring_sums(
+        pos: &[DVec3],
+        a: &[u32],
+        b: &[u32],
+        rest: &[f64],
+        kind: &[crate::sim::SpringKind],
+        alive: &[bool],
+        k_of: [f64; 3],
+    ) -> SpringSums {
+        let (mut e, mut strain, mut active) = ([0.0; LANES], [0.0f64; LANES], [0usize; LANES]);
+        let n = a.len();
+        assert!(b.len() == n && rest.len() == n && kind.len() == n && alive.len() == n);
+        for c in (0..n).step_by(LANES) {
+            for l in 0..LANES.min(n - c) {
+                // branch-free (a broken spring counts 0), so the loop vectorises
+                let k = c + l;
+                let live = alive[k];
+                let d = pos[b[k] as usize] - pos[a[k] as usize];
+                let stretch = d.length() - rest[k];
+                let energy = k_of[kind[k] as usize] * stretch * stretch;
+                e[l] += if live { energy } else { 0.0 };
+                let ratio = stretch / rest[k];
+                let counts = live && rest[k] > 0.0;
+                strain[l] = strain[l].max(if counts { ratio } else { 0.0 });
+                active[l] += live as usize;
+            }
+        }
+        SpringSums {
+            k_stretch2: e.iter().sum(),
+            max_strain: strain.iter().fold(0.0, |a, &b| a.max(b)),
+            active: active.iter().sum(),
+        }
+    }
 }
 
 /// Why the current state makes no sense, if it does not: a non-finite position or velocity, or

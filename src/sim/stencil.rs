@@ -22,6 +22,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::DVec3;
 
 use crate::sim::integrate::{symplectic_euler, verlet};
+use crate::sim::simd::widest_simd;
 use crate::sim::{SpringKind, Springs};
 
 /// Structural along x, structural along y, shear ↘ (to i−1, j−1), shear ↙ (to i+1, j−1), bending
@@ -48,41 +49,6 @@ const PAD: usize = 2;
 /// tens of microseconds, the order of two rayon wake-ups on a loaded 2-core machine
 /// (docs/speed.md has the measurements).
 pub const PAR_MIN_POINTS: usize = 3000;
-
-/// Defines `fn $name` that runs its body compiled for the widest vector unit the CPU has
-/// (AVX-512, AVX2, or baseline): the same IEEE operations in the same order, no FMA, so every
-/// path gives the same bits. Slices come in as arguments so the compiler knows they do not alias.
-macro_rules! widest_simd {
-    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
-        $(#[$doc])*
-        fn $name($($arg: $ty),*) {
-            #[inline(always)]
-            fn portable($($arg: $ty),*) $body
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx512f")]
-            unsafe fn avx512($($arg: $ty),*) {
-                portable($($arg),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            unsafe fn avx2($($arg: $ty),*) {
-                portable($($arg),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            {
-                if std::arch::is_x86_feature_detected!("avx512f") {
-                    // SAFETY: the CPU has AVX-512F (checked above)
-                    return unsafe { avx512($($arg),*) };
-                }
-                if std::arch::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the CPU has AVX2 (checked above)
-                    return unsafe { avx2($($arg),*) };
-                }
-            }
-            portable($($arg),*)
-        }
-    };
-}
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
@@ -380,58 +346,61 @@ fn run_rows(
     task(k, r0, r1, &mut bufs[0], rows);
 }
 
-/// Rows `r0..r1`: spring rows `r0 .. r1 + 2` (the two above only for the `b` ends in the range),
-/// each row finished as soon as the springs of the row two above it are in.
-fn task(k: &Kernel, r0: usize, r1: usize, buf: &mut TaskBuffers, mut rows: Outputs) {
-    let (nx, ny) = (k.st.nx, k.st.ny);
-    let damped = k.model.kd != 0.0;
-    buf.fit(nx);
-    for r in r0.saturating_sub(2)..r0 {
-        load_row(k, r, damped, &mut buf.state[r % 3]);
-    }
-    let end = (r1 + 2).min(ny);
-    for j in r0..end {
-        load_row(k, j, damped, &mut buf.state[j % 3]);
-        let own_a = j < r1;
-        if own_a {
-            for (c, s) in buf.sum[j % 3].iter_mut().enumerate() {
-                s.fill(k.model.weight[c]);
-            }
+widest_simd! {
+    /// Rows `r0..r1`: spring rows `r0 .. r1 + 2` (the two above only for the `b` ends in the range),
+    /// each row finished as soon as the springs of the row two above it are in.
+    fn task(k: &Kernel, r0: usize, r1: usize, buf: &mut TaskBuffers, rows: Outputs) {
+        let mut rows = rows;
+        let (nx, ny) = (k.st.nx, k.st.ny);
+        let damped = k.model.kd != 0.0;
+        buf.fit(nx);
+        for r in r0.saturating_sub(2)..r0 {
+            load_row(k, r, damped, &mut buf.state[r % 3]);
         }
-        for f in (0..FAMILIES).filter(|&f| k.st.present[f]) {
-            let (dx, dy) = STEP[f];
-            if j < dy {
-                continue;
-            }
-            let jb = j - dy;
-            let own_b = (r0..r1).contains(&jb);
-            if !own_a && !own_b {
-                continue;
-            }
-            let TaskBuffers { state, sum, force } = &mut *buf;
-            let ends = ends_of(k, f, j, state);
-            if dy == 0 {
-                // a point's own slot, then the slot dx on whose b end it is: the b ends wait for
-                // the whole row's forces
-                let row = &mut sum[j % 3];
-                let a = Some(columns(row, 0));
-                spring_row(&ends, damped, a, None, columns(force, 0), true);
-                for (s, f) in columns(row, 0).into_iter().zip(&*force) {
-                    sub(s, &f[PAD + dx as usize..][..nx]);
+        let end = (r1 + 2).min(ny);
+        for j in r0..end {
+            load_row(k, j, damped, &mut buf.state[j % 3]);
+            let own_a = j < r1;
+            if own_a {
+                for (c, s) in buf.sum[j % 3].iter_mut().enumerate() {
+                    s.fill(k.model.weight[c]);
                 }
-            } else {
-                let (ra, rb) = two_rows(sum, j % 3, jb % 3);
-                let a = own_a.then(|| columns(ra, 0));
-                let b = own_b.then(|| columns(rb, -dx));
-                spring_row(&ends, damped, a, b, columns(force, 0), false);
+            }
+            for f in (0..FAMILIES).filter(|&f| k.st.present[f]) {
+                let (dx, dy) = STEP[f];
+                if j < dy {
+                    continue;
+                }
+                let jb = j - dy;
+                let own_b = (r0..r1).contains(&jb);
+                if !own_a && !own_b {
+                    continue;
+                }
+                let TaskBuffers { state, sum, force } = &mut *buf;
+                let ends = ends_of(k, f, j, state);
+                if dy == 0 {
+                    // a point's own slot, then the slot dx on whose b end it is: the b ends wait for
+                    // the whole row's forces
+                    let row = &mut sum[j % 3];
+                    let a = Some(columns(row, 0));
+                    spring_row(&ends, damped, a, None, columns(force, 0), true);
+                    for (s, f) in columns(row, 0).into_iter().zip(&*force) {
+                        sub(s, &f[PAD + dx as usize..][..nx]);
+                    }
+                } else {
+                    let (ra, rb) = two_rows(sum, j % 3, jb % 3);
+                    let a = own_a.then(|| columns(ra, 0));
+                    let b = own_b.then(|| columns(rb, -dx));
+                    spring_row(&ends, damped, a, b, columns(force, 0), false);
+                }
+            }
+            if j >= r0 + 2 && j - 2 < r1 {
+                finish_row(k, j - 2, r0, buf, &mut rows);
             }
         }
-        if j >= r0 + 2 && j - 2 < r1 {
-            finish_row(k, j - 2, r0, buf, &mut rows);
+        for q in end.saturating_sub(2).max(r0)..r1 {
+            finish_row(k, q, r0, buf, &mut rows);
         }
-    }
-    for q in end.saturating_sub(2).max(r0)..r1 {
-        finish_row(k, q, r0, buf, &mut rows);
     }
 }
 
@@ -550,20 +519,28 @@ fn spring_row(
     force: [&mut [f64]; 3],
     keep: bool,
 ) {
+    // every slice is one row long by construction ([`ends_of`] and [`columns`] cut them from
+    // the padded rows); checked in debug builds only, as this runs for every family and row
     let m = e.rest.len();
-    let same = |s: &[f64]| s.len() == m;
-    let sums = a.iter().chain(&b).flatten();
-    assert!(
-        e.a.iter().chain(&e.b).all(|s| same(s))
-            && same(e.live)
-            && force.iter().all(|s| same(s))
-            && sums.clone().all(|s| same(s))
-    );
+    debug_assert!({
+        let mut ok = e.live.len() == m;
+        for s in e.a.into_iter().chain(e.b) {
+            ok &= s.len() == m;
+        }
+        for s in force
+            .iter()
+            .chain(a.iter().flatten())
+            .chain(b.iter().flatten())
+        {
+            ok &= s.len() == m;
+        }
+        ok
+    });
     let targets = Targets { a, b };
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above); every slice is m long (asserted)
+            // SAFETY: the CPU has AVX-512F (checked above); every slice is m long (above)
             return unsafe { spring_row_avx512(e, damped, targets, force, keep) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -632,7 +609,7 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
 ///
 /// # Safety
-/// The CPU must have AVX-512F, and every slice [`spring_row`] checks must be `e.rest.len()` long.
+/// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn spring_row_avx512(
