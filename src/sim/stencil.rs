@@ -353,13 +353,15 @@ widest_simd! {
         let mut rows = rows;
         let (nx, ny) = (k.st.nx, k.st.ny);
         let damped = k.model.kd != 0.0;
+        // symplectic Euler reads each point's velocity from the ring rows too
+        let with_vel = damped || matches!(k.finish, Finish::SymplecticEuler(_));
         buf.fit(nx);
         for r in r0.saturating_sub(2)..r0 {
-            load_row(k, r, damped, &mut buf.state[r % 3]);
+            load_row(k, r, with_vel, &mut buf.state[r % 3]);
         }
         let end = (r1 + 2).min(ny);
         for j in r0..end {
-            load_row(k, j, damped, &mut buf.state[j % 3]);
+            load_row(k, j, with_vel, &mut buf.state[j % 3]);
             let own_a = j < r1;
             if own_a {
                 for (c, s) in buf.sum[j % 3].iter_mut().enumerate() {
@@ -419,9 +421,9 @@ fn two_rows<T>(ring: &mut [T; 3], a: usize, b: usize) -> (&mut T, &mut T) {
     }
 }
 
-/// Row `r`'s positions (and velocities when `damped`) into a ring row, between the pads.
+/// Row `r`'s positions (and velocities when `with_vel`) into a ring row, between the pads.
 #[inline(always)]
-fn load_row(k: &Kernel, r: usize, damped: bool, dst: &mut [Vec<f64>; 6]) {
+fn load_row(k: &Kernel, r: usize, with_vel: bool, dst: &mut [Vec<f64>; 6]) {
     let nx = k.st.nx;
     let [x, y, z, u, v, w] = dst;
     let m = PAD..PAD + nx;
@@ -431,7 +433,7 @@ fn load_row(k: &Kernel, r: usize, damped: bool, dst: &mut [Vec<f64>; 6]) {
         &mut y[m.clone()],
         &mut z[m.clone()],
     );
-    if damped {
+    if with_vel {
         split(
             &k.vel[r * nx..(r + 1) * nx],
             &mut u[m.clone()],
@@ -723,7 +725,8 @@ widest_simd! {
 fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut Outputs) {
     let (nx, ny) = (k.st.nx, k.st.ny);
     let p0 = q * nx;
-    let [sx, sy, sz] = columns(&mut buf.sum[q % 3], 0);
+    let TaskBuffers { sum, state, .. } = buf;
+    let [sx, sy, sz] = columns(&mut sum[q % 3], 0);
     if let Some(w) = k.wind_share {
         for i in 0..nx {
             let f = crate::sim::forces::wind_at_point(nx, ny, w, p0 + i);
@@ -732,11 +735,12 @@ fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut
             sz[i] += f.z;
         }
     }
+    let ring = &state[q % 3];
     let line = Line {
         force: [sx, sy, sz],
         pinned: &k.pinned[p0..p0 + nx],
-        pos: &k.pos[p0..p0 + nx],
-        vel: &k.vel[p0..p0 + nx],
+        x: std::array::from_fn(|c| &ring[c][PAD..PAD + nx]),
+        v: std::array::from_fn(|c| &ring[3 + c][PAD..PAD + nx]),
     };
     let l = (q - r0) * nx..(q - r0 + 1) * nx;
     match k.finish {
@@ -748,12 +752,13 @@ fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut
     }
 }
 
-/// One finished row: its points' total forces (x, y, z) and start-of-step state.
+/// One finished row: its points' total forces and start-of-step positions and velocities, as
+/// x, y, z arrays (the ring row; velocities only when loaded).
 struct Line<'a> {
     force: [&'a [f64]; 3],
     pinned: &'a [bool],
-    pos: &'a [DVec3],
-    vel: &'a [DVec3],
+    x: [&'a [f64]; 3],
+    v: [&'a [f64]; 3],
 }
 
 impl Line<'_> {
@@ -762,11 +767,21 @@ impl Line<'_> {
         DVec3::new(self.force[0][i], self.force[1][i], self.force[2][i])
     }
 
+    #[inline(always)]
+    fn x(&self, i: usize) -> DVec3 {
+        DVec3::new(self.x[0][i], self.x[1][i], self.x[2][i])
+    }
+
+    #[inline(always)]
+    fn v(&self, i: usize) -> DVec3 {
+        DVec3::new(self.v[0][i], self.v[1][i], self.v[2][i])
+    }
+
     /// Every input as long as `m`, so the loops carry no bounds checks.
     #[inline(always)]
     fn check(&self, m: usize) {
-        assert!(self.force.iter().all(|f| f.len() == m));
-        assert!(self.pinned.len() == m && self.pos.len() == m && self.vel.len() == m);
+        let rows = self.force.iter().chain(&self.x).chain(&self.v);
+        assert!(rows.fold(self.pinned.len() == m, |ok, r| ok & (r.len() == m)));
     }
 }
 
@@ -784,7 +799,7 @@ widest_simd! {
     fn verlet_row(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
         line.check(out.len());
         for (i, x) in out.iter_mut().enumerate() {
-            *x = verlet::next(&c, line.pinned[i], line.force(i), line.pos[i], *x);
+            *x = verlet::next(&c, line.pinned[i], line.force(i), line.x(i), *x);
         }
     }
 }
@@ -799,8 +814,7 @@ widest_simd! {
         line.check(out.len());
         assert_eq!(out_vel.len(), out.len());
         for (i, (x, v)) in out.iter_mut().zip(out_vel.iter_mut()).enumerate() {
-            (*x, *v) =
-                symplectic_euler::next(&c, line.pinned[i], line.force(i), line.pos[i], line.vel[i]);
+            (*x, *v) = symplectic_euler::next(&c, line.pinned[i], line.force(i), line.x(i), line.v(i));
         }
     }
 }
