@@ -1,21 +1,24 @@
 //! The grid stencil force kernel: on `build_cloth`'s regular grid every spring family is a fixed
-//! (column, row) step, so the cloth is streamed row by row through buffers that stay in L1.
+//! (column, row) step, so the cloth is streamed block of rows by block of rows through a window
+//! that stays in L2, without index indirection.
 //!
-//! For each row j the kernel copies the row's positions (and velocities, when springs are damped)
-//! into a three-row ring of x, y, z arrays, computes every family's forces of the springs whose
-//! `a` end lies in row j (their `b` ends lie in rows j, j − 1 or j − 2) over contiguous, padded
-//! arrays without index indirection, and adds them to a three-row ring of force sums. Row j − 2
-//! then has all its springs, and is finished at once: stored, or integrated (symplectic Euler,
-//! Verlet) into the other state buffer, which the caller swaps in afterwards, so the positions
-//! every row reads stay those of the start of the step. Per step the kernel touches each point's
-//! state a few times from memory and everything else in L1.
+//! A block's window holds x, y, z copies of its rows' positions (and velocities, when springs are
+//! damped or the integrator is symplectic Euler) and force sums, plus the two rows below it. Each
+//! family then runs over the whole block in one vector loop: the springs whose `a` end lies in the
+//! block (their `b` ends lie up to two rows lower) add their forces to both ends' sums as they are
+//! computed. Every row whose springs are all in is finished at once: stored, or integrated
+//! (symplectic Euler, Verlet) into the other state buffer, which the caller swaps in afterwards, so
+//! the positions every block reads stay those of the start of the step. The two unfinished rows
+//! slide, with their partial sums, to the bottom of the next block's window.
 //!
-//! Each point receives weight, then its springs in a fixed order (those of its own row family by
-//! family, then those from the next row, then from the row after), then its wind shares. Threads
-//! take consecutive ranges of rows; a range also computes the springs of the two rows above it,
-//! for the `b` ends it owns, by the same code from the same inputs, so every point gets the same
-//! sums in the same order on any number of threads, and the bits never depend on it. (They differ
-//! from the generic pass's, which sums in spring index order, in the last bits.)
+//! Each point receives weight, then, block by block and family by family, its `a` slot's force
+//! and minus its `b` slot's, then its wind shares. The blocks are a function of the grid alone;
+//! threads take consecutive ranges of blocks, and a range ends with the two rows above it as an
+//! extra block that only adds to the `b` ends it owns, by the same code from the same inputs. So
+//! every point gets the same sums in the same order on any number of threads, and the bits never
+//! depend on it. (They differ from the generic pass's, which sums in spring index order, in the
+//! last bits.) Measured against a three-row ring in L1 (docs/speed.md): blocks win on small grids
+//! (a loop call per family and block instead of per row), the ring by ~10 % at 256².
 
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -41,8 +44,8 @@ const FAMILY_KIND: [SpringKind; FAMILIES] = [
 /// Per family, (dx, dy): the spring with its `a` end at (i, j) has its `b` end at (i − dx, j − dy).
 const STEP: [(isize, usize); FAMILIES] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
 
-/// Zeros on each side of a ring row, so a family's `b` ends (up to two columns off) are read
-/// without bounds tests; slots without a spring are masked to a zero force.
+/// Zeros before a window's first row, so the `b` ends of the grid's first slots (up to two
+/// columns off) are read without bounds tests; slots without a spring get a zero force.
 const PAD: usize = 2;
 
 /// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few
@@ -174,28 +177,52 @@ pub struct Io<'a> {
     pub out_vel: &'a mut [DVec3],
 }
 
-/// One task's rows in L1, each padded by [`PAD`]: the position (x, y, z) and velocity (u, v, w)
-/// ring, the force-sum ring, and one family's forces along one row.
+/// Points per row block (at most an eighth of the grid's rows, at least one row): a block's
+/// window of state and sums stays in L2, and each family runs over a whole block in one call.
+const BLOCK_POINTS: usize = 2048;
+
+/// Rows per block of an nx × ny grid: a function of the grid alone, so the blocks, and with them
+/// every point's order of additions, are the same on any number of threads.
+fn block_rows(nx: usize, ny: usize) -> usize {
+    (BLOCK_POINTS / nx).min(ny.div_ceil(8)).max(1)
+}
+
+/// One task's window over the rows jb − 2 .. je of the block jb..je it works on, every array
+/// indexed `PAD + (row − (jb − 2)) · nx + column` (see [`Window`]): positions (x, y, z) and
+/// velocities (u, v, w), force sums, and one family's forces over the block.
 #[derive(Default)]
 struct TaskBuffers {
-    state: [[Vec<f64>; 6]; 3],
-    sum: [[Vec<f64>; 3]; 3],
+    state: [Vec<f64>; 6],
+    sum: [Vec<f64>; 3],
     force: [Vec<f64>; 3],
 }
 
 impl TaskBuffers {
-    fn fit(&mut self, nx: usize) {
-        let padded = nx + 2 * PAD;
-        let rows = self.state.iter_mut().flatten();
-        for v in rows
-            .chain(self.sum.iter_mut().flatten())
+    fn fit(&mut self, nx: usize, block_rows: usize) {
+        let len = PAD + (block_rows + 2) * nx;
+        for v in self
+            .state
+            .iter_mut()
+            .chain(&mut self.sum)
             .chain(&mut self.force)
         {
-            if v.len() != padded {
-                v.clear();
-                v.resize(padded, 0.0);
-            }
+            v.resize(len, 0.0);
         }
+    }
+}
+
+/// Where rows sit in a task's window while it holds the block starting at row `jb`.
+#[derive(Clone, Copy)]
+struct Window {
+    nx: usize,
+    jb: usize,
+}
+
+impl Window {
+    /// Index of row `r`'s first point (r ≥ jb − 2).
+    #[inline(always)]
+    fn at(self, r: usize) -> usize {
+        PAD + (r + 2 - self.jb) * self.nx
     }
 }
 
@@ -234,10 +261,11 @@ impl Scratch {
     }
 }
 
-/// How many tasks (row ranges) the kernel splits an nx × ny cloth into.
+/// How many tasks (consecutive ranges of blocks) the kernel splits an nx × ny cloth into.
 fn task_count(nx: usize, ny: usize) -> usize {
     if nx * ny >= PAR_MIN_POINTS {
-        rayon::current_num_threads().clamp(1, ny)
+        let blocks = ny.div_ceil(block_rows(nx, ny));
+        rayon::current_num_threads().clamp(1, blocks)
     } else {
         1
     }
@@ -282,7 +310,8 @@ pub fn run(
         out: io.out,
         vel: io.out_vel,
     };
-    run_rows(&ctx, rows, 0, st.ny, tasks, &mut scratch.tasks[..tasks]);
+    let blocks = st.ny.div_ceil(block_rows(st.nx, st.ny));
+    run_blocks(&ctx, rows, 0, blocks, tasks, &mut scratch.tasks[..tasks]);
 }
 
 /// What every task of one [`run`] shares.
@@ -323,123 +352,165 @@ impl<'a> Outputs<'a> {
     }
 }
 
-/// Rows `r0..r1` (whose outputs `rows` holds) on `tasks` threads, each with its own buffers.
-fn run_rows(
+/// Blocks `b0..b1` (whose rows' outputs `rows` holds) on `tasks` threads, each with its own
+/// buffers; the task boundaries fall on block boundaries.
+fn run_blocks(
     k: &Kernel,
     rows: Outputs,
-    r0: usize,
-    r1: usize,
+    b0: usize,
+    b1: usize,
     tasks: usize,
     bufs: &mut [TaskBuffers],
 ) {
+    let (nx, ny) = (k.st.nx, k.st.ny);
+    let br = block_rows(nx, ny);
+    let row = |b: usize| (b * br).min(ny);
     if tasks > 1 {
         let left = tasks / 2;
-        let mid = r0 + (r1 - r0) * left / tasks;
-        let (lrows, rrows) = rows.split_at((mid - r0) * k.st.nx);
+        let mid = b0 + (b1 - b0) * left / tasks;
+        let (lrows, rrows) = rows.split_at((row(mid) - row(b0)) * nx);
         let (lbuf, rbuf) = bufs.split_at_mut(left);
         rayon::join(
-            || run_rows(k, lrows, r0, mid, left, lbuf),
-            || run_rows(k, rrows, mid, r1, tasks - left, rbuf),
+            || run_blocks(k, lrows, b0, mid, left, lbuf),
+            || run_blocks(k, rrows, mid, b1, tasks - left, rbuf),
         );
         return;
     }
-    task(k, r0, r1, &mut bufs[0], rows);
+    task(k, row(b0), row(b1), &mut bufs[0], rows);
 }
 
 widest_simd! {
-    /// Rows `r0..r1`: spring rows `r0 .. r1 + 2` (the two above only for the `b` ends in the range),
-    /// each row finished as soon as the springs of the row two above it are in.
+    /// Rows `r0..r1`, block by block, then the (up to) two rows above them as a last block that
+    /// only adds to the `b` ends in the range (its own points are another task's); each row is
+    /// finished once the springs of the two rows above it are in.
     fn task(k: &Kernel, r0: usize, r1: usize, buf: &mut TaskBuffers, rows: Outputs) {
         let mut rows = rows;
         let (nx, ny) = (k.st.nx, k.st.ny);
-        let damped = k.model.kd != 0.0;
-        // symplectic Euler reads each point's velocity from the ring rows too
-        let with_vel = damped || matches!(k.finish, Finish::SymplecticEuler(_));
-        buf.fit(nx);
-        for r in r0.saturating_sub(2)..r0 {
-            load_row(k, r, with_vel, &mut buf.state[r % 3]);
-        }
-        let end = (r1 + 2).min(ny);
-        for j in r0..end {
-            load_row(k, j, with_vel, &mut buf.state[j % 3]);
-            let own_a = j < r1;
-            if own_a {
-                for (c, s) in buf.sum[j % 3].iter_mut().enumerate() {
-                    s.fill(k.model.weight[c]);
-                }
-            }
+        let br = block_rows(nx, ny);
+        buf.fit(nx, br.max(2));
+        let mut prev = None;
+        let mut jb = r0;
+        while jb < r1 || (jb == r1 && r1 < ny && prev.is_some()) {
+            let je = if jb < r1 {
+                (jb + br).min(r1)
+            } else {
+                (r1 + 2).min(ny)
+            };
+            let w = Window { nx, jb };
+            load_window(k, w, je, prev, buf);
             for f in (0..FAMILIES).filter(|&f| k.st.present[f]) {
-                let (dx, dy) = STEP[f];
-                if j < dy {
-                    continue;
-                }
-                let jb = j - dy;
-                let own_b = (r0..r1).contains(&jb);
-                if !own_a && !own_b {
-                    continue;
-                }
-                let TaskBuffers { state, sum, force } = &mut *buf;
-                let ends = ends_of(k, f, j, state);
-                if dy == 0 {
-                    // a point's own slot, then the slot dx on whose b end it is: the b ends wait for
-                    // the whole row's forces
-                    let row = &mut sum[j % 3];
-                    let a = Some(columns(row, 0));
-                    spring_row(&ends, damped, a, None, columns(force, 0), true);
-                    for (s, f) in columns(row, 0).into_iter().zip(&*force) {
-                        sub(s, &f[PAD + dx as usize..][..nx]);
-                    }
-                } else {
-                    let (ra, rb) = two_rows(sum, j % 3, jb % 3);
-                    let a = own_a.then(|| columns(ra, 0));
-                    let b = own_b.then(|| columns(rb, -dx));
-                    spring_row(&ends, damped, a, b, columns(force, 0), false);
-                }
+                family(k, f, w, je, buf);
             }
-            if j >= r0 + 2 && j - 2 < r1 {
-                finish_row(k, j - 2, r0, buf, &mut rows);
+            // rows below jb − 2 were finished before; the top two wait for the next block
+            // unless none comes
+            let complete = if je == ny { je } else { je.saturating_sub(2) };
+            for q in jb.saturating_sub(2).max(r0)..complete.min(r1) {
+                finish_row(k, q, r0, w, buf, &mut rows);
             }
-        }
-        for q in end.saturating_sub(2).max(r0)..r1 {
-            finish_row(k, q, r0, buf, &mut rows);
+            prev = Some(jb);
+            if jb >= r1 {
+                break;
+            }
+            jb = je;
         }
     }
 }
 
-/// Distinct mutable access to ring rows `a` and `b` (a ≠ b).
+/// Fills the window for the block `w.jb .. je`: the two rows below it slid down from the
+/// previous block `prev` (their partial sums included), or loaded fresh; the block's rows
+/// loaded, and their sums started at the weight.
 #[inline(always)]
-fn two_rows<T>(ring: &mut [T; 3], a: usize, b: usize) -> (&mut T, &mut T) {
-    let [r0, r1, r2] = ring;
-    match (a, b) {
-        (0, 1) => (r0, r1),
-        (0, 2) => (r0, r2),
-        (1, 0) => (r1, r0),
-        (1, 2) => (r1, r2),
-        (2, 0) => (r2, r0),
-        (2, 1) => (r2, r1),
-        _ => unreachable!("ring rows {a} and {b}"),
-    }
-}
-
-/// Row `r`'s positions (and velocities when `with_vel`) into a ring row, between the pads.
-#[inline(always)]
-fn load_row(k: &Kernel, r: usize, with_vel: bool, dst: &mut [Vec<f64>; 6]) {
-    let nx = k.st.nx;
-    let [x, y, z, u, v, w] = dst;
-    let m = PAD..PAD + nx;
-    split(
-        &k.pos[r * nx..(r + 1) * nx],
-        &mut x[m.clone()],
-        &mut y[m.clone()],
-        &mut z[m.clone()],
-    );
-    if with_vel {
+fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut TaskBuffers) {
+    let nx = w.nx;
+    // symplectic Euler reads each point's velocity from the window too
+    let with_vel = k.model.kd != 0.0 || matches!(k.finish, Finish::SymplecticEuler(_));
+    let arrays = if with_vel { 6 } else { 3 };
+    let first = match prev {
+        Some(pjb) => {
+            // rows jb − 2 and jb − 1 (some maybe below the grid) in the previous window
+            let from = PAD + (w.jb - pjb) * nx;
+            for v in buf.state[..arrays].iter_mut().chain(&mut buf.sum) {
+                v.copy_within(from..from + 2 * nx, PAD);
+            }
+            w.jb
+        }
+        None => {
+            // rows below the grid: zeros, read only by slots without a spring
+            let below = 2usize.saturating_sub(w.jb) * nx;
+            for v in &mut buf.state {
+                v[PAD..PAD + below].fill(0.0);
+            }
+            w.jb.saturating_sub(2)
+        }
+    };
+    for r in first..je {
+        let at = w.at(r)..w.at(r) + nx;
+        let [x, y, z, u, v, wv] = &mut buf.state;
+        let (pos, vel) = (&k.pos[r * nx..(r + 1) * nx], &k.vel[r * nx..(r + 1) * nx]);
         split(
-            &k.vel[r * nx..(r + 1) * nx],
-            &mut u[m.clone()],
-            &mut v[m.clone()],
-            &mut w[m],
+            pos,
+            &mut x[at.clone()],
+            &mut y[at.clone()],
+            &mut z[at.clone()],
         );
+        if with_vel {
+            split(vel, &mut u[at.clone()], &mut v[at.clone()], &mut wv[at]);
+        }
+    }
+    let block = w.at(w.jb)..w.at(je);
+    for (c, s) in buf.sum.iter_mut().enumerate() {
+        s[block.clone()].fill(k.model.weight[c]);
+    }
+}
+
+/// Family `f`'s springs with their `a` ends in rows `w.jb .. je`: forces added to both ends'
+/// sums (those outside the task's rows land in rows it never finishes).
+#[inline(always)]
+fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
+    let nx = w.nx;
+    let (dx, dy) = STEP[f];
+    let j0 = w.jb.max(dy);
+    if j0 >= je {
+        return;
+    }
+    let (ia, m) = (w.at(j0), (je - j0) * nx);
+    let ib = ia - offset(nx, f);
+    let TaskBuffers { state, sum, force } = buf;
+    let ends = Ends {
+        a: std::array::from_fn(|c| &state[c][ia..ia + m]),
+        b: std::array::from_fn(|c| &state[c][ib..ib + m]),
+        rest: &k.st.rest[f][j0 * nx..je * nx],
+        live: &k.live[f][j0 * nx..je * nx],
+        k: k.model.k[FAMILY_KIND[f] as usize],
+        kd: k.model.kd,
+    };
+    let damped = k.model.kd != 0.0;
+    let force = force.each_mut().map(|c| &mut c[..m]);
+    if dy == 0 {
+        // the b end of slot t is point t − dx of the same row: subtract once the whole block's
+        // forces are in (a fused update would reload each vector just stored, shifted by dx)
+        spring_row(
+            &ends,
+            damped,
+            Targets {
+                sum,
+                a: ia,
+                b: None,
+            },
+            force,
+            true,
+        );
+        let dx = dx as usize;
+        for (s, f) in sum.iter_mut().zip(&buf.force) {
+            sub(&mut s[ia..ia + m - dx], &f[dx..m]);
+        }
+    } else {
+        let targets = Targets {
+            sum,
+            a: ia,
+            b: Some(ib),
+        };
+        spring_row(&ends, damped, targets, force, false);
     }
 }
 
@@ -459,34 +530,6 @@ widest_simd! {
     }
 }
 
-/// Family `f`'s springs with their `a` ends in row `j`, from the ring rows.
-#[inline(always)]
-fn ends_of<'a>(k: &'a Kernel, f: usize, j: usize, state: &'a [[Vec<f64>; 6]; 3]) -> Ends<'a> {
-    let nx = k.st.nx;
-    let (dx, dy) = STEP[f];
-    let p0 = j * nx;
-    let (a, b) = (&state[j % 3], &state[(j - dy) % 3]);
-    let bo = (PAD as isize - dx) as usize;
-    Ends {
-        a: std::array::from_fn(|c| &a[c][PAD..PAD + nx]),
-        b: std::array::from_fn(|c| &b[c][bo..bo + nx]),
-        rest: &k.st.rest[f][p0..p0 + nx],
-        live: &k.live[f][p0..p0 + nx],
-        k: k.model.k[FAMILY_KIND[f] as usize],
-        kd: k.model.kd,
-    }
-}
-
-/// Columns `shift .. shift + nx` of a padded row (x, y, z), as one slice each.
-#[inline(always)]
-fn columns(row: &mut [Vec<f64>; 3], shift: isize) -> [&mut [f64]; 3] {
-    let from = (PAD as isize + shift) as usize;
-    row.each_mut().map(|c| {
-        let nx = c.len() - 2 * PAD;
-        &mut c[from..from + nx]
-    })
-}
-
 /// One family's springs along a row: both ends' positions and velocities (x, y, z, u, v, w),
 /// rest lengths, live masks.
 struct Ends<'a> {
@@ -498,65 +541,53 @@ struct Ends<'a> {
     kd: f64,
 }
 
-/// Sums of one family's spring forces along a row: each `a` end gains its slot's force, each
-/// `b` end (a row pre-shifted so column t is slot t's `b` end) loses it; either may be another
-/// task's (`None`).
+/// Where one family's spring forces over a block go: slot t's force is added to `sum[a + t]`
+/// (its `a` end) and, with `b`, subtracted from `sum[b + t]` (its `b` end).
 struct Targets<'a> {
-    a: Option<[&'a mut [f64]; 3]>,
-    b: Option<[&'a mut [f64]; 3]>,
+    sum: &'a mut [Vec<f64>; 3],
+    a: usize,
+    b: Option<usize>,
 }
 
-/// Hooke (+ damping) forces of one family's springs along a row, added to their ends' sums, and
-/// kept in `force` when `keep` (or on any path that needs it), with the widest vector unit the
-/// CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root estimate
-/// refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square root
-/// and a division, which cost several times as much and bound the loop; elsewhere it is 1 / √.
-/// Either way each spring's force, and each sum's order of additions, is a fixed function of the
-/// inputs on a given CPU, so the bits never depend on the number of threads.
-fn spring_row(
-    e: &Ends,
-    damped: bool,
-    a: Option<[&mut [f64]; 3]>,
-    b: Option<[&mut [f64]; 3]>,
-    force: [&mut [f64]; 3],
-    keep: bool,
-) {
-    // every slice is one row long by construction ([`ends_of`] and [`columns`] cut them from
-    // the padded rows); checked in debug builds only, as this runs for every family and row
+/// Hooke (+ damping) forces of one family's springs over a block, added to their ends' sums,
+/// and kept in `force` when `keep` (or on any path that needs it), with the widest vector unit
+/// the CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root
+/// estimate refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square
+/// root and a division; elsewhere it is 1 / √. Either way each spring's force, and each sum's
+/// order of additions (every point: its `a` slot's force, then minus its `b` slot's), is a fixed
+/// function of the inputs on a given CPU, so the bits never depend on the number of threads.
+fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
     let m = e.rest.len();
-    debug_assert!({
-        let mut ok = e.live.len() == m;
-        for s in e.a.into_iter().chain(e.b) {
-            ok &= s.len() == m;
-        }
-        for s in force
-            .iter()
-            .chain(a.iter().flatten())
-            .chain(b.iter().flatten())
-        {
-            ok &= s.len() == m;
-        }
-        ok
-    });
-    let targets = Targets { a, b };
+    let mut ok = e.live.len() == m && t.a + m <= t.sum.iter().map(Vec::len).min().unwrap_or(0);
+    if let Some(b) = t.b {
+        ok &= b + m <= t.sum.iter().map(Vec::len).min().unwrap_or(0);
+    }
+    for s in e.a.into_iter().chain(e.b) {
+        ok &= s.len() == m;
+    }
+    for s in &force {
+        ok &= s.len() == m;
+    }
+    assert!(ok, "spring block slices out of range");
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above); every slice is m long (above)
-            return unsafe { spring_row_avx512(e, damped, targets, force, keep) };
+            // SAFETY: the CPU has AVX-512F (checked above); every slice and target range is m
+            // long (asserted)
+            return unsafe { spring_row_avx512(e, damped, t, force, keep) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { spring_row_avx2(e, damped, targets, force) };
+            return unsafe { spring_row_avx2(e, damped, t, force) };
         }
     }
-    spring_row_portable(e, damped, targets, force)
+    spring_row_portable(e, damped, t, force)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets, force: [&mut [f64]; 3]) {
-    spring_row_portable(e, damped, targets, force)
+unsafe fn spring_row_avx2(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
+    spring_row_portable(e, damped, t, force)
 }
 
 /// The formula of `forces::spring_force`, slot by slot into `force`, then the sums.
@@ -593,15 +624,13 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
             fz[t] = dz * s;
         }
     }
+    // every point gets one a-end and one b-end force per family, so two passes give the fused
+    // loop's order: its a slot's force, then minus its b slot's
     let f = [&*fx, &*fy, &*fz];
-    if let Some(a) = targets.a {
-        for (s, f) in a.into_iter().zip(f) {
-            add(s, f);
-        }
-    }
-    if let Some(b) = targets.b {
-        for (s, f) in b.into_iter().zip(f) {
-            sub(s, f);
+    for (s, f) in targets.sum.iter_mut().zip(f) {
+        add(&mut s[targets.a..targets.a + m], f);
+        if let Some(b) = targets.b {
+            sub(&mut s[b..b + m], f);
         }
     }
 }
@@ -629,12 +658,11 @@ unsafe fn spring_row_avx512(
         _mm512_set1_pd(1.5),
     );
     let (k, kd) = (_mm512_set1_pd(e.k), _mm512_set1_pd(e.kd));
-    let ptrs = |s: Option<[&mut [f64]; 3]>| s.map(|s| s.map(|c| c.as_mut_ptr()));
-    let (sa, sb, fo) = (
-        ptrs(targets.a),
-        ptrs(targets.b),
-        force.map(|c| c.as_mut_ptr()),
-    );
+    // raw pointers: the a and b ranges of one array overlap when the rows are short
+    let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
+    let sa = sum.map(|c| c.add(targets.a));
+    let sb = targets.b.map(|b| sum.map(|c| c.add(b)));
+    let fo = force.map(|c| c.as_mut_ptr());
     let mut t = 0;
     while t < m {
         let mask: __mmask8 = if m - t >= 8 {
@@ -682,11 +710,9 @@ unsafe fn spring_row_avx512(
         // SAFETY: as the loads
         unsafe {
             for c in 0..3 {
-                if let Some(sa) = sa {
-                    let p = sa[c].add(t);
-                    let v = _mm512_add_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
-                    _mm512_mask_storeu_pd(p, mask, v);
-                }
+                let p = sa[c].add(t);
+                let v = _mm512_add_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
+                _mm512_mask_storeu_pd(p, mask, v);
                 if let Some(sb) = sb {
                     let p = sb[c].add(t);
                     let v = _mm512_sub_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
@@ -722,11 +748,19 @@ widest_simd! {
 /// Row `q` has all its springs: add wind, then store or integrate each point into the task's
 /// outputs (whose rows start at `r0`).
 #[inline(always)]
-fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut Outputs) {
+fn finish_row(
+    k: &Kernel,
+    q: usize,
+    r0: usize,
+    w: Window,
+    buf: &mut TaskBuffers,
+    rows: &mut Outputs,
+) {
     let (nx, ny) = (k.st.nx, k.st.ny);
     let p0 = q * nx;
+    let at = w.at(q)..w.at(q) + nx;
     let TaskBuffers { sum, state, .. } = buf;
-    let [sx, sy, sz] = columns(&mut sum[q % 3], 0);
+    let [sx, sy, sz] = sum.each_mut().map(|c| &mut c[at.clone()]);
     if let Some(w) = k.wind_share {
         for i in 0..nx {
             let f = crate::sim::forces::wind_at_point(nx, ny, w, p0 + i);
@@ -735,12 +769,11 @@ fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut
             sz[i] += f.z;
         }
     }
-    let ring = &state[q % 3];
     let line = Line {
         force: [sx, sy, sz],
         pinned: &k.pinned[p0..p0 + nx],
-        x: std::array::from_fn(|c| &ring[c][PAD..PAD + nx]),
-        v: std::array::from_fn(|c| &ring[3 + c][PAD..PAD + nx]),
+        x: std::array::from_fn(|c| &state[c][at.clone()]),
+        v: std::array::from_fn(|c| &state[3 + c][at.clone()]),
     };
     let l = (q - r0) * nx..(q - r0 + 1) * nx;
     match k.finish {
@@ -753,7 +786,7 @@ fn finish_row(k: &Kernel, q: usize, r0: usize, buf: &mut TaskBuffers, rows: &mut
 }
 
 /// One finished row: its points' total forces and start-of-step positions and velocities, as
-/// x, y, z arrays (the ring row; velocities only when loaded).
+/// x, y, z arrays (from the window; velocities only when loaded).
 struct Line<'a> {
     force: [&'a [f64]; 3],
     pinned: &'a [bool],
