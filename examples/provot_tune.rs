@@ -23,15 +23,23 @@ fn main() {
     let mut run = Run::new(&lab);
     run.stepper.provot.params = params;
     let steps = Duration::Seconds(seconds).steps(run.scene.dt);
-    run.run_for(steps, |_, _| std::ops::ControlFlow::Continue(()));
+    let mut fixes = 0u64;
+    for _ in 0..steps {
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+        fixes += run.stepper.provot.last.fixes;
+        if run.stats.diverged.is_some() {
+            break;
+        }
+    }
     let s = &run.stats;
     println!(
-        "{}² {params:?}: sweeps mean {:.2} max {}, checks/step {:.0} (springs {}), fallbacks {} (t min {:?}), cap hits {}, \
+        "{}² {params:?}: sweeps mean {:.2} max {}, checks/step {:.0}, fixes/step {:.0} (springs {}), fallbacks {} (t min {:?}), cap hits {}, \
          Provot {:.0} µs/step, {:.0} steps/s, max strain {:.6}, KE {:.4}, min y {:.4}",
         lab.cloth.nx,
         s.provot_sweeps_total as f64 / s.steps as f64,
         s.provot_sweeps_max,
         s.provot_spring_checks_total as f64 / s.steps as f64,
+        fixes as f64 / s.steps as f64,
         s.springs,
         s.provot_fallbacks,
         s.provot_fallback_t_min,

@@ -103,6 +103,8 @@ pub struct ProvotReport {
     pub fallback: Option<f64>,
     /// spring checks done (a full sweep checks every constrained spring once)
     pub spring_checks: u64,
+    /// springs found beyond the bound and shortened
+    pub fixes: u64,
 }
 
 /// The constrained springs (alive, not both ends pinned) in grid order, and the long-range
@@ -110,6 +112,8 @@ pub struct ProvotReport {
 #[derive(Clone, Debug, Default)]
 pub struct Provot {
     pub params: ProvotParams,
+    /// what the latest [`Provot::run`] did
+    pub last: ProvotReport,
     key: Option<CacheKey>,
     limit: f64,
     a: Vec<u32>,
@@ -138,6 +142,7 @@ pub struct Provot {
     this_round: Vec<u64>,
     next_round: Vec<u64>,
     next_count: usize,
+    fixes: u64,
 }
 
 /// The order of a round of sweeps.
@@ -292,8 +297,11 @@ impl Provot {
             self.attach(&mut cloth.pos);
         }
         let mut report = ProvotReport::default();
-        if self.sweeps(&mut cloth.pos, &mut report) {
+        let swept = self.sweeps(&mut cloth.pos, &mut report);
+        report.fixes = self.fixes;
+        if swept {
             report.converged = true;
+            self.last = report;
             return report;
         }
         // the cap: blend back towards the start of the step, which is inside the bound
@@ -301,6 +309,7 @@ impl Provot {
         report.fallback = t;
         report.max_excess = self.excess(&cloth.pos);
         report.converged = report.max_excess <= GUARANTEED_TOLERANCE;
+        self.last = report;
         report
     }
 
@@ -344,6 +353,7 @@ impl Provot {
         self.next_round.clear();
         self.next_round.resize(words, 0);
         self.next_count = 0;
+        self.fixes = 0;
         // the full sweep: a tight check of every spring, the fix (rare per spring) out of line
         for k in 0..n {
             let (a, b) = (self.a[k] as usize, self.b[k] as usize);
@@ -396,6 +406,7 @@ impl Provot {
     /// behind it into the next.
     #[inline(never)]
     fn fix(&mut self, pos: &mut [DVec3], k: usize, order: Order) {
+        self.fixes += 1;
         let (a, b) = (self.a[k] as usize, self.b[k] as usize);
         let d = pos[b] - pos[a];
         let l = d.length();
