@@ -49,6 +49,8 @@ use glam::DVec3;
 
 use crate::sim::{par, Cloth};
 
+mod kernels;
+
 /// After every step no spring's strain exceeds the limit by more than this (unless a cap hit is
 /// reported). Springs within it are left alone by the sweeps.
 pub const GUARANTEED_TOLERANCE: f64 = 1e-4;
@@ -107,8 +109,15 @@ pub struct ProvotReport {
     pub fixes: u64,
 }
 
-/// The constrained springs (alive, not both ends pinned) in grid order, and the long-range
-/// attachments, cached between steps for one cloth and limit.
+/// The constrained springs in sweep order, and the long-range attachments, cached between steps
+/// for one cloth and limit.
+///
+/// On `build_cloth`'s grid the sweep order goes row by row, and within a row family by family
+/// (structural x, y, shear ↘, ↙, bending x, y), so each family's springs of a row are one
+/// [`Run`] of consecutive points: the first check of every spring is then a contiguous loop over
+/// x/y/z copies. Slots of a run whose spring is torn, missing or pinned at both ends stay in the
+/// order with an infinite bound (never checked over, never fixed, never queued). Any other spring
+/// set is swept in grid order (or index order) and checked one spring at a time.
 #[derive(Clone, Debug, Default)]
 pub struct Provot {
     pub params: ProvotParams,
@@ -116,42 +125,45 @@ pub struct Provot {
     pub last: ProvotReport,
     key: Option<CacheKey>,
     limit: f64,
+    /// the sweep order's slots: ends, and the Springs index (u32::MAX: a slot without a
+    /// constrained spring)
     a: Vec<u32>,
     b: Vec<u32>,
+    spring: Vec<u32>,
     /// share of a correction each end takes (0.5 / 0.5, or all of it on the free end)
     wa: Vec<f64>,
     wb: Vec<f64>,
     rest: Vec<f64>,
-    /// ((1 + limit + tolerance) · rest)²: longer is fixed, and the bound fails
+    /// ((1 + limit + tolerance) · rest)²: longer is fixed, and the bound fails (∞ for an empty
+    /// slot)
     tol2: Vec<f64>,
     /// (1 + limit − slack) · rest, where a fix aims
     target: Vec<f64>,
+    /// constrained springs (the slots with a finite bound)
+    constrained: usize,
+    /// the sweep order as runs of consecutive points (empty: checked spring by spring)
+    runs: Vec<kernels::Run>,
     /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
     lra_pin: Vec<u32>,
     lra_dist: Vec<f64>,
-    lra_radius: Vec<f64>,
+    /// attachment slot s of every point, slot-major (index s·n + p): radius (∞ when none) and
+    /// the pin's position, gathered again only when a pin moved
+    slot_radius: Vec<f64>,
+    slot_pin: [Vec<f64>; 3],
     pins: Vec<u32>,
     pin_pos: Vec<DVec3>,
+    /// x/y/z copies of the positions for the vector loops, and their per-slot flags
+    xyz: [Vec<f64>; 3],
+    flags: Vec<u8>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,
-    /// per point, its constrained springs (CSR, indices into `a`/`b`)
+    /// per point, its constrained springs (CSR, slots of the sweep order)
     point_springs_offsets: Vec<u32>,
     point_springs: Vec<u32>,
-    /// the worklist: bitsets over the springs to check in this round and in the next, and how
-    /// many the next one holds
+    /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
-    next_count: usize,
     fixes: u64,
-}
-
-/// The order of a round of sweeps.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Order {
-    /// the first round: every spring, forward
-    Full,
-    Forward,
-    Backward,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -189,6 +201,86 @@ impl CacheKey {
     }
 }
 
+/// The grid families in the order a row sweeps them: (di, dj) from the `b` end to the `a` end.
+const FAMILIES: [(i64, i64); 6] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
+
+/// The runs of `grid_slots`'s order: for each row, each family present, the points of the row
+/// the family can start at.
+fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> Vec<kernels::Run> {
+    let mut runs = Vec::new();
+    let mut first = 0u32;
+    for j in 0..ny {
+        for (f, &(di, dj)) in FAMILIES.iter().enumerate() {
+            if !present[f] || (j as i64) < dj {
+                continue;
+            }
+            // a = (i, j), b = (i − di, j − dj) on the grid
+            let (lo, hi) = (di.max(0) as usize, (nx as i64 + di.min(0)).max(0) as usize);
+            if hi <= lo {
+                continue;
+            }
+            let offset = (dj * nx as i64 + di) as u32;
+            runs.push(kernels::Run {
+                first,
+                len: (hi - lo) as u32,
+                a: (j * nx + lo) as u32,
+                offset,
+            });
+            first += (hi - lo) as u32;
+        }
+    }
+    runs
+}
+
+/// For each slot of the grid order (`grid_runs`), the spring there (u32::MAX for none), when
+/// every spring is a grid spring with its `a` end the later point and no two share a slot.
+fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, Vec<u32>)> {
+    let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
+    let mut family = vec![0u8; s.len()];
+    let mut present = [false; 6];
+    for k in 0..s.len() {
+        let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+        let (da, db) = ((a % nx, a / nx), (b % nx, b / nx));
+        let d = (da.0 as i64 - db.0 as i64, da.1 as i64 - db.1 as i64);
+        let f = FAMILIES.iter().position(|&f| f == d)?;
+        family[k] = f as u8;
+        present[f] = true;
+    }
+    let runs = grid_runs(nx, ny, present);
+    // slot of (family, a): runs are in (row, family) order, so find each family's run per row
+    let mut run_of = vec![u32::MAX; 6 * ny];
+    for (r, run) in runs.iter().enumerate() {
+        let j = run.a as usize / nx;
+        let f = FAMILIES
+            .iter()
+            .position(|&(di, dj)| (dj * nx as i64 + di) as u32 == run.offset && (j as i64) >= dj)
+            .expect("a family");
+        // two families can share an offset only on a one-column grid, where one is empty
+        run_of[f * ny + j] = r as u32;
+    }
+    let total = runs.last().map_or(0, |r| (r.first + r.len) as usize);
+    let mut slots = vec![u32::MAX; total];
+    for k in 0..s.len() {
+        let (f, a) = (family[k] as usize, s.a[k] as usize);
+        let run = runs[run_of
+            .get(f * ny + a / nx)
+            .copied()
+            .filter(|&r| r != u32::MAX)? as usize];
+        if run.offset != (FAMILIES[f].1 * nx as i64 + FAMILIES[f].0) as u32 {
+            return None;
+        }
+        let i = a
+            .checked_sub(run.a as usize)
+            .filter(|&i| i < run.len as usize)?;
+        let slot = &mut slots[(run.first as usize) + i];
+        if *slot != u32::MAX {
+            return None;
+        }
+        *slot = k as u32;
+    }
+    Some((runs, slots))
+}
+
 impl Provot {
     pub fn new(params: ProvotParams) -> Provot {
         Provot {
@@ -212,47 +304,84 @@ impl Provot {
                 1.0 + limit + GUARANTEED_TOLERANCE,
                 1.0 + limit - self.params.slack,
             );
-            self.tol2 = self.rest.iter().map(|r| (hi * r) * (hi * r)).collect();
+            let live = |k: usize| self.spring[k] != u32::MAX;
+            self.tol2 = (0..self.rest.len())
+                .map(|k| {
+                    let r = self.rest[k];
+                    if live(k) {
+                        (hi * r) * (hi * r)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect();
             self.target = self.rest.iter().map(|r| aim * r).collect();
-            self.lra_radius = self.lra_dist.iter().map(|d| (1.0 + limit) * d).collect();
+            let n = cloth.point_count();
+            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
+            for p in 0..n {
+                for s in 0..ATTACHMENTS {
+                    if self.lra_pin[p * ATTACHMENTS + s] != u32::MAX {
+                        self.slot_radius[s * n + p] =
+                            (1.0 + limit) * self.lra_dist[p * ATTACHMENTS + s];
+                    }
+                }
+            }
             self.limit = limit;
         }
     }
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let order: Vec<usize> = if s.grid_order.len() == s.len() {
-            s.grid_order.iter().map(|&k| k as usize).collect()
-        } else {
-            (0..s.len()).collect()
+        let (runs, slots) = match grid_slots(cloth) {
+            Some(grid) => grid,
+            None if s.grid_order.len() == s.len() => (Vec::new(), s.grid_order.clone()),
+            None => (Vec::new(), (0..s.len() as u32).collect()),
         };
-        (
-            self.a.clear(),
-            self.b.clear(),
-            self.wa.clear(),
-            self.wb.clear(),
-        );
-        self.rest.clear();
-        for k in order {
-            let (a, b) = (s.a[k], s.b[k]);
-            let (pa, pb) = (cloth.pinned[a as usize], cloth.pinned[b as usize]);
-            if !s.alive[k] || (pa && pb) {
+        self.runs = runs;
+        for v in [&mut self.a, &mut self.b, &mut self.spring] {
+            v.clear();
+        }
+        (self.wa.clear(), self.wb.clear(), self.rest.clear());
+        let nx = cloth.nx;
+        let run_ends = self
+            .runs
+            .iter()
+            .flat_map(|r| (0..r.len).map(move |i| (r.a + i, r.a + i - r.offset)));
+        let mut run_ends = run_ends.collect::<Vec<_>>().into_iter();
+        for &k in &slots {
+            let ends = run_ends.next();
+            let constrained = k != u32::MAX && {
+                let k = k as usize;
+                let (pa, pb) = (cloth.pinned[s.a[k] as usize], cloth.pinned[s.b[k] as usize]);
+                s.alive[k] && !(pa && pb)
+            };
+            if !constrained {
+                if let Some((a, b)) = ends {
+                    // an empty slot of a run: kept so the runs stay contiguous
+                    (self.a.push(a), self.b.push(b), self.spring.push(u32::MAX));
+                    (self.wa.push(0.0), self.wb.push(0.0), self.rest.push(0.0));
+                }
                 continue;
             }
-            let (wa, wb) = match (pa, pb) {
+            let k = k as usize;
+            let (a, b) = (s.a[k], s.b[k]);
+            debug_assert!(ends.is_none_or(|e| e == (a, b)), "grid slot {nx}");
+            let (wa, wb) = match (cloth.pinned[a as usize], cloth.pinned[b as usize]) {
                 (false, false) => (0.5, 0.5),
                 (true, _) => (0.0, 1.0),
                 (_, true) => (1.0, 0.0),
             };
-            self.a.push(a);
-            self.b.push(b);
-            self.wa.push(wa);
-            self.wb.push(wb);
-            self.rest.push(s.rest[k]);
+            (self.a.push(a), self.b.push(b), self.spring.push(k as u32));
+            (
+                self.wa.push(wa),
+                self.wb.push(wb),
+                self.rest.push(s.rest[k]),
+            );
         }
+        self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
         let n = cloth.point_count();
         let mut offsets = vec![0u32; n + 1];
-        for k in 0..self.a.len() {
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             offsets[self.a[k] as usize + 1] += 1;
             offsets[self.b[k] as usize + 1] += 1;
         }
@@ -260,8 +389,8 @@ impl Provot {
             offsets[p + 1] += offsets[p];
         }
         let mut fill = offsets.clone();
-        self.point_springs = vec![0; 2 * self.a.len()];
-        for k in 0..self.a.len() {
+        self.point_springs = vec![0; offsets[n] as usize];
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             for p in [self.a[k], self.b[k]] {
                 self.point_springs[fill[p as usize] as usize] = k as u32;
                 fill[p as usize] += 1;
@@ -288,15 +417,15 @@ impl Provot {
                 self.lra_dist[p * ATTACHMENTS + slot] = d;
             }
         }
+        // the pins' positions are gathered into the slots at the next pass
+        self.pin_pos.clear();
     }
 
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
     pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
         self.refresh(cloth, limit);
-        if self.params.attachments && !self.pins.is_empty() {
-            self.attach(&mut cloth.pos);
-        }
         let mut report = ProvotReport::default();
+        self.first_check(&mut cloth.pos, &mut report);
         let swept = self.sweeps(&mut cloth.pos, &mut report);
         report.fixes = self.fixes;
         if swept {
@@ -313,139 +442,173 @@ impl Provot {
         report
     }
 
-    /// One Jacobi pass of the long-range attachments: each free point moves itself onto each of
-    /// its attachment spheres it is outside of.
+    /// The attachments, then the first check of every slot into `this_round`: over x/y/z copies
+    /// of the positions where the order is in runs, else spring by spring.
+    fn first_check(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) {
+        let words = self.a.len().div_ceil(64);
+        self.this_round.clear();
+        self.this_round.resize(words, 0);
+        let attach = self.params.attachments && !self.pins.is_empty();
+        report.spring_checks = self.constrained as u64;
+        if self.runs.is_empty() {
+            if attach {
+                self.attach_scalar(pos);
+            }
+            for k in 0..self.a.len() {
+                let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+                if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                    self.this_round[k / 64] |= 1 << (k % 64);
+                }
+            }
+            return;
+        }
+        let [x, y, z] = &mut self.xyz;
+        kernels::split(pos, [x, y, z]);
+        if attach {
+            self.attach(pos);
+        }
+        let [x, y, z] = &self.xyz;
+        self.flags.resize(self.a.len(), 0);
+        for &run in &self.runs {
+            let slots = run.first as usize..(run.first + run.len) as usize;
+            kernels::over_limit(
+                [x, y, z],
+                run,
+                &self.tol2[slots.clone()],
+                &mut self.flags[slots],
+            );
+        }
+        kernels::pack(&self.flags, &mut self.this_round);
+    }
+
+    /// One Jacobi pass of the long-range attachments on the x/y/z copies, written back to `pos`:
+    /// each free point moves itself onto each of its attachment spheres it is outside of, nearest
+    /// pin first.
     fn attach(&mut self, pos: &mut [DVec3]) {
+        let n = pos.len();
+        let moved = self.pin_pos.len() != self.pins.len()
+            || self
+                .pins
+                .iter()
+                .zip(&self.pin_pos)
+                .any(|(&p, q)| pos[p as usize] != *q);
+        if moved {
+            self.pin_pos.clear();
+            self.pin_pos
+                .extend(self.pins.iter().map(|&p| pos[p as usize]));
+            for (axis, v) in self.slot_pin.iter_mut().enumerate() {
+                v.clear();
+                v.resize(ATTACHMENTS * n, 0.0);
+                for s in 0..ATTACHMENTS {
+                    for p in 0..n {
+                        let i = self.lra_pin[p * ATTACHMENTS + s];
+                        if i != u32::MAX {
+                            v[s * n + p] = self.pin_pos[i as usize][axis];
+                        }
+                    }
+                }
+            }
+        }
+        let [x, y, z] = &mut self.xyz;
+        let [qx, qy, qz] = &self.slot_pin;
+        for s in 0..ATTACHMENTS {
+            let slot = s * n..(s + 1) * n;
+            kernels::attach_slot(
+                [x, y, z],
+                [&qx[slot.clone()], &qy[slot.clone()], &qz[slot.clone()]],
+                &self.slot_radius[slot],
+            );
+        }
+        kernels::merge(pos, [x, y, z]);
+    }
+
+    /// The attachments point by point, for spring sets off the grid (the same formula as
+    /// `kernels::attach_slot`).
+    fn attach_scalar(&mut self, pos: &mut [DVec3]) {
         self.pin_pos.clear();
         self.pin_pos
             .extend(self.pins.iter().map(|&p| pos[p as usize]));
-        let (pin, radius, pin_pos) = (&self.lra_pin, &self.lra_radius, &self.pin_pos);
+        let n = pos.len();
+        let (pin, radius, pin_pos) = (&self.lra_pin, &self.slot_radius, &self.pin_pos);
         par::fill_in_place(pos, |p, x| {
-            for s in p * ATTACHMENTS..(p + 1) * ATTACHMENTS {
-                let i = pin[s];
+            for s in 0..ATTACHMENTS {
+                let i = pin[p * ATTACHMENTS + s];
                 if i == u32::MAX {
                     break;
                 }
                 let q = pin_pos[i as usize];
                 let d = *x - q;
                 let l2 = d.length_squared();
-                let r = radius[s];
+                let r = radius[s * n + p];
                 if l2 > r * r {
                     *x = q + d * (r / l2.sqrt());
                 }
             }
         });
+        // the vector pass's pin cache is stale now
+        self.pin_pos.clear();
     }
 
     /// Gauss–Seidel rounds until none fixes anything (true) or the cap is reached (false).
     ///
-    /// The first round visits every spring in grid order. A fix queues the springs at the points
-    /// it moved: those still ahead in this round's order join this round (so a correction runs
-    /// down a whole chain in one round, as in a full sweep), those behind wait for the next round,
-    /// which runs the other way. The queues are bitsets over the springs, scanned in order, so a
-    /// round costs a pass over n/64 words plus what it fixes; and when a round ends with nothing
-    /// queued, every spring was checked after its ends last moved.
+    /// The first round sweeps forward through the slots `first_check` found over the bound. A
+    /// fix queues the springs at the points it moved: those still ahead in this round's order
+    /// join this round (so the first round does exactly what a full sweep would, and a correction
+    /// runs down a whole chain in one round), those behind wait for the next round, which runs
+    /// the other way. The queues are bitsets over the slots, scanned in order, so a round costs a
+    /// pass over n/64 words plus what it fixes; and when a round ends with nothing queued, every
+    /// spring was checked after its ends last moved.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
-        let n = self.a.len();
-        let words = n.div_ceil(64);
-        self.this_round.clear();
-        self.this_round.resize(words, 0);
+        let words = self.this_round.len();
         self.next_round.clear();
         self.next_round.resize(words, 0);
-        self.next_count = 0;
         self.fixes = 0;
-        // the full sweep: a tight check of every spring, the fix (rare per spring) out of line
-        for k in 0..n {
-            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-            if pos[b].distance_squared(pos[a]) > self.tol2[k] {
-                self.fix(pos, k, Order::Full);
-            }
-        }
-        report.sweeps = 1;
-        report.spring_checks = n as u64;
         let mut forward = true;
-        while self.next_count > 0 {
+        let mut sweep = Sweep {
+            a: &self.a,
+            b: &self.b,
+            wa: &self.wa,
+            wb: &self.wb,
+            tol2: &self.tol2,
+            target: &self.target,
+            over_relax: self.params.over_relax,
+            offsets: &self.point_springs_offsets,
+            springs: &self.point_springs,
+            this_round: &mut self.this_round,
+            next_round: &mut self.next_round,
+            fixes: 0,
+            checks: 0,
+        };
+        loop {
+            let queued = if forward {
+                sweep.round::<true>(pos)
+            } else {
+                sweep.round::<false>(pos)
+            };
+            report.sweeps += 1;
+            if !queued {
+                break;
+            }
             if report.sweeps >= self.params.max_sweeps {
+                report.spring_checks += sweep.checks;
+                self.fixes = sweep.fixes;
                 return false;
             }
             forward = !forward;
             // the next round's queue becomes this one's (which the last round emptied)
-            std::mem::swap(&mut self.this_round, &mut self.next_round);
-            self.next_count = 0;
-            let order = if forward {
-                Order::Forward
-            } else {
-                Order::Backward
-            };
-            for step in 0..words {
-                let w = if forward { step } else { words - 1 - step };
-                // re-read the word after every fix: a fix may queue springs further on in it
-                while self.this_round[w] != 0 {
-                    let bits = self.this_round[w];
-                    let bit = if forward {
-                        bits.trailing_zeros()
-                    } else {
-                        63 - bits.leading_zeros()
-                    };
-                    self.this_round[w] &= !(1u64 << bit);
-                    let k = w * 64 + bit as usize;
-                    report.spring_checks += 1;
-                    let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-                    if pos[b].distance_squared(pos[a]) > self.tol2[k] {
-                        self.fix(pos, k, order);
-                    }
-                }
-            }
-            report.sweeps += 1;
+            std::mem::swap(&mut sweep.this_round, &mut sweep.next_round);
         }
+        // a slot `first_check` flagged is counted twice (its first check and the round's)
+        report.spring_checks += sweep.checks;
+        self.fixes = sweep.fixes;
         true
-    }
-
-    /// Shortens spring `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
-    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
-    /// behind it into the next.
-    #[inline(never)]
-    fn fix(&mut self, pos: &mut [DVec3], k: usize, order: Order) {
-        self.fixes += 1;
-        let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-        let d = pos[b] - pos[a];
-        let l = d.length();
-        let c = d * (self.params.over_relax * (l - self.target[k]) / l);
-        for (p, w) in [(a, self.wa[k]), (b, -self.wb[k])] {
-            if w == 0.0 {
-                continue;
-            }
-            pos[p] += c * w;
-            let range =
-                self.point_springs_offsets[p] as usize..self.point_springs_offsets[p + 1] as usize;
-            for i in range {
-                let s = self.point_springs[i] as usize;
-                let ahead = match order {
-                    // the full sweep visits every spring ahead anyway
-                    Order::Full => {
-                        if s > k {
-                            continue;
-                        }
-                        false
-                    }
-                    Order::Forward => s > k,
-                    Order::Backward => s < k,
-                };
-                let (w, bit) = (s / 64, 1u64 << (s % 64));
-                if ahead {
-                    self.this_round[w] |= bit;
-                } else if s != k && self.next_round[w] & bit == 0 {
-                    self.next_round[w] |= bit;
-                    self.next_count += 1;
-                }
-            }
-        }
     }
 
     /// Largest strain over the limit among the constrained springs (0 when none).
     fn excess(&self, pos: &[DVec3]) -> f64 {
         let lim = 1.0 + self.limit;
         (0..self.a.len())
+            .filter(|&k| self.spring[k] != u32::MAX)
             .map(|k| {
                 let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
                 (l / self.rest[k] - lim).max(0.0)
@@ -499,6 +662,85 @@ impl Provot {
         }
         cloth.pos.copy_from_slice(&cloth.prev);
         Some(0.0)
+    }
+}
+
+/// The Gauss–Seidel rounds' view of the pass: its slot arrays borrowed apart from the queues, so
+/// the loop keeps them in registers instead of reloading them through `self` after every fix.
+struct Sweep<'a> {
+    a: &'a [u32],
+    b: &'a [u32],
+    wa: &'a [f64],
+    wb: &'a [f64],
+    tol2: &'a [f64],
+    target: &'a [f64],
+    over_relax: f64,
+    offsets: &'a [u32],
+    springs: &'a [u32],
+    this_round: &'a mut Vec<u64>,
+    next_round: &'a mut Vec<u64>,
+    fixes: u64,
+    checks: u64,
+}
+
+impl Sweep<'_> {
+    /// Checks and fixes the slots queued in `this_round`, in order (ascending when FORWARD),
+    /// emptying it; returns whether anything was queued for the next round.
+    fn round<const FORWARD: bool>(&mut self, pos: &mut [DVec3]) -> bool {
+        let words = self.this_round.len();
+        let mut queued = 0u64;
+        for step in 0..words {
+            let w = if FORWARD { step } else { words - 1 - step };
+            // re-read the word after every fix: a fix may queue springs further on in it
+            while self.this_round[w] != 0 {
+                let bits = self.this_round[w];
+                let bit = if FORWARD {
+                    bits.trailing_zeros()
+                } else {
+                    63 - bits.leading_zeros()
+                };
+                self.this_round[w] = bits & !(1u64 << bit);
+                let k = w * 64 + bit as usize;
+                self.checks += 1;
+                let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+                if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                    queued |= self.fix::<FORWARD>(pos, k);
+                }
+            }
+        }
+        queued != 0
+    }
+
+    /// Shortens slot `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
+    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
+    /// behind it into the next (nonzero return: something was).
+    #[inline(never)]
+    fn fix<const FORWARD: bool>(&mut self, pos: &mut [DVec3], k: usize) -> u64 {
+        self.fixes += 1;
+        let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+        let d = pos[b] - pos[a];
+        let l = d.length();
+        let c = d * (self.over_relax * (l - self.target[k]) / l);
+        let mut queued = 0;
+        for (p, w) in [(a, self.wa[k]), (b, -self.wb[k])] {
+            if w == 0.0 {
+                continue;
+            }
+            pos[p] += c * w;
+            let range = self.offsets[p] as usize..self.offsets[p + 1] as usize;
+            for &s in &self.springs[range] {
+                let s = s as usize;
+                let ahead = if FORWARD { s > k } else { s < k };
+                // without branches: the point's springs fall either side of k unpredictably
+                let bit = 1u64 << (s % 64);
+                let ahead_mask = (ahead as u64).wrapping_neg();
+                let behind_mask = ((!ahead && s != k) as u64).wrapping_neg();
+                self.this_round[s / 64] |= bit & ahead_mask;
+                self.next_round[s / 64] |= bit & behind_mask;
+                queued |= bit & behind_mask;
+            }
+        }
+        queued
     }
 }
 

@@ -1,0 +1,267 @@
+//! The Provot pass's data-parallel loops over x/y/z copies of the positions: the first check of
+//! every spring and the long-range attachments. Each is one portable loop compiled three times
+//! (AVX-512, AVX2, baseline) and picked at run time; every lane does the scalar code's IEEE
+//! operations in the same order (no FMA: Rust never contracts), so the results do not depend on
+//! the CPU or on how many lanes ran.
+
+use glam::DVec3;
+
+/// A stretch of the sweep order whose springs join consecutive points to the points `offset`
+/// before them: spring `first + i` joins point `a + i` (its `a` end) to `a + i − offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Run {
+    pub first: u32,
+    pub len: u32,
+    pub a: u32,
+    pub offset: u32,
+}
+
+/// Picks the widest instruction set the CPU has for a portable loop (`$portable` must be
+/// `#[inline(always)]` so each copy is compiled for its own target features).
+macro_rules! dispatch {
+    ($portable:ident, $avx512:ident, $avx2:ident, ($($arg:ident: $ty:ty),*)) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx512f")]
+        unsafe fn $avx512($($arg: $ty),*) {
+            $portable($($arg),*)
+        }
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        unsafe fn $avx2($($arg: $ty),*) {
+            $portable($($arg),*)
+        }
+    };
+}
+
+/// x/y/z copies of `pos`.
+pub fn split(pos: &[DVec3], [x, y, z]: [&mut Vec<f64>; 3]) {
+    for v in [&mut *x, &mut *y, &mut *z] {
+        v.resize(pos.len(), 0.0);
+    }
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { split_avx512(pos, x, y, z) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { split_avx2(pos, x, y, z) };
+        }
+    }
+    split_portable(pos, x, y, z)
+}
+
+dispatch!(split_portable, split_avx512, split_avx2, (pos: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]));
+
+#[inline(always)]
+fn split_portable(pos: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    let n = pos.len();
+    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+    for p in 0..n {
+        (x[p], y[p], z[p]) = (pos[p].x, pos[p].y, pos[p].z);
+    }
+}
+
+/// Writes the x/y/z copies back into `pos`.
+pub fn merge(pos: &mut [DVec3], [x, y, z]: [&[f64]; 3]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { merge_avx512(pos, x, y, z) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { merge_avx2(pos, x, y, z) };
+        }
+    }
+    merge_portable(pos, x, y, z)
+}
+
+dispatch!(merge_portable, merge_avx512, merge_avx2, (pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]));
+
+#[inline(always)]
+fn merge_portable(pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]) {
+    let n = pos.len();
+    let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
+    for p in 0..n {
+        pos[p] = DVec3::new(x[p], y[p], z[p]);
+    }
+}
+
+/// One attachment slot for every point: a point farther than `radius[p]` from its pin at
+/// (`qx[p]`, `qy[p]`, `qz[p]`) moves onto that sphere, `q + d · (r / |d|)` as the scalar pass
+/// computes it (an infinite radius, for a point without this slot, never moves it).
+pub fn attach_slot(xyz: [&mut [f64]; 3], q: [&[f64]; 3], radius: &[f64]) {
+    let [x, y, z] = xyz;
+    let [qx, qy, qz] = q;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { attach_avx512(x, y, z, qx, qy, qz, radius) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { attach_avx2(x, y, z, qx, qy, qz, radius) };
+        }
+    }
+    attach_portable(x, y, z, qx, qy, qz, radius)
+}
+
+dispatch!(attach_portable, attach_avx512, attach_avx2, (x: &mut [f64], y: &mut [f64], z: &mut [f64], qx: &[f64], qy: &[f64], qz: &[f64], radius: &[f64]));
+
+#[inline(always)]
+fn attach_portable(
+    x: &mut [f64],
+    y: &mut [f64],
+    z: &mut [f64],
+    qx: &[f64],
+    qy: &[f64],
+    qz: &[f64],
+    radius: &[f64],
+) {
+    let n = radius.len();
+    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+    for p in 0..n {
+        let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
+        let l2 = dx * dx + dy * dy + dz * dz;
+        let r = radius[p];
+        let s = r / l2.sqrt();
+        // selects rather than a branch, so the loop vectorises; the same value either way
+        let out = l2 > r * r;
+        x[p] = if out { qx[p] + dx * s } else { x[p] };
+        y[p] = if out { qy[p] + dy * s } else { y[p] };
+        z[p] = if out { qz[p] + dz * s } else { z[p] };
+    }
+}
+
+/// For each spring of `run`, 1 in `flags` when its squared length exceeds `tol2` (the sweeps'
+/// own check, `(pos[b] − pos[a])²  > tol2`), else 0. `flags` and `tol2` are the run's stretch of
+/// the sweep order.
+pub fn over_limit(xyz: [&[f64]; 3], run: Run, tol2: &[f64], flags: &mut [u8]) {
+    let [x, y, z] = xyz;
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked above)
+            return unsafe { over_limit_avx512(x, y, z, run, tol2, flags) };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { over_limit_avx2(x, y, z, run, tol2, flags) };
+        }
+    }
+    over_limit_portable(x, y, z, run, tol2, flags)
+}
+
+dispatch!(over_limit_portable, over_limit_avx512, over_limit_avx2, (x: &[f64], y: &[f64], z: &[f64], run: Run, tol2: &[f64], flags: &mut [u8]));
+
+#[inline(always)]
+fn over_limit_portable(x: &[f64], y: &[f64], z: &[f64], run: Run, tol2: &[f64], flags: &mut [u8]) {
+    let n = run.len as usize;
+    let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
+    let (xa, ya, za) = (&x[a..a + n], &y[a..a + n], &z[a..a + n]);
+    let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
+    let (tol2, flags) = (&tol2[..n], &mut flags[..n]);
+    for i in 0..n {
+        let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
+        flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
+    }
+}
+
+/// Packs 0/1 bytes into a bitset, byte `k` to bit `k % 64` of word `k / 64` (`words` must hold
+/// them all; the bits past the last byte are cleared).
+pub fn pack(flags: &[u8], words: &mut [u64]) {
+    for (w, chunk) in words.iter_mut().zip(flags.chunks(64)) {
+        let mut bits = 0u64;
+        for (i, eight) in chunk.chunks(8).enumerate() {
+            let mut lanes = [0u8; 8];
+            lanes[..eight.len()].copy_from_slice(eight);
+            // eight 0/1 bytes to eight bits: the multiply sums byte i's bit into bit 56 + i, and
+            // no two products meet in one bit, so nothing carries
+            let byte = u64::from_le_bytes(lanes).wrapping_mul(0x0102_0408_1020_4080) >> 56;
+            bits |= byte << (8 * i);
+        }
+        *w = bits;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pack_puts_byte_k_in_bit_k() {
+        let flags: Vec<u8> = (0..150).map(|k| (k % 3 == 0 || k % 7 == 1) as u8).collect();
+        let mut words = vec![u64::MAX; 3];
+        pack(&flags, &mut words);
+        for k in 0..192 {
+            let bit = words[k / 64] >> (k % 64) & 1;
+            let want = flags.get(k).map_or(0, |&f| f as u64);
+            assert_eq!(bit, want, "bit {k}");
+        }
+    }
+
+    #[test]
+    fn the_vector_loops_give_the_scalar_formulas_bits() {
+        let n = 37;
+        let pos: Vec<DVec3> = (0..n)
+            .map(|p| {
+                let t = p as f64;
+                DVec3::new((t * 0.37).sin(), (t * 0.11).cos() * 0.3, t * 0.01)
+            })
+            .collect();
+        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+        split(&pos, [&mut x, &mut y, &mut z]);
+        let mut back = vec![DVec3::ZERO; n];
+        merge(&mut back, [&x, &y, &z]);
+        assert_eq!(back, pos);
+
+        let run = Run {
+            first: 0,
+            len: 30,
+            a: 7,
+            offset: 5,
+        };
+        let tol2: Vec<f64> = (0..30).map(|i| 0.002 * i as f64).collect();
+        let mut flags = vec![9u8; 30];
+        over_limit([&x, &y, &z], run, &tol2, &mut flags);
+        for i in 0..30 {
+            let (a, b) = (7 + i, 2 + i);
+            let want = pos[b].distance_squared(pos[a]) > tol2[i];
+            assert_eq!(flags[i], want as u8, "spring {i}");
+        }
+        assert!(flags.contains(&0) && flags.contains(&1));
+
+        let q = DVec3::new(0.1, 0.2, -0.1);
+        let radius: Vec<f64> = (0..n)
+            .map(|p| {
+                if p % 5 == 0 {
+                    f64::INFINITY
+                } else {
+                    0.02 * p as f64
+                }
+            })
+            .collect();
+        let (qx, qy, qz) = (vec![q.x; n], vec![q.y; n], vec![q.z; n]);
+        attach_slot([&mut x, &mut y, &mut z], [&qx, &qy, &qz], &radius);
+        let (mut moved, mut kept) = (0, 0);
+        for p in 0..n {
+            let d = pos[p] - q;
+            let l2 = d.length_squared();
+            let r = radius[p];
+            let want = if l2 > r * r {
+                moved += 1;
+                q + d * (r / l2.sqrt())
+            } else {
+                kept += 1;
+                pos[p]
+            };
+            assert_eq!(DVec3::new(x[p], y[p], z[p]), want, "point {p}");
+        }
+        assert!(moved > 0 && kept > 0);
+    }
+}
