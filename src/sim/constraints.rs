@@ -143,6 +143,9 @@ pub struct Provot {
     constrained: usize,
     /// the sweep order as runs of consecutive points (empty: checked spring by spring)
     runs: Vec<kernels::Run>,
+    /// the left half, right half and band of the sweep order, in 64-slot words (see
+    /// `grid_runs`; one region and two empty ones off the grid or on small grids)
+    regions: [std::ops::Range<usize>; 3],
     /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
     lra_pin: Vec<u32>,
     lra_dist: Vec<f64>,
@@ -163,6 +166,9 @@ pub struct Provot {
     /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
+    /// the band's springs the halves queued (one bitset per half, so they never share a word)
+    band_from_left: Vec<u64>,
+    band_from_right: Vec<u64>,
     fixes: u64,
 }
 
@@ -204,38 +210,76 @@ impl CacheKey {
 /// The grid families in the order a row sweeps them: (di, dj) from the `b` end to the `a` end.
 const FAMILIES: [(i64, i64); 6] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
 
-/// The runs of `grid_slots`'s order: for each row, each family present, the points of the row
-/// the family can start at.
-fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> Vec<kernels::Run> {
-    let mut runs = Vec::new();
-    let mut first = 0u32;
-    for j in 0..ny {
-        for (f, &(di, dj)) in FAMILIES.iter().enumerate() {
-            if !present[f] || (j as i64) < dj {
-                continue;
-            }
-            // a = (i, j), b = (i − di, j − dj) on the grid
-            let (lo, hi) = (di.max(0) as usize, (nx as i64 + di.min(0)).max(0) as usize);
-            if hi <= lo {
-                continue;
-            }
-            let offset = (dj * nx as i64 + di) as u32;
-            runs.push(kernels::Run {
-                first,
-                len: (hi - lo) as u32,
-                a: (j * nx + lo) as u32,
-                offset,
-            });
-            first += (hi - lo) as u32;
-        }
-    }
-    runs
+/// From this many points on, a grid is swept as two halves and the band between them, the halves
+/// on two threads when there are two (below it, one region: the band's extra rounds would cost
+/// more than the halves save).
+pub const SPLIT_MIN_POINTS: usize = 1024;
+
+/// Which part of a split grid a region of the sweep order is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Part {
+    /// columns left of the split: both ends at i < c
+    Left,
+    /// both ends at i ≥ c
+    Right,
+    /// one end on each side
+    Band,
 }
 
-/// For each slot of the grid order (`grid_runs`), the spring there (u32::MAX for none), when
-/// every spring is a grid spring with its `a` end the later point and no two share a slot.
-fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, Vec<u32>)> {
+/// The sweep order of a grid: the left half, the right half, the band (each starting on a
+/// 64-slot word, the slots between them empty), and within each, row by row and family by family
+/// over the points whose spring lies in it. Returns the runs with their families, and the
+/// regions' first slots (right, band) and the total.
+fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
+    let split = nx * ny >= SPLIT_MIN_POINTS && nx >= 8;
+    let c = if split { nx / 2 } else { nx } as i64;
+    let mut runs = Vec::new();
+    let mut first = 0usize;
+    let mut starts = [0usize; 3];
+    for (r, part) in [Part::Left, Part::Right, Part::Band]
+        .into_iter()
+        .enumerate()
+    {
+        if r > 0 {
+            first = first.next_multiple_of(64);
+            starts[r - 1] = first;
+        }
+        for j in 0..ny {
+            for (f, &(di, dj)) in FAMILIES.iter().enumerate() {
+                if !present[f] || (j as i64) < dj {
+                    continue;
+                }
+                // a = (i, j), b = (i − di, j − dj) on the grid; the part cuts the range of i
+                let (mut lo, mut hi) = (di.max(0), nx as i64 + di.min(0));
+                match part {
+                    Part::Left => hi = hi.min(c + di.min(0)),
+                    Part::Right => lo = lo.max(c + di.max(0)),
+                    Part::Band => (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0))),
+                }
+                if hi <= lo {
+                    continue;
+                }
+                let run = kernels::Run {
+                    first: first as u32,
+                    len: (hi - lo) as u32,
+                    a: (j as i64 * nx as i64 + lo) as u32,
+                    offset: (dj * nx as i64 + di) as u32,
+                };
+                runs.push((run, f as u8));
+                first += (hi - lo) as usize;
+            }
+        }
+    }
+    starts[2] = first;
+    (runs, starts)
+}
+
+/// The grid sweep order (`grid_runs`) and for each of its slots the spring there (u32::MAX for
+/// none), when every spring is a grid spring with its `a` end the later point and no two share a
+/// slot.
+fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
     let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
+    let n = nx * ny;
     let mut family = vec![0u8; s.len()];
     let mut present = [false; 6];
     for k in 0..s.len() {
@@ -246,39 +290,23 @@ fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, Vec<u32>)> {
         family[k] = f as u8;
         present[f] = true;
     }
-    let runs = grid_runs(nx, ny, present);
-    // slot of (family, a): runs are in (row, family) order, so find each family's run per row
-    let mut run_of = vec![u32::MAX; 6 * ny];
-    for (r, run) in runs.iter().enumerate() {
-        let j = run.a as usize / nx;
-        let f = FAMILIES
-            .iter()
-            .position(|&(di, dj)| (dj * nx as i64 + di) as u32 == run.offset && (j as i64) >= dj)
-            .expect("a family");
-        // two families can share an offset only on a one-column grid, where one is empty
-        run_of[f * ny + j] = r as u32;
+    let (runs, starts) = grid_runs(nx, ny, present);
+    // the slot of (family, a end)
+    let mut slot_of = vec![u32::MAX; 6 * n];
+    for &(run, f) in &runs {
+        for i in 0..run.len {
+            slot_of[f as usize * n + (run.a + i) as usize] = run.first + i;
+        }
     }
-    let total = runs.last().map_or(0, |r| (r.first + r.len) as usize);
-    let mut slots = vec![u32::MAX; total];
+    let mut slots = vec![u32::MAX; starts[2]];
     for k in 0..s.len() {
-        let (f, a) = (family[k] as usize, s.a[k] as usize);
-        let run = runs[run_of
-            .get(f * ny + a / nx)
-            .copied()
-            .filter(|&r| r != u32::MAX)? as usize];
-        if run.offset != (FAMILIES[f].1 * nx as i64 + FAMILIES[f].0) as u32 {
+        let slot = slot_of[family[k] as usize * n + s.a[k] as usize];
+        if slot == u32::MAX || slots[slot as usize] != u32::MAX {
             return None;
         }
-        let i = a
-            .checked_sub(run.a as usize)
-            .filter(|&i| i < run.len as usize)?;
-        let slot = &mut slots[(run.first as usize) + i];
-        if *slot != u32::MAX {
-            return None;
-        }
-        *slot = k as u32;
+        slots[slot as usize] = k as u32;
     }
-    Some((runs, slots))
+    Some((runs.into_iter().map(|(r, _)| r).collect(), starts, slots))
 }
 
 impl Provot {
@@ -332,40 +360,58 @@ impl Provot {
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let (runs, slots) = match grid_slots(cloth) {
+        let (runs, starts, slots) = match grid_slots(cloth) {
             Some(grid) => grid,
-            None if s.grid_order.len() == s.len() => (Vec::new(), s.grid_order.clone()),
-            None => (Vec::new(), (0..s.len() as u32).collect()),
+            None => {
+                let order = if s.grid_order.len() == s.len() {
+                    s.grid_order.clone()
+                } else {
+                    (0..s.len() as u32).collect()
+                };
+                (Vec::new(), [order.len(); 3], order)
+            }
+        };
+        // regions in words (each starts on a word, see `grid_runs`)
+        let words = slots.len().div_ceil(64);
+        self.regions = if starts[0] >= slots.len() {
+            // one region: nothing on the right or in the band
+            [0..words, words..words, words..words]
+        } else {
+            [
+                0..starts[0] / 64,
+                starts[0] / 64..starts[1] / 64,
+                starts[1] / 64..words,
+            ]
         };
         self.runs = runs;
         for v in [&mut self.a, &mut self.b, &mut self.spring] {
             v.clear();
         }
         (self.wa.clear(), self.wb.clear(), self.rest.clear());
-        let nx = cloth.nx;
-        let run_ends = self
-            .runs
-            .iter()
-            .flat_map(|r| (0..r.len).map(move |i| (r.a + i, r.a + i - r.offset)));
-        let mut run_ends = run_ends.collect::<Vec<_>>().into_iter();
-        for &k in &slots {
-            let ends = run_ends.next();
+        self.flags.clear();
+        // the ends of each slot of a run (slots between regions keep (0, 0))
+        let mut ends = vec![(0u32, 0u32); slots.len()];
+        for r in &self.runs {
+            for i in 0..r.len {
+                ends[(r.first + i) as usize] = (r.a + i, r.a + i - r.offset);
+            }
+        }
+        for (slot, &k) in slots.iter().enumerate() {
             let constrained = k != u32::MAX && {
                 let k = k as usize;
                 let (pa, pb) = (cloth.pinned[s.a[k] as usize], cloth.pinned[s.b[k] as usize]);
                 s.alive[k] && !(pa && pb)
             };
             if !constrained {
-                if let Some((a, b)) = ends {
-                    // an empty slot of a run: kept so the runs stay contiguous
-                    (self.a.push(a), self.b.push(b), self.spring.push(u32::MAX));
-                    (self.wa.push(0.0), self.wb.push(0.0), self.rest.push(0.0));
-                }
+                // an empty slot: kept so the runs stay contiguous
+                let (a, b) = ends[slot];
+                (self.a.push(a), self.b.push(b), self.spring.push(u32::MAX));
+                (self.wa.push(0.0), self.wb.push(0.0), self.rest.push(0.0));
                 continue;
             }
             let k = k as usize;
             let (a, b) = (s.a[k], s.b[k]);
-            debug_assert!(ends.is_none_or(|e| e == (a, b)), "grid slot {nx}");
+            debug_assert!(self.runs.is_empty() || ends[slot] == (a, b));
             let (wa, wb) = match (cloth.pinned[a as usize], cloth.pinned[b as usize]) {
                 (false, false) => (0.5, 0.5),
                 (true, _) => (0.0, 1.0),
@@ -551,20 +597,27 @@ impl Provot {
 
     /// Gauss–Seidel rounds until none fixes anything (true) or the cap is reached (false).
     ///
-    /// The first round sweeps forward through the slots `first_check` found over the bound. A
-    /// fix queues the springs at the points it moved: those still ahead in this round's order
-    /// join this round (so the first round does exactly what a full sweep would, and a correction
-    /// runs down a whole chain in one round), those behind wait for the next round, which runs
-    /// the other way. The queues are bitsets over the slots, scanned in order, so a round costs a
-    /// pass over n/64 words plus what it fixes; and when a round ends with nothing queued, every
-    /// spring was checked after its ends last moved.
+    /// Each region (the two halves, then the band between them) sweeps its own queue to
+    /// convergence, starting forward through the slots `first_check` found over the bound. A fix
+    /// queues the springs at the points it moved: those of its own region still ahead in this
+    /// round's order join this round (so a first round does exactly what a full sweep would, and
+    /// a correction runs down a whole chain in one round), those behind wait for the next round,
+    /// which runs the other way, and those of another region wait for that region's turn. The
+    /// halves move disjoint points and queue into disjoint words, so they run at once on two
+    /// threads and in turn on one, with the same result; then the band, whose fixes may queue
+    /// springs of the halves again. The queues are bitsets over the slots, scanned in order, so a
+    /// round costs a pass over its region's words plus what it fixes; and when every queue is
+    /// empty, every spring was checked after its ends last moved.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
         let words = self.this_round.len();
         self.next_round.clear();
         self.next_round.resize(words, 0);
-        self.fixes = 0;
-        let mut forward = true;
-        let mut sweep = Sweep {
+        let [left, right, band] = self.regions.clone();
+        for pend in [&mut self.band_from_left, &mut self.band_from_right] {
+            pend.clear();
+            pend.resize(band.len(), 0);
+        }
+        let slots = Slots {
             a: &self.a,
             b: &self.b,
             wa: &self.wa,
@@ -574,34 +627,73 @@ impl Provot {
             over_relax: self.params.over_relax,
             offsets: &self.point_springs_offsets,
             springs: &self.point_springs,
-            this_round: &mut self.this_round,
-            next_round: &mut self.next_round,
-            fixes: 0,
-            checks: 0,
         };
-        loop {
-            let queued = if forward {
-                sweep.round::<true>(pos)
+        let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
+        // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
+        // half's springs have both ends on its side of the split, and it fixes nothing else
+        let points = unsafe { Points::new(pos) };
+        let (mut fixes, mut checks, mut sweeps) = (0u64, 0u64, 0u32);
+        let max = self.params.max_sweeps;
+        let converged = loop {
+            let budget = max.saturating_sub(sweeps);
+            let (this_lr, this_band) = self.this_round.split_at_mut(band.start);
+            let (next_lr, next_band) = self.next_round.split_at_mut(band.start);
+            // the halves
+            let (this_l, this_r) = this_lr.split_at_mut(right.start);
+            let (next_l, next_r) = next_lr.split_at_mut(right.start);
+            let mut l = Sweep::new(
+                &slots,
+                left.start,
+                this_l,
+                next_l,
+                band.start,
+                &mut self.band_from_left,
+            );
+            let mut r = Sweep::new(
+                &slots,
+                right.start,
+                this_r,
+                next_r,
+                band.start,
+                &mut self.band_from_right,
+            );
+            let (dl, dr) = if parallel {
+                rayon::join(|| l.converge(points, budget), || r.converge(points, budget))
             } else {
-                sweep.round::<false>(pos)
+                (l.converge(points, budget), r.converge(points, budget))
             };
-            report.sweeps += 1;
-            if !queued {
-                break;
+            (fixes, checks) = (fixes + l.fixes + r.fixes, checks + l.checks + r.checks);
+            sweeps += dl.0.max(dr.0);
+            if !(dl.1 && dr.1) {
+                break false;
             }
-            if report.sweeps >= self.params.max_sweeps {
-                report.spring_checks += sweep.checks;
-                self.fixes = sweep.fixes;
-                return false;
+            // the band, with what the halves queued for it
+            for w in 0..band.len() {
+                this_band[w] |= self.band_from_left[w] | self.band_from_right[w];
+                (self.band_from_left[w], self.band_from_right[w]) = (0, 0);
             }
-            forward = !forward;
-            // the next round's queue becomes this one's (which the last round emptied)
-            std::mem::swap(&mut sweep.this_round, &mut sweep.next_round);
-        }
+            let mut scratch = [];
+            let out: &mut [u64] = if band.is_empty() {
+                &mut scratch
+            } else {
+                this_lr
+            };
+            let mut b = Sweep::new(&slots, band.start, this_band, next_band, 0, out);
+            let db = b.converge(points, max.saturating_sub(sweeps));
+            (fixes, checks) = (fixes + b.fixes, checks + b.checks);
+            sweeps += db.0;
+            if !db.1 {
+                break false;
+            }
+            if self.this_round[..band.start].iter().all(|&w| w == 0) {
+                break true;
+            }
+        };
+        report.sweeps = sweeps.max(1);
         // a slot `first_check` flagged is counted twice (its first check and the round's)
-        report.spring_checks += sweep.checks;
-        self.fixes = sweep.fixes;
-        true
+        report.spring_checks += checks;
+        self.fixes = fixes;
+        converged
     }
 
     /// Largest strain over the limit among the constrained springs (0 when none).
@@ -665,9 +757,46 @@ impl Provot {
     }
 }
 
-/// The Gauss–Seidel rounds' view of the pass: its slot arrays borrowed apart from the queues, so
-/// the loop keeps them in registers instead of reloading them through `self` after every fix.
-struct Sweep<'a> {
+/// The points the rounds move, shared by the two halves' sweeps on two threads.
+#[derive(Clone, Copy)]
+struct Points {
+    ptr: *mut DVec3,
+    len: usize,
+}
+
+// SAFETY: `Points::new`'s contract: sweeps running at once touch disjoint points
+unsafe impl Send for Points {}
+unsafe impl Sync for Points {}
+
+impl Points {
+    /// # Safety
+    /// Until the last copy is dropped, `pos` is used only through them, and copies used on
+    /// different threads at once read and write disjoint points.
+    unsafe fn new(pos: &mut [DVec3]) -> Points {
+        Points {
+            ptr: pos.as_mut_ptr(),
+            len: pos.len(),
+        }
+    }
+
+    #[inline(always)]
+    fn get(self, p: usize) -> DVec3 {
+        assert!(p < self.len);
+        // SAFETY: in bounds (checked), and no other thread touches p (`Points::new`)
+        unsafe { *self.ptr.add(p) }
+    }
+
+    #[inline(always)]
+    fn add(self, p: usize, d: DVec3) {
+        assert!(p < self.len);
+        // SAFETY: as in `get`
+        unsafe { *self.ptr.add(p) += d }
+    }
+}
+
+/// The sweep order's slot arrays, borrowed apart from the queues so the rounds keep them in
+/// registers instead of reloading them through `self` after every fix.
+struct Slots<'a> {
     a: &'a [u32],
     b: &'a [u32],
     wa: &'a [f64],
@@ -677,33 +806,87 @@ struct Sweep<'a> {
     over_relax: f64,
     offsets: &'a [u32],
     springs: &'a [u32],
-    this_round: &'a mut Vec<u64>,
-    next_round: &'a mut Vec<u64>,
+}
+
+/// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
+/// `base` on) and where it queues springs of other regions (`out`, words from `out_base` on).
+struct Sweep<'a, 's> {
+    slots: &'a Slots<'s>,
+    base: usize,
+    this: &'a mut [u64],
+    next: &'a mut [u64],
+    out_base: usize,
+    out: &'a mut [u64],
     fixes: u64,
     checks: u64,
 }
 
-impl Sweep<'_> {
-    /// Checks and fixes the slots queued in `this_round`, in order (ascending when FORWARD),
-    /// emptying it; returns whether anything was queued for the next round.
-    fn round<const FORWARD: bool>(&mut self, pos: &mut [DVec3]) -> bool {
-        let words = self.this_round.len();
+impl<'a, 's> Sweep<'a, 's> {
+    fn new(
+        slots: &'a Slots<'s>,
+        base: usize,
+        this: &'a mut [u64],
+        next: &'a mut [u64],
+        out_base: usize,
+        out: &'a mut [u64],
+    ) -> Self {
+        Sweep {
+            slots,
+            base,
+            this,
+            next,
+            out_base,
+            out,
+            fixes: 0,
+            checks: 0,
+        }
+    }
+
+    /// Rounds, alternately forward and backward, until one queues nothing for the next (true)
+    /// or `budget` rounds ran with more queued (false). Returns the rounds run.
+    fn converge(&mut self, pos: Points, budget: u32) -> (u32, bool) {
+        let mut rounds = 0;
+        let mut forward = true;
+        while self.this.iter().any(|&w| w != 0) {
+            if rounds >= budget {
+                return (rounds, false);
+            }
+            let queued = if forward {
+                self.round::<true>(pos)
+            } else {
+                self.round::<false>(pos)
+            };
+            rounds += 1;
+            if !queued {
+                break;
+            }
+            forward = !forward;
+            // the next round's queue becomes this one's (which the last round emptied)
+            std::mem::swap(&mut self.this, &mut self.next);
+        }
+        (rounds, true)
+    }
+
+    /// Checks and fixes the slots queued in `this`, in order (ascending when FORWARD), emptying
+    /// it; returns whether anything was queued for the next round.
+    fn round<const FORWARD: bool>(&mut self, pos: Points) -> bool {
+        let words = self.this.len();
         let mut queued = 0u64;
         for step in 0..words {
             let w = if FORWARD { step } else { words - 1 - step };
             // re-read the word after every fix: a fix may queue springs further on in it
-            while self.this_round[w] != 0 {
-                let bits = self.this_round[w];
+            while self.this[w] != 0 {
+                let bits = self.this[w];
                 let bit = if FORWARD {
                     bits.trailing_zeros()
                 } else {
                     63 - bits.leading_zeros()
                 };
-                self.this_round[w] = bits & !(1u64 << bit);
-                let k = w * 64 + bit as usize;
+                self.this[w] = bits & !(1u64 << bit);
+                let k = (self.base + w) * 64 + bit as usize;
                 self.checks += 1;
-                let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-                if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                let (a, b) = (self.slots.a[k] as usize, self.slots.b[k] as usize);
+                if pos.get(b).distance_squared(pos.get(a)) > self.slots.tol2[k] {
                     queued |= self.fix::<FORWARD>(pos, k);
                 }
             }
@@ -713,30 +896,37 @@ impl Sweep<'_> {
 
     /// Shortens slot `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
     /// the springs at the points it moved: ahead of `k` in this round's order into this round,
-    /// behind it into the next (nonzero return: something was).
+    /// behind it into the next (nonzero return: something was), another region's into `out`.
     #[inline(never)]
-    fn fix<const FORWARD: bool>(&mut self, pos: &mut [DVec3], k: usize) -> u64 {
+    fn fix<const FORWARD: bool>(&mut self, pos: Points, k: usize) -> u64 {
         self.fixes += 1;
-        let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-        let d = pos[b] - pos[a];
+        let sl = self.slots;
+        let (a, b) = (sl.a[k] as usize, sl.b[k] as usize);
+        let d = pos.get(b) - pos.get(a);
         let l = d.length();
-        let c = d * (self.over_relax * (l - self.target[k]) / l);
+        let c = d * (sl.over_relax * (l - sl.target[k]) / l);
+        let (base, words) = (self.base, self.this.len());
         let mut queued = 0;
-        for (p, w) in [(a, self.wa[k]), (b, -self.wb[k])] {
+        for (p, w) in [(a, sl.wa[k]), (b, -sl.wb[k])] {
             if w == 0.0 {
                 continue;
             }
-            pos[p] += c * w;
-            let range = self.offsets[p] as usize..self.offsets[p + 1] as usize;
-            for &s in &self.springs[range] {
+            pos.add(p, c * w);
+            let range = sl.offsets[p] as usize..sl.offsets[p + 1] as usize;
+            for &s in &sl.springs[range] {
                 let s = s as usize;
+                let bit = 1u64 << (s % 64);
+                let w = (s / 64).wrapping_sub(base);
+                if w >= words {
+                    self.out[s / 64 - self.out_base] |= bit;
+                    continue;
+                }
                 let ahead = if FORWARD { s > k } else { s < k };
                 // without branches: the point's springs fall either side of k unpredictably
-                let bit = 1u64 << (s % 64);
                 let ahead_mask = (ahead as u64).wrapping_neg();
                 let behind_mask = ((!ahead && s != k) as u64).wrapping_neg();
-                self.this_round[s / 64] |= bit & ahead_mask;
-                self.next_round[s / 64] |= bit & behind_mask;
+                self.this[w] |= bit & ahead_mask;
+                self.next[w] |= bit & behind_mask;
                 queued |= bit & behind_mask;
             }
         }
@@ -953,14 +1143,16 @@ mod tests {
         assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
     }
 
-    /// Alternating full sweeps over every constrained spring, the plain form of the worklist.
-    fn full_sweeps(p: &Provot, pos: &mut [DVec3]) -> u32 {
+    /// Alternating full sweeps over the slots `range` of the sweep order until one fixes
+    /// nothing, the plain form of the worklist: the sweeps and the fixes.
+    fn full_sweeps(p: &Provot, pos: &mut [DVec3], range: std::ops::Range<usize>) -> (u32, u32) {
+        let mut fixes = 0;
         for sweep in 1.. {
             let mut fixed = false;
             let order: Vec<usize> = if sweep % 2 == 1 {
-                (0..p.a.len()).collect()
+                range.clone().collect()
             } else {
-                (0..p.a.len()).rev().collect()
+                range.clone().rev().collect()
             };
             for k in order {
                 let (a, b) = (p.a[k] as usize, p.b[k] as usize);
@@ -971,11 +1163,11 @@ mod tests {
                     let c = d * (p.params.over_relax * (l - p.target[k]) / l);
                     pos[a] += c * p.wa[k];
                     pos[b] += c * -p.wb[k];
-                    fixed = true;
+                    (fixed, fixes) = (true, fixes + 1);
                 }
             }
             if !fixed {
-                return sweep;
+                return (sweep, fixes);
             }
         }
         unreachable!()
@@ -992,12 +1184,73 @@ mod tests {
         });
         let mut reference = c.pos.clone();
         p.refresh(&c, LIMIT);
-        let sweeps = full_sweeps(&p, &mut reference);
+        assert!(p.regions[1].is_empty(), "a small grid is one region");
+        let (sweeps, _) = full_sweeps(&p, &mut reference, 0..p.a.len());
         let r = p.run(&mut c, LIMIT);
         assert!(sweeps >= 3, "the shake needs several sweeps ({sweeps})");
         assert_eq!(r.sweeps, sweeps);
         assert!(r.spring_checks < sweeps as u64 * p.a.len() as u64);
         assert_eq!(c.pos, reference);
+    }
+
+    #[test]
+    fn a_split_grid_moves_every_point_exactly_as_full_sweeps_of_halves_then_band_do() {
+        // 40 × 30 points: swept as two halves and the band between them
+        let mut c = cloth(40, 30, vec![[0, 29], [39, 29], [20, 0]]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 8);
+        let mut p = Provot::new(ProvotParams {
+            attachments: false,
+            ..ProvotParams::default()
+        });
+        p.refresh(&c, LIMIT);
+        let slots = |r: &std::ops::Range<usize>| r.start * 64..(r.end * 64).min(p.a.len());
+        let [left, right, band] = p.regions.clone().map(|r| slots(&r));
+        assert!(!right.is_empty() && !band.is_empty());
+        // every constrained spring is in one region, the band's cross the middle column
+        let constrained: usize = [&left, &right, &band]
+            .iter()
+            .map(|r| (*r).clone().filter(|&k| p.spring[k] != u32::MAX).count())
+            .sum();
+        assert_eq!(constrained, p.constrained);
+        for k in band.clone().filter(|&k| p.spring[k] != u32::MAX) {
+            let (ia, ib) = (p.a[k] as usize % 40, p.b[k] as usize % 40);
+            assert!(ia.min(ib) < 20 && ia.max(ib) >= 20, "band slot {k}");
+        }
+        let mut reference = c.pos.clone();
+        let mut band_fixes = 0;
+        loop {
+            full_sweeps(&p, &mut reference, left.clone());
+            full_sweeps(&p, &mut reference, right.clone());
+            let (_, fixes) = full_sweeps(&p, &mut reference, band.clone());
+            band_fixes += fixes;
+            if fixes == 0 {
+                break;
+            }
+        }
+        assert!(band_fixes > 0, "the band had work to do");
+        let r = p.run(&mut c, LIMIT);
+        assert!(r.converged && r.sweeps >= 3, "{r:?}");
+        assert_eq!(c.pos, reference);
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn springs_off_the_grid_pattern_are_checked_one_by_one_and_meet_the_bound() {
+        let mut c = cloth(12, 10, vec![[0, 9], [11, 9]]);
+        // a long spring across the cloth: no grid family, so the pass keeps the plain order
+        let (a, b) = (c.index(2, 3), c.index(9, 7));
+        let s = &mut c.springs;
+        (s.a.push(a as u32), s.b.push(b as u32), s.alive.push(true));
+        s.rest.push(c.pos[a].distance(c.pos[b]));
+        s.kind.push(s.kind[0]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 12);
+        let mut p = Provot::default();
+        let r = p.run(&mut c, LIMIT);
+        assert!(p.runs.is_empty(), "no runs off the grid");
+        assert!(r.converged && r.fallback.is_none(), "{r:?}");
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
     }
 
     /// Shortest rest distances from every pin by Floyd–Warshall, paths not passing through
