@@ -508,29 +508,70 @@ impl Provot {
             }
             return;
         }
-        let [x, y, z] = &mut self.xyz;
-        kernels::split(pos, [x, y, z]);
+        let n = pos.len();
         if attach {
-            self.attach(pos);
+            self.gather_pins(pos);
+        }
+        // on two threads: each half of the points, then each half of the runs (every point and
+        // every slot is computed by one call of the same code, so the bits do not depend on it)
+        let parallel = !self.regions[1].is_empty() && rayon::current_num_threads() > 1;
+        let half = if parallel { n / 2 } else { n };
+        for v in &mut self.xyz {
+            v.resize(n, 0.0);
+        }
+        let [x, y, z] = &mut self.xyz;
+        let (x0, x1) = x.split_at_mut(half);
+        let (y0, y1) = y.split_at_mut(half);
+        let (z0, z1) = z.split_at_mut(half);
+        let (p0, p1) = pos.split_at_mut(half);
+        let (q, radius) = (&self.slot_pin, &self.slot_radius);
+        let prepare = |start: usize, pos: &mut [DVec3], xyz: [&mut [f64]; 3]| {
+            let [x, y, z] = xyz;
+            kernels::split(pos, [&mut *x, &mut *y, &mut *z]);
+            if attach {
+                attach_points(start, [&mut *x, &mut *y, &mut *z], q, radius, n);
+                kernels::merge(pos, [x, y, z]);
+            }
+        };
+        if parallel {
+            rayon::join(
+                || prepare(0, p0, [x0, y0, z0]),
+                || prepare(half, p1, [x1, y1, z1]),
+            );
+        } else {
+            prepare(0, p0, [x0, y0, z0]);
         }
         let [x, y, z] = &self.xyz;
         self.flags.resize(self.a.len(), 0);
-        for &run in &self.runs {
-            let slots = run.first as usize..(run.first + run.len) as usize;
-            kernels::over_limit(
-                [x, y, z],
-                run,
-                &self.tol2[slots.clone()],
-                &mut self.flags[slots],
-            );
+        let total = self.runs.last().map_or(0, |r| r.first + r.len) as usize;
+        let mid = if parallel {
+            self.runs
+                .partition_point(|r| (r.first as usize) < total / 2)
+        } else {
+            self.runs.len()
+        };
+        let split_slot = self.runs.get(mid).map_or(total, |r| r.first as usize);
+        let (f0, f1) = self.flags.split_at_mut(split_slot);
+        let tol2 = &self.tol2;
+        let check = |runs: &[kernels::Run], flags: &mut [u8], base: usize| {
+            for &run in runs {
+                let slots = run.first as usize..(run.first + run.len) as usize;
+                let own = slots.start - base..slots.end - base;
+                kernels::over_limit([x, y, z], run, &tol2[slots], &mut flags[own]);
+            }
+        };
+        let (r0, r1) = self.runs.split_at(mid);
+        if parallel {
+            rayon::join(|| check(r0, f0, 0), || check(r1, f1, split_slot));
+        } else {
+            check(r0, f0, 0);
         }
         kernels::pack(&self.flags, &mut self.this_round);
     }
 
-    /// One Jacobi pass of the long-range attachments on the x/y/z copies, written back to `pos`:
-    /// each free point moves itself onto each of its attachment spheres it is outside of, nearest
-    /// pin first.
-    fn attach(&mut self, pos: &mut [DVec3]) {
+    /// Gathers each attachment slot's pin position for every point, when a pin moved (or the
+    /// attachments were rebuilt) since the last pass.
+    fn gather_pins(&mut self, pos: &[DVec3]) {
         let n = pos.len();
         let moved = self.pin_pos.len() != self.pins.len()
             || self
@@ -538,34 +579,24 @@ impl Provot {
                 .iter()
                 .zip(&self.pin_pos)
                 .any(|(&p, q)| pos[p as usize] != *q);
-        if moved {
-            self.pin_pos.clear();
-            self.pin_pos
-                .extend(self.pins.iter().map(|&p| pos[p as usize]));
-            for (axis, v) in self.slot_pin.iter_mut().enumerate() {
-                v.clear();
-                v.resize(ATTACHMENTS * n, 0.0);
-                for s in 0..ATTACHMENTS {
-                    for p in 0..n {
-                        let i = self.lra_pin[p * ATTACHMENTS + s];
-                        if i != u32::MAX {
-                            v[s * n + p] = self.pin_pos[i as usize][axis];
-                        }
+        if !moved {
+            return;
+        }
+        self.pin_pos.clear();
+        self.pin_pos
+            .extend(self.pins.iter().map(|&p| pos[p as usize]));
+        for (axis, v) in self.slot_pin.iter_mut().enumerate() {
+            v.clear();
+            v.resize(ATTACHMENTS * n, 0.0);
+            for s in 0..ATTACHMENTS {
+                for p in 0..n {
+                    let i = self.lra_pin[p * ATTACHMENTS + s];
+                    if i != u32::MAX {
+                        v[s * n + p] = self.pin_pos[i as usize][axis];
                     }
                 }
             }
         }
-        let [x, y, z] = &mut self.xyz;
-        let [qx, qy, qz] = &self.slot_pin;
-        for s in 0..ATTACHMENTS {
-            let slot = s * n..(s + 1) * n;
-            kernels::attach_slot(
-                [x, y, z],
-                [&qx[slot.clone()], &qy[slot.clone()], &qz[slot.clone()]],
-                &self.slot_radius[slot],
-            );
-        }
-        kernels::merge(pos, [x, y, z]);
     }
 
     /// The attachments point by point, for spring sets off the grid (the same formula as
@@ -754,6 +785,23 @@ impl Provot {
         }
         cloth.pos.copy_from_slice(&cloth.prev);
         Some(0.0)
+    }
+}
+
+/// One Jacobi pass of the long-range attachments over the points `start..` that `xyz` (x/y/z
+/// copies) holds, of `n` in all: each free point moves itself onto each of its attachment spheres
+/// it is outside of, nearest pin first (slot s of point p at s·n + p in `q` and `radius`).
+fn attach_points(start: usize, xyz: [&mut [f64]; 3], q: &[Vec<f64>; 3], radius: &[f64], n: usize) {
+    let [x, y, z] = xyz;
+    let len = x.len();
+    let [qx, qy, qz] = q;
+    for s in 0..ATTACHMENTS {
+        let slot = s * n + start..s * n + start + len;
+        kernels::attach_slot(
+            [&mut *x, &mut *y, &mut *z],
+            [&qx[slot.clone()], &qy[slot.clone()], &qz[slot.clone()]],
+            &radius[slot],
+        );
     }
 }
 

@@ -33,11 +33,8 @@ macro_rules! dispatch {
     };
 }
 
-/// x/y/z copies of `pos`.
-pub fn split(pos: &[DVec3], [x, y, z]: [&mut Vec<f64>; 3]) {
-    for v in [&mut *x, &mut *y, &mut *z] {
-        v.resize(pos.len(), 0.0);
-    }
+/// x/y/z copies of `pos` (each at least as long).
+pub fn split(pos: &[DVec3], [x, y, z]: [&mut [f64]; 3]) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
@@ -214,7 +211,7 @@ mod tests {
                 DVec3::new((t * 0.37).sin(), (t * 0.11).cos() * 0.3, t * 0.01)
             })
             .collect();
-        let (mut x, mut y, mut z) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut x, mut y, mut z) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         split(&pos, [&mut x, &mut y, &mut z]);
         let mut back = vec![DVec3::ZERO; n];
         merge(&mut back, [&x, &y, &z]);
