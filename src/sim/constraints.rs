@@ -553,18 +553,14 @@ impl Provot {
         let split_slot = self.runs.get(mid).map_or(total, |r| r.first as usize);
         let (f0, f1) = self.flags.split_at_mut(split_slot);
         let tol2 = &self.tol2;
-        let check = |runs: &[kernels::Run], flags: &mut [u8], base: usize| {
-            for &run in runs {
-                let slots = run.first as usize..(run.first + run.len) as usize;
-                let own = slots.start - base..slots.end - base;
-                kernels::over_limit([x, y, z], run, &tol2[slots], &mut flags[own]);
-            }
-        };
         let (r0, r1) = self.runs.split_at(mid);
         if parallel {
-            rayon::join(|| check(r0, f0, 0), || check(r1, f1, split_slot));
+            rayon::join(
+                || kernels::over_limit([x, y, z], r0, tol2, f0, 0),
+                || kernels::over_limit([x, y, z], r1, tol2, f1, split_slot),
+            );
         } else {
-            check(r0, f0, 0);
+            kernels::over_limit([x, y, z], r0, tol2, f0, 0);
         }
         kernels::pack(&self.flags, &mut self.this_round);
     }

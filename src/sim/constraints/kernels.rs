@@ -122,50 +122,76 @@ fn attach_portable(
     let n = radius.len();
     let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
     let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
-    for p in 0..n {
-        let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
-        let l2 = dx * dx + dy * dy + dz * dz;
-        let r = radius[p];
-        let s = r / l2.sqrt();
-        // selects rather than a branch, so the loop vectorises; the same value either way
-        let out = l2 > r * r;
-        x[p] = if out { qx[p] + dx * s } else { x[p] };
-        y[p] = if out { qy[p] + dy * s } else { y[p] };
-        z[p] = if out { qz[p] + dz * s } else { z[p] };
+    // in blocks of eight: most blocks have no point outside, and skip the square roots and
+    // divisions, the costly part
+    let mut p0 = 0;
+    while p0 < n {
+        let p1 = (p0 + 8).min(n);
+        let mut any = false;
+        for p in p0..p1 {
+            let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
+            let r = radius[p];
+            any |= dx * dx + dy * dy + dz * dz > r * r;
+        }
+        if any {
+            for p in p0..p1 {
+                let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
+                let l2 = dx * dx + dy * dy + dz * dz;
+                let r = radius[p];
+                let s = r / l2.sqrt();
+                // selects rather than a branch, so the loop vectorises; the same value either way
+                let out = l2 > r * r;
+                x[p] = if out { qx[p] + dx * s } else { x[p] };
+                y[p] = if out { qy[p] + dy * s } else { y[p] };
+                z[p] = if out { qz[p] + dz * s } else { z[p] };
+            }
+        }
+        p0 = p1;
     }
 }
 
-/// For each spring of `run`, 1 in `flags` when its squared length exceeds `tol2` (the sweeps'
-/// own check, `(pos[b] − pos[a])²  > tol2`), else 0. `flags` and `tol2` are the run's stretch of
-/// the sweep order.
-pub fn over_limit(xyz: [&[f64]; 3], run: Run, tol2: &[f64], flags: &mut [u8]) {
+/// For each spring of `runs`, 1 in `flags` when its squared length exceeds `tol2` (the sweeps'
+/// own check, `(pos[b] − pos[a])² > tol2`), else 0. `tol2` covers the whole sweep order, `flags`
+/// its slots from `base` on.
+pub fn over_limit(xyz: [&[f64]; 3], runs: &[Run], tol2: &[f64], flags: &mut [u8], base: usize) {
     let [x, y, z] = xyz;
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { over_limit_avx512(x, y, z, run, tol2, flags) };
+            return unsafe { over_limit_avx512(x, y, z, runs, tol2, flags, base) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { over_limit_avx2(x, y, z, run, tol2, flags) };
+            return unsafe { over_limit_avx2(x, y, z, runs, tol2, flags, base) };
         }
     }
-    over_limit_portable(x, y, z, run, tol2, flags)
+    over_limit_portable(x, y, z, runs, tol2, flags, base)
 }
 
-dispatch!(over_limit_portable, over_limit_avx512, over_limit_avx2, (x: &[f64], y: &[f64], z: &[f64], run: Run, tol2: &[f64], flags: &mut [u8]));
+dispatch!(over_limit_portable, over_limit_avx512, over_limit_avx2, (x: &[f64], y: &[f64], z: &[f64], runs: &[Run], tol2: &[f64], flags: &mut [u8], base: usize));
 
 #[inline(always)]
-fn over_limit_portable(x: &[f64], y: &[f64], z: &[f64], run: Run, tol2: &[f64], flags: &mut [u8]) {
-    let n = run.len as usize;
-    let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
-    let (xa, ya, za) = (&x[a..a + n], &y[a..a + n], &z[a..a + n]);
-    let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
-    let (tol2, flags) = (&tol2[..n], &mut flags[..n]);
-    for i in 0..n {
-        let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
-        flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
+fn over_limit_portable(
+    x: &[f64],
+    y: &[f64],
+    z: &[f64],
+    runs: &[Run],
+    tol2: &[f64],
+    flags: &mut [u8],
+    base: usize,
+) {
+    for run in runs {
+        let (n, first) = (run.len as usize, run.first as usize);
+        let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
+        let (xa, ya, za) = (&x[a..a + n], &y[a..a + n], &z[a..a + n]);
+        let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
+        let tol2 = &tol2[first..first + n];
+        let flags = &mut flags[first - base..first - base + n];
+        for i in 0..n {
+            let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
+            flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
+        }
     }
 }
 
@@ -225,7 +251,7 @@ mod tests {
         };
         let tol2: Vec<f64> = (0..30).map(|i| 0.002 * i as f64).collect();
         let mut flags = vec![9u8; 30];
-        over_limit([&x, &y, &z], run, &tol2, &mut flags);
+        over_limit([&x, &y, &z], &[run], &tol2, &mut flags, 0);
         for i in 0..30 {
             let (a, b) = (7 + i, 2 + i);
             let want = pos[b].distance_squared(pos[a]) > tol2[i];
