@@ -97,7 +97,8 @@ fn a_strip_cut_off_falls_freely_instead_of_hanging_from_stale_attachments() {
 
 #[test]
 fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
-    // 70 × 70 points: enough for the attachment pass to split across threads
+    // 70 × 70 points: enough for the attachment pass and the sweeps' halves to split across
+    // threads
     let mut lab = shipped("pinned2.toml");
     (lab.cloth.nx, lab.cloth.ny) = (70, 70);
     lab.cloth.pinned = vec![[0, 69], [69, 69]];
@@ -118,6 +119,49 @@ fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
     assert!(
         sweeps > 250,
         "the pass had work to do ({sweeps} sweeps in 250 steps)"
+    );
+    assert_eq!(one, run_on(2).0);
+}
+
+#[test]
+fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_threads() {
+    // pinned2 is swept as two halves and the band between them; a slit through the band's
+    // columns leaves holes in both, which the pass must skip alike on any thread count
+    let lab = shipped("pinned2.toml");
+    let run_on = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                let mut run = Run::new(&lab);
+                let nx = run.cloth.nx;
+                for step in 0..160 {
+                    if step == 40 {
+                        // cut every spring with an end in columns 23..=27 of rows 20..=30
+                        let s = &mut run.cloth.springs;
+                        for k in 0..s.len() {
+                            let cut = |p: u32| {
+                                let (i, j) = (p as usize % nx, p as usize / nx);
+                                (23..=27).contains(&i) && (20..=30).contains(&j)
+                            };
+                            if cut(s.a[k]) || cut(s.b[k]) {
+                                s.alive[k] = false;
+                            }
+                        }
+                    }
+                    run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+                    let excess = max_excess_strain(&run.cloth, PROVOT_LIMIT);
+                    assert!(excess <= GUARANTEED_TOLERANCE, "step {step}: {excess:e}");
+                }
+                assert_eq!(run.stats.provot_cap_hits, 0);
+                (run.cloth.pos, run.stats.provot_spring_checks_total)
+            })
+    };
+    let (one, checks) = run_on(1);
+    assert!(
+        checks > 160 * 14_000,
+        "the pass checked every spring each step ({checks})"
     );
     assert_eq!(one, run_on(2).0);
 }

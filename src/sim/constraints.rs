@@ -11,23 +11,34 @@
 //!    (1 + limit) · d of each of its [`ATTACHMENTS`] nearest pins, d the shortest-path rest
 //!    distance through the constrained springs. The spring constraints imply these (triangle
 //!    inequality along the path), so the feasible set is unchanged; one Jacobi pass over the
-//!    points (parallel, each point moved only by itself) takes out the global sag before the
-//!    sweeps. Distances are recomputed whenever a spring tears or the pins change, so a torn-off
-//!    piece is not held to a pin it no longer hangs from. Measured: on 50² pinned2/pinned4 they
-//!    barely change the sweeps per step (the slow cases are local), on 100² they cut the worst
-//!    step's sweeps by a third; they cost one pass over the points.
-//! 2. **Gauss–Seidel sweeps** along the grid, alternately forward and backward, run as a
-//!    worklist: the first sweep visits every spring, later ones only the springs at points that
-//!    moved (`Provot::sweeps` below), in the same order, so they do exactly what full sweeps
-//!    would at the cost of what they fix: on pinned2/pinned4 (2 s) about 1.4–1.7 full sweeps'
-//!    worth of spring checks per step, for the 26–30 sweeps a step still needs on average. Only
-//!    springs beyond the tolerance are touched, so the bound holds exactly when the worklist runs
-//!    dry. Corrections aim [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`]. This
-//!    departs from PHYSICS.md, which shortens a spring to the limit exactly: a spring left on its
-//!    limit is stretched over it again by the next step's gravity, and on the tangent constraints
-//!    of a hanging cloth plain projections converge slowly. Measured on pinned2 (2 s, spring
-//!    checks per step against these constants): no over-relaxation 1.2×, no slack 2.5×, neither
-//!    (PHYSICS.md's projection) 4.2×, and 5× the sweeps.
+//!    points (each point moved only by itself, vectorised over x/y/z copies, see `kernels`) takes
+//!    out the global sag before the sweeps. Distances are recomputed whenever a spring tears or
+//!    the pins change, so a torn-off piece is not held to a pin it no longer hangs from.
+//!    Measured: on 50² pinned2/pinned4 they barely change the sweeps per step (the slow cases are
+//!    local), on 100² they cut the worst step's sweeps by a third; they cost one pass over the
+//!    points.
+//! 2. **Gauss–Seidel sweeps**, alternately forward and backward, run as a worklist: a first check
+//!    of every spring (squared lengths, a vector loop over x/y/z copies of the positions) queues
+//!    the springs over the bound, and later checks visit only the springs at points that moved
+//!    (`Provot::sweeps` below), in sweep order, so they do exactly what full sweeps would at the
+//!    cost of what they fix: on pinned2/pinned4 (2 s) about 1.5–1.7 full sweeps' worth of spring
+//!    checks per step, for the 26–30 sweeps a step still needs on average. On `build_cloth`'s
+//!    grid (from [`SPLIT_MIN_POINTS`]) the order is the left half of the columns, the right
+//!    half, then the band of springs that cross between them; each half sweeps to convergence on
+//!    its own (they share no point, so on two threads they run at once, on one in turn, with the
+//!    same bits), then the band, and again while the band's fixes queue springs of the halves
+//!    (on pinned2 about 1.1 such rounds a step, the band's share of the fixes under 1 %). Within
+//!    a region the order is row by row, family by family, so the first check runs over
+//!    contiguous slots. Only springs beyond the tolerance are touched, so the bound holds exactly
+//!    when every queue runs dry. Corrections aim [`SLACK`] below the limit and are over-relaxed
+//!    by [`OVER_RELAX`]. This departs from PHYSICS.md, which shortens a spring to the limit
+//!    exactly: a spring left on its limit is stretched over it again by the next step's gravity,
+//!    and on the tangent constraints of a hanging cloth plain projections converge slowly.
+//!    Measured on pinned2 (2 s, spring checks per step against these constants): no
+//!    over-relaxation 1.2×, no slack 2.5×, neither (PHYSICS.md's projection) 4.2×, and 5× the
+//!    sweeps. Ordering the sweep by rest distance from the pins (outward first) instead was
+//!    measured too: 22–25 sweeps a step instead of 30 on pinned2, but the same spring checks and
+//!    fixes (±3 %), so no faster.
 //! 3. **A guaranteed finish.** The feasible set F = ∩ {|pa − pb| ≤ (1 + limit + tol) · rest} is
 //!    convex, and the start-of-step positions x0 (`cloth.prev`, which every integrator sets) are
 //!    in it: the previous step ended in F, a cloth at rest is in F, and a tear only drops a
@@ -38,8 +49,9 @@
 //!    set well above what the labs need). Only when x0 itself is outside F (the limit was
 //!    lowered live, or positions were edited between steps) is the bound not met: a cap hit.
 //!
-//! The sweeps are sequential (a colour-parallel order propagates corrections two springs per
-//! sweep); the attachment pass is per point, so it runs in parallel and stays identical on any
+//! Within a region the sweeps are sequential (a colour-parallel order propagates corrections two
+//! springs per sweep); the two halves, and the per-point and per-slot loops (copies, attachments,
+//! first check), run on two threads when there are two, and every result stays identical on any
 //! thread count.
 
 use std::cmp::Reverse;
@@ -61,10 +73,12 @@ pub const SLACK: f64 = 1e-3;
 /// Over-relaxation of each correction (successive over-relaxation of the projections).
 pub const OVER_RELAX: f64 = 1.5;
 
-/// Gauss–Seidel sweeps per step at most before the exact fallback finishes the pass. The worst
-/// step of a 2 s pinned4 run needs about 400; later sweeps touch only a handful of springs, so a
-/// high cap costs little and keeps the fallback (which takes back motion) for real trouble.
-pub const MAX_SWEEPS: u32 = 1000;
+/// Gauss–Seidel sweeps per step at most before the exact fallback finishes the pass (a round of
+/// the two halves counts once, the band's rounds on top). The worst step of a 2 s pinned4 run
+/// needs about 860 (370 before the split into halves: the same checks and fixes, but the band's
+/// rounds add up); later sweeps touch only a handful of springs, so a high cap costs little and
+/// keeps the fallback (which takes back motion) for real trouble.
+pub const MAX_SWEEPS: u32 = 2000;
 
 /// Long-range attachments per free point: its nearest pins by rest distance through the springs
 /// (a whole pinned edge adds little beyond the nearest few).
