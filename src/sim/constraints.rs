@@ -201,11 +201,17 @@ struct CacheKey {
 impl CacheKey {
     fn of(cloth: &Cloth) -> CacheKey {
         let s = &cloth.springs;
+        // eight pin flags at a time (this runs every step): a count and a hash of where they are
         let (mut pins, mut pin_hash) = (0, 0u64);
-        for (k, &p) in cloth.pinned.iter().enumerate() {
-            if p {
-                pins += 1;
-                pin_hash = pin_hash.rotate_left(7) ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        for (w, eight) in cloth.pinned.chunks(8).enumerate() {
+            let mut word = 0u64;
+            for (i, &p) in eight.iter().enumerate() {
+                word |= (p as u64) << (8 * i);
+            }
+            if word != 0 {
+                pins += word.count_ones() as usize;
+                pin_hash =
+                    pin_hash.rotate_left(7) ^ (word ^ w as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             }
         }
         let probe = |k: Option<&f64>| k.map_or(0, |r| r.to_bits());
