@@ -11,23 +11,34 @@
 //!    (1 + limit) · d of each of its [`ATTACHMENTS`] nearest pins, d the shortest-path rest
 //!    distance through the constrained springs. The spring constraints imply these (triangle
 //!    inequality along the path), so the feasible set is unchanged; one Jacobi pass over the
-//!    points (parallel, each point moved only by itself) takes out the global sag before the
-//!    sweeps. Distances are recomputed whenever a spring tears or the pins change, so a torn-off
-//!    piece is not held to a pin it no longer hangs from. Measured: on 50² pinned2/pinned4 they
-//!    barely change the sweeps per step (the slow cases are local), on 100² they cut the worst
-//!    step's sweeps by a third; they cost one pass over the points.
-//! 2. **Gauss–Seidel sweeps** along the grid, alternately forward and backward, run as a
-//!    worklist: the first sweep visits every spring, later ones only the springs at points that
-//!    moved (`Provot::sweeps` below), in the same order, so they do exactly what full sweeps
-//!    would at the cost of what they fix: on pinned2/pinned4 (2 s) about 1.4–1.7 full sweeps'
-//!    worth of spring checks per step, for the 26–30 sweeps a step still needs on average. Only
-//!    springs beyond the tolerance are touched, so the bound holds exactly when the worklist runs
-//!    dry. Corrections aim [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`]. This
-//!    departs from PHYSICS.md, which shortens a spring to the limit exactly: a spring left on its
-//!    limit is stretched over it again by the next step's gravity, and on the tangent constraints
-//!    of a hanging cloth plain projections converge slowly. Measured on pinned2 (2 s, spring
-//!    checks per step against these constants): no over-relaxation 1.2×, no slack 2.5×, neither
-//!    (PHYSICS.md's projection) 4.2×, and 5× the sweeps.
+//!    points (each point moved only by itself, vectorised over x/y/z copies, see `kernels`) takes
+//!    out the global sag before the sweeps. Distances are recomputed whenever a spring tears or
+//!    the pins change, so a torn-off piece is not held to a pin it no longer hangs from.
+//!    Measured: on 50² pinned2/pinned4 they barely change the sweeps per step (the slow cases are
+//!    local), on 100² they cut the worst step's sweeps by a third; they cost one pass over the
+//!    points.
+//! 2. **Gauss–Seidel sweeps**, alternately forward and backward, run as a worklist: a first check
+//!    of every spring (squared lengths, a vector loop over x/y/z copies of the positions) queues
+//!    the springs over the bound, and later checks visit only the springs at points that moved
+//!    (`Provot::sweeps` below), in sweep order, so they do exactly what full sweeps would at the
+//!    cost of what they fix: on pinned2/pinned4 (2 s) about 1.5–1.7 full sweeps' worth of spring
+//!    checks per step, for the 26–30 sweeps a step still needs on average. On `build_cloth`'s
+//!    grid (from [`SPLIT_MIN_POINTS`]) the order is the left half of the columns, the right
+//!    half, then the band of springs that cross between them; each half sweeps to convergence on
+//!    its own (they share no point, so on two threads they run at once, on one in turn, with the
+//!    same bits), then the band, and again while the band's fixes queue springs of the halves
+//!    (on pinned2 about 1.1 such rounds a step, the band's share of the fixes under 1 %). Within
+//!    a region the order is row by row, family by family, so the first check runs over
+//!    contiguous slots. Only springs beyond the tolerance are touched, so the bound holds exactly
+//!    when every queue runs dry. Corrections aim [`SLACK`] below the limit and are over-relaxed
+//!    by [`OVER_RELAX`]. This departs from PHYSICS.md, which shortens a spring to the limit
+//!    exactly: a spring left on its limit is stretched over it again by the next step's gravity,
+//!    and on the tangent constraints of a hanging cloth plain projections converge slowly.
+//!    Measured on pinned2 (2 s, spring checks per step against these constants): no
+//!    over-relaxation 1.2×, no slack 2.5×, neither (PHYSICS.md's projection) 4.2×, and 5× the
+//!    sweeps. Ordering the sweep by rest distance from the pins (outward first) instead was
+//!    measured too: 22–25 sweeps a step instead of 30 on pinned2, but the same spring checks and
+//!    fixes (±3 %), so no faster.
 //! 3. **A guaranteed finish.** The feasible set F = ∩ {|pa − pb| ≤ (1 + limit + tol) · rest} is
 //!    convex, and the start-of-step positions x0 (`cloth.prev`, which every integrator sets) are
 //!    in it: the previous step ended in F, a cloth at rest is in F, and a tear only drops a
@@ -38,8 +49,9 @@
 //!    set well above what the labs need). Only when x0 itself is outside F (the limit was
 //!    lowered live, or positions were edited between steps) is the bound not met: a cap hit.
 //!
-//! The sweeps are sequential (a colour-parallel order propagates corrections two springs per
-//! sweep); the attachment pass is per point, so it runs in parallel and stays identical on any
+//! Within a region the sweeps are sequential (a colour-parallel order propagates corrections two
+//! springs per sweep); the two halves, and the per-point and per-slot loops (copies, attachments,
+//! first check), run on two threads when there are two, and every result stays identical on any
 //! thread count.
 
 use std::cmp::Reverse;
@@ -48,6 +60,8 @@ use std::collections::BinaryHeap;
 use glam::DVec3;
 
 use crate::sim::{par, Cloth};
+
+mod kernels;
 
 /// After every step no spring's strain exceeds the limit by more than this (unless a cap hit is
 /// reported). Springs within it are left alone by the sweeps.
@@ -59,10 +73,12 @@ pub const SLACK: f64 = 1e-3;
 /// Over-relaxation of each correction (successive over-relaxation of the projections).
 pub const OVER_RELAX: f64 = 1.5;
 
-/// Gauss–Seidel sweeps per step at most before the exact fallback finishes the pass. The worst
-/// step of a 2 s pinned4 run needs about 400; later sweeps touch only a handful of springs, so a
-/// high cap costs little and keeps the fallback (which takes back motion) for real trouble.
-pub const MAX_SWEEPS: u32 = 1000;
+/// Gauss–Seidel sweeps per step at most before the exact fallback finishes the pass (a round of
+/// the two halves counts once, the band's rounds on top). The worst step of a 2 s pinned4 run
+/// needs about 860 (370 before the split into halves: the same checks and fixes, but the band's
+/// rounds add up); later sweeps touch only a handful of springs, so a high cap costs little and
+/// keeps the fallback (which takes back motion) for real trouble.
+pub const MAX_SWEEPS: u32 = 2000;
 
 /// Long-range attachments per free point: its nearest pins by rest distance through the springs
 /// (a whole pinned edge adds little beyond the nearest few).
@@ -103,50 +119,71 @@ pub struct ProvotReport {
     pub fallback: Option<f64>,
     /// spring checks done (a full sweep checks every constrained spring once)
     pub spring_checks: u64,
+    /// springs found beyond the bound and shortened
+    pub fixes: u64,
 }
 
-/// The constrained springs (alive, not both ends pinned) in grid order, and the long-range
-/// attachments, cached between steps for one cloth and limit.
+/// The constrained springs in sweep order, and the long-range attachments, cached between steps
+/// for one cloth and limit.
+///
+/// On `build_cloth`'s grid the sweep order goes row by row, and within a row family by family
+/// (structural x, y, shear ↘, ↙, bending x, y), so each family's springs of a row are one
+/// [`Run`] of consecutive points: the first check of every spring is then a contiguous loop over
+/// x/y/z copies. Slots of a run whose spring is torn, missing or pinned at both ends stay in the
+/// order with an infinite bound (never checked over, never fixed, never queued). Any other spring
+/// set is swept in grid order (or index order) and checked one spring at a time.
 #[derive(Clone, Debug, Default)]
 pub struct Provot {
     pub params: ProvotParams,
+    /// what the latest [`Provot::run`] did
+    pub last: ProvotReport,
     key: Option<CacheKey>,
     limit: f64,
+    /// the sweep order's slots: ends, and the Springs index (u32::MAX: a slot without a
+    /// constrained spring)
     a: Vec<u32>,
     b: Vec<u32>,
+    spring: Vec<u32>,
     /// share of a correction each end takes (0.5 / 0.5, or all of it on the free end)
     wa: Vec<f64>,
     wb: Vec<f64>,
     rest: Vec<f64>,
-    /// ((1 + limit + tolerance) · rest)²: longer is fixed, and the bound fails
+    /// ((1 + limit + tolerance) · rest)²: longer is fixed, and the bound fails (∞ for an empty
+    /// slot)
     tol2: Vec<f64>,
     /// (1 + limit − slack) · rest, where a fix aims
     target: Vec<f64>,
+    /// constrained springs (the slots with a finite bound)
+    constrained: usize,
+    /// the sweep order as runs of consecutive points (empty: checked spring by spring)
+    runs: Vec<kernels::Run>,
+    /// the left half, right half and band of the sweep order, in 64-slot words (see
+    /// `grid_runs`; one region and two empty ones off the grid or on small grids)
+    regions: [std::ops::Range<usize>; 3],
     /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
     lra_pin: Vec<u32>,
     lra_dist: Vec<f64>,
-    lra_radius: Vec<f64>,
+    /// attachment slot s of every point, slot-major (index s·n + p): radius (∞ when none) and
+    /// the pin's position, gathered again only when a pin moved
+    slot_radius: Vec<f64>,
+    slot_pin: [Vec<f64>; 3],
     pins: Vec<u32>,
     pin_pos: Vec<DVec3>,
+    /// x/y/z copies of the positions for the vector loops, and their per-slot flags
+    xyz: [Vec<f64>; 3],
+    flags: Vec<u8>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,
-    /// per point, its constrained springs (CSR, indices into `a`/`b`)
+    /// per point, its constrained springs (CSR, slots of the sweep order)
     point_springs_offsets: Vec<u32>,
     point_springs: Vec<u32>,
-    /// the worklist: bitsets over the springs to check in this round and in the next, and how
-    /// many the next one holds
+    /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
-    next_count: usize,
-}
-
-/// The order of a round of sweeps.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Order {
-    /// the first round: every spring, forward
-    Full,
-    Forward,
-    Backward,
+    /// the band's springs the halves queued (one bitset per half, so they never share a word)
+    band_from_left: Vec<u64>,
+    band_from_right: Vec<u64>,
+    fixes: u64,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -164,11 +201,17 @@ struct CacheKey {
 impl CacheKey {
     fn of(cloth: &Cloth) -> CacheKey {
         let s = &cloth.springs;
+        // eight pin flags at a time (this runs every step): a count and a hash of where they are
         let (mut pins, mut pin_hash) = (0, 0u64);
-        for (k, &p) in cloth.pinned.iter().enumerate() {
-            if p {
-                pins += 1;
-                pin_hash = pin_hash.rotate_left(7) ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        for (w, eight) in cloth.pinned.chunks(8).enumerate() {
+            let mut word = 0u64;
+            for (i, &p) in eight.iter().enumerate() {
+                word |= (p as u64) << (8 * i);
+            }
+            if word != 0 {
+                pins += word.count_ones() as usize;
+                pin_hash =
+                    pin_hash.rotate_left(7) ^ (word ^ w as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
             }
         }
         let probe = |k: Option<&f64>| k.map_or(0, |r| r.to_bits());
@@ -182,6 +225,108 @@ impl CacheKey {
             rest_probe: [probe(s.rest.first()), probe(s.rest.last())],
         }
     }
+}
+
+/// The grid families in the order a row sweeps them: (di, dj) from the `b` end to the `a` end.
+const FAMILIES: [(i64, i64); 6] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
+
+/// From this many points on, a grid is swept as two halves and the band between them, the halves
+/// on two threads when there are two (below it, one region: the band's extra rounds would cost
+/// more than the halves save).
+pub const SPLIT_MIN_POINTS: usize = 1024;
+
+/// Which part of a split grid a region of the sweep order is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Part {
+    /// columns left of the split: both ends at i < c
+    Left,
+    /// both ends at i ≥ c
+    Right,
+    /// one end on each side
+    Band,
+}
+
+/// The sweep order of a grid: the left half, the right half, the band (each starting on a
+/// 64-slot word, the slots between them empty), and within each, row by row and family by family
+/// over the points whose spring lies in it. Returns the runs with their families, and the
+/// regions' first slots (right, band) and the total.
+fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
+    let split = nx * ny >= SPLIT_MIN_POINTS && nx >= 8;
+    let c = if split { nx / 2 } else { nx } as i64;
+    let mut runs = Vec::new();
+    let mut first = 0usize;
+    let mut starts = [0usize; 3];
+    for (r, part) in [Part::Left, Part::Right, Part::Band]
+        .into_iter()
+        .enumerate()
+    {
+        if r > 0 {
+            first = first.next_multiple_of(64);
+            starts[r - 1] = first;
+        }
+        for j in 0..ny {
+            for (f, &(di, dj)) in FAMILIES.iter().enumerate() {
+                if !present[f] || (j as i64) < dj {
+                    continue;
+                }
+                // a = (i, j), b = (i − di, j − dj) on the grid; the part cuts the range of i
+                let (mut lo, mut hi) = (di.max(0), nx as i64 + di.min(0));
+                match part {
+                    Part::Left => hi = hi.min(c + di.min(0)),
+                    Part::Right => lo = lo.max(c + di.max(0)),
+                    Part::Band => (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0))),
+                }
+                if hi <= lo {
+                    continue;
+                }
+                let run = kernels::Run {
+                    first: first as u32,
+                    len: (hi - lo) as u32,
+                    a: (j as i64 * nx as i64 + lo) as u32,
+                    offset: (dj * nx as i64 + di) as u32,
+                };
+                runs.push((run, f as u8));
+                first += (hi - lo) as usize;
+            }
+        }
+    }
+    starts[2] = first;
+    (runs, starts)
+}
+
+/// The grid sweep order (`grid_runs`) and for each of its slots the spring there (u32::MAX for
+/// none), when every spring is a grid spring with its `a` end the later point and no two share a
+/// slot.
+fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
+    let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
+    let n = nx * ny;
+    let mut family = vec![0u8; s.len()];
+    let mut present = [false; 6];
+    for k in 0..s.len() {
+        let (a, b) = (s.a[k] as usize, s.b[k] as usize);
+        let (da, db) = ((a % nx, a / nx), (b % nx, b / nx));
+        let d = (da.0 as i64 - db.0 as i64, da.1 as i64 - db.1 as i64);
+        let f = FAMILIES.iter().position(|&f| f == d)?;
+        family[k] = f as u8;
+        present[f] = true;
+    }
+    let (runs, starts) = grid_runs(nx, ny, present);
+    // the slot of (family, a end)
+    let mut slot_of = vec![u32::MAX; 6 * n];
+    for &(run, f) in &runs {
+        for i in 0..run.len {
+            slot_of[f as usize * n + (run.a + i) as usize] = run.first + i;
+        }
+    }
+    let mut slots = vec![u32::MAX; starts[2]];
+    for k in 0..s.len() {
+        let slot = slot_of[family[k] as usize * n + s.a[k] as usize];
+        if slot == u32::MAX || slots[slot as usize] != u32::MAX {
+            return None;
+        }
+        slots[slot as usize] = k as u32;
+    }
+    Some((runs.into_iter().map(|(r, _)| r).collect(), starts, slots))
 }
 
 impl Provot {
@@ -207,47 +352,102 @@ impl Provot {
                 1.0 + limit + GUARANTEED_TOLERANCE,
                 1.0 + limit - self.params.slack,
             );
-            self.tol2 = self.rest.iter().map(|r| (hi * r) * (hi * r)).collect();
+            let live = |k: usize| self.spring[k] != u32::MAX;
+            self.tol2 = (0..self.rest.len())
+                .map(|k| {
+                    let r = self.rest[k];
+                    if live(k) {
+                        (hi * r) * (hi * r)
+                    } else {
+                        f64::INFINITY
+                    }
+                })
+                .collect();
             self.target = self.rest.iter().map(|r| aim * r).collect();
-            self.lra_radius = self.lra_dist.iter().map(|d| (1.0 + limit) * d).collect();
+            let n = cloth.point_count();
+            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
+            for p in 0..n {
+                for s in 0..ATTACHMENTS {
+                    if self.lra_pin[p * ATTACHMENTS + s] != u32::MAX {
+                        self.slot_radius[s * n + p] =
+                            (1.0 + limit) * self.lra_dist[p * ATTACHMENTS + s];
+                    }
+                }
+            }
             self.limit = limit;
         }
     }
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let order: Vec<usize> = if s.grid_order.len() == s.len() {
-            s.grid_order.iter().map(|&k| k as usize).collect()
-        } else {
-            (0..s.len()).collect()
+        let (runs, starts, slots) = match grid_slots(cloth) {
+            Some(grid) => grid,
+            None => {
+                let order = if s.grid_order.len() == s.len() {
+                    s.grid_order.clone()
+                } else {
+                    (0..s.len() as u32).collect()
+                };
+                (Vec::new(), [order.len(); 3], order)
+            }
         };
-        (
-            self.a.clear(),
-            self.b.clear(),
-            self.wa.clear(),
-            self.wb.clear(),
-        );
-        self.rest.clear();
-        for k in order {
-            let (a, b) = (s.a[k], s.b[k]);
-            let (pa, pb) = (cloth.pinned[a as usize], cloth.pinned[b as usize]);
-            if !s.alive[k] || (pa && pb) {
+        // regions in words (each starts on a word, see `grid_runs`)
+        let words = slots.len().div_ceil(64);
+        self.regions = if starts[0] >= slots.len() {
+            // one region: nothing on the right or in the band
+            [0..words, words..words, words..words]
+        } else {
+            [
+                0..starts[0] / 64,
+                starts[0] / 64..starts[1] / 64,
+                starts[1] / 64..words,
+            ]
+        };
+        self.runs = runs;
+        for v in [&mut self.a, &mut self.b, &mut self.spring] {
+            v.clear();
+        }
+        (self.wa.clear(), self.wb.clear(), self.rest.clear());
+        self.flags.clear();
+        // the ends of each slot of a run (slots between regions keep (0, 0))
+        let mut ends = vec![(0u32, 0u32); slots.len()];
+        for r in &self.runs {
+            for i in 0..r.len {
+                ends[(r.first + i) as usize] = (r.a + i, r.a + i - r.offset);
+            }
+        }
+        for (slot, &k) in slots.iter().enumerate() {
+            let constrained = k != u32::MAX && {
+                let k = k as usize;
+                let (pa, pb) = (cloth.pinned[s.a[k] as usize], cloth.pinned[s.b[k] as usize]);
+                s.alive[k] && !(pa && pb)
+            };
+            if !constrained {
+                // an empty slot: kept so the runs stay contiguous
+                let (a, b) = ends[slot];
+                (self.a.push(a), self.b.push(b), self.spring.push(u32::MAX));
+                (self.wa.push(0.0), self.wb.push(0.0), self.rest.push(0.0));
                 continue;
             }
-            let (wa, wb) = match (pa, pb) {
+            let k = k as usize;
+            let (a, b) = (s.a[k], s.b[k]);
+            debug_assert!(self.runs.is_empty() || ends[slot] == (a, b));
+            let (wa, wb) = match (cloth.pinned[a as usize], cloth.pinned[b as usize]) {
                 (false, false) => (0.5, 0.5),
                 (true, _) => (0.0, 1.0),
                 (_, true) => (1.0, 0.0),
             };
-            self.a.push(a);
-            self.b.push(b);
-            self.wa.push(wa);
-            self.wb.push(wb);
-            self.rest.push(s.rest[k]);
+            (self.a.push(a), self.b.push(b), self.spring.push(k as u32));
+            (
+                self.wa.push(wa),
+                self.wb.push(wb),
+                self.rest.push(s.rest[k]),
+            );
         }
+        self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
         let n = cloth.point_count();
         let mut offsets = vec![0u32; n + 1];
-        for k in 0..self.a.len() {
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             offsets[self.a[k] as usize + 1] += 1;
             offsets[self.b[k] as usize + 1] += 1;
         }
@@ -255,8 +455,8 @@ impl Provot {
             offsets[p + 1] += offsets[p];
         }
         let mut fill = offsets.clone();
-        self.point_springs = vec![0; 2 * self.a.len()];
-        for k in 0..self.a.len() {
+        self.point_springs = vec![0; offsets[n] as usize];
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             for p in [self.a[k], self.b[k]] {
                 self.point_springs[fill[p as usize] as usize] = k as u32;
                 fill[p as usize] += 1;
@@ -283,17 +483,20 @@ impl Provot {
                 self.lra_dist[p * ATTACHMENTS + slot] = d;
             }
         }
+        // the pins' positions are gathered into the slots at the next pass
+        self.pin_pos.clear();
     }
 
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
     pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
         self.refresh(cloth, limit);
-        if self.params.attachments && !self.pins.is_empty() {
-            self.attach(&mut cloth.pos);
-        }
         let mut report = ProvotReport::default();
-        if self.sweeps(&mut cloth.pos, &mut report) {
+        self.first_check(&mut cloth.pos, &mut report);
+        let swept = self.sweeps(&mut cloth.pos, &mut report);
+        report.fixes = self.fixes;
+        if swept {
             report.converged = true;
+            self.last = report;
             return report;
         }
         // the cap: blend back towards the start of the step, which is inside the bound
@@ -301,140 +504,250 @@ impl Provot {
         report.fallback = t;
         report.max_excess = self.excess(&cloth.pos);
         report.converged = report.max_excess <= GUARANTEED_TOLERANCE;
+        self.last = report;
         report
     }
 
-    /// One Jacobi pass of the long-range attachments: each free point moves itself onto each of
-    /// its attachment spheres it is outside of.
-    fn attach(&mut self, pos: &mut [DVec3]) {
+    /// The attachments, then the first check of every slot into `this_round`: over x/y/z copies
+    /// of the positions where the order is in runs, else spring by spring.
+    fn first_check(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) {
+        let words = self.a.len().div_ceil(64);
+        self.this_round.clear();
+        self.this_round.resize(words, 0);
+        let attach = self.params.attachments && !self.pins.is_empty();
+        report.spring_checks = self.constrained as u64;
+        if self.runs.is_empty() {
+            if attach {
+                self.attach_scalar(pos);
+            }
+            for k in 0..self.a.len() {
+                let (a, b) = (self.a[k] as usize, self.b[k] as usize);
+                if pos[b].distance_squared(pos[a]) > self.tol2[k] {
+                    self.this_round[k / 64] |= 1 << (k % 64);
+                }
+            }
+            return;
+        }
+        let n = pos.len();
+        if attach {
+            self.gather_pins(pos);
+        }
+        // on two threads: each half of the points, then each half of the runs (every point and
+        // every slot is computed by one call of the same code, so the bits do not depend on it)
+        let parallel = !self.regions[1].is_empty() && rayon::current_num_threads() > 1;
+        let half = if parallel { n / 2 } else { n };
+        for v in &mut self.xyz {
+            v.resize(n, 0.0);
+        }
+        let [x, y, z] = &mut self.xyz;
+        let (x0, x1) = x.split_at_mut(half);
+        let (y0, y1) = y.split_at_mut(half);
+        let (z0, z1) = z.split_at_mut(half);
+        let (p0, p1) = pos.split_at_mut(half);
+        let (q, radius) = (&self.slot_pin, &self.slot_radius);
+        let prepare = |start: usize, pos: &mut [DVec3], xyz: [&mut [f64]; 3]| {
+            let [x, y, z] = xyz;
+            kernels::split(pos, [&mut *x, &mut *y, &mut *z]);
+            if attach {
+                attach_points(start, [&mut *x, &mut *y, &mut *z], q, radius, n);
+                kernels::merge(pos, [x, y, z]);
+            }
+        };
+        if parallel {
+            rayon::join(
+                || prepare(0, p0, [x0, y0, z0]),
+                || prepare(half, p1, [x1, y1, z1]),
+            );
+        } else {
+            prepare(0, p0, [x0, y0, z0]);
+        }
+        let [x, y, z] = &self.xyz;
+        self.flags.resize(self.a.len(), 0);
+        let total = self.runs.last().map_or(0, |r| r.first + r.len) as usize;
+        let mid = if parallel {
+            self.runs
+                .partition_point(|r| (r.first as usize) < total / 2)
+        } else {
+            self.runs.len()
+        };
+        let split_slot = self.runs.get(mid).map_or(total, |r| r.first as usize);
+        let (f0, f1) = self.flags.split_at_mut(split_slot);
+        let tol2 = &self.tol2;
+        let (r0, r1) = self.runs.split_at(mid);
+        if parallel {
+            rayon::join(
+                || kernels::over_limit([x, y, z], r0, tol2, f0, 0),
+                || kernels::over_limit([x, y, z], r1, tol2, f1, split_slot),
+            );
+        } else {
+            kernels::over_limit([x, y, z], r0, tol2, f0, 0);
+        }
+        kernels::pack(&self.flags, &mut self.this_round);
+    }
+
+    /// Gathers each attachment slot's pin position for every point, when a pin moved (or the
+    /// attachments were rebuilt) since the last pass.
+    fn gather_pins(&mut self, pos: &[DVec3]) {
+        let n = pos.len();
+        let moved = self.pin_pos.len() != self.pins.len()
+            || self
+                .pins
+                .iter()
+                .zip(&self.pin_pos)
+                .any(|(&p, q)| pos[p as usize] != *q);
+        if !moved {
+            return;
+        }
         self.pin_pos.clear();
         self.pin_pos
             .extend(self.pins.iter().map(|&p| pos[p as usize]));
-        let (pin, radius, pin_pos) = (&self.lra_pin, &self.lra_radius, &self.pin_pos);
+        for (axis, v) in self.slot_pin.iter_mut().enumerate() {
+            v.clear();
+            v.resize(ATTACHMENTS * n, 0.0);
+            for s in 0..ATTACHMENTS {
+                for p in 0..n {
+                    let i = self.lra_pin[p * ATTACHMENTS + s];
+                    if i != u32::MAX {
+                        v[s * n + p] = self.pin_pos[i as usize][axis];
+                    }
+                }
+            }
+        }
+    }
+
+    /// The attachments point by point, for spring sets off the grid (the same formula as
+    /// `kernels::attach_slot`).
+    fn attach_scalar(&mut self, pos: &mut [DVec3]) {
+        self.pin_pos.clear();
+        self.pin_pos
+            .extend(self.pins.iter().map(|&p| pos[p as usize]));
+        let n = pos.len();
+        let (pin, radius, pin_pos) = (&self.lra_pin, &self.slot_radius, &self.pin_pos);
         par::fill_in_place(pos, |p, x| {
-            for s in p * ATTACHMENTS..(p + 1) * ATTACHMENTS {
-                let i = pin[s];
+            for s in 0..ATTACHMENTS {
+                let i = pin[p * ATTACHMENTS + s];
                 if i == u32::MAX {
                     break;
                 }
                 let q = pin_pos[i as usize];
                 let d = *x - q;
                 let l2 = d.length_squared();
-                let r = radius[s];
+                let r = radius[s * n + p];
                 if l2 > r * r {
                     *x = q + d * (r / l2.sqrt());
                 }
             }
         });
+        // the vector pass's pin cache is stale now
+        self.pin_pos.clear();
     }
 
     /// Gauss–Seidel rounds until none fixes anything (true) or the cap is reached (false).
     ///
-    /// The first round visits every spring in grid order. A fix queues the springs at the points
-    /// it moved: those still ahead in this round's order join this round (so a correction runs
-    /// down a whole chain in one round, as in a full sweep), those behind wait for the next round,
-    /// which runs the other way. The queues are bitsets over the springs, scanned in order, so a
-    /// round costs a pass over n/64 words plus what it fixes; and when a round ends with nothing
-    /// queued, every spring was checked after its ends last moved.
+    /// Each region (the two halves, then the band between them) sweeps its own queue to
+    /// convergence, starting forward through the slots `first_check` found over the bound. A fix
+    /// queues the springs at the points it moved: those of its own region still ahead in this
+    /// round's order join this round (so a first round does exactly what a full sweep would, and
+    /// a correction runs down a whole chain in one round), those behind wait for the next round,
+    /// which runs the other way, and those of another region wait for that region's turn. The
+    /// halves move disjoint points and queue into disjoint words, so they run at once on two
+    /// threads and in turn on one, with the same result; then the band, whose fixes may queue
+    /// springs of the halves again. The queues are bitsets over the slots, scanned in order, so a
+    /// round costs a pass over its region's words plus what it fixes; and when every queue is
+    /// empty, every spring was checked after its ends last moved.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
-        let n = self.a.len();
-        let words = n.div_ceil(64);
-        self.this_round.clear();
-        self.this_round.resize(words, 0);
+        let words = self.this_round.len();
         self.next_round.clear();
         self.next_round.resize(words, 0);
-        self.next_count = 0;
-        // the full sweep: a tight check of every spring, the fix (rare per spring) out of line
-        for k in 0..n {
-            let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-            if pos[b].distance_squared(pos[a]) > self.tol2[k] {
-                self.fix(pos, k, Order::Full);
-            }
+        let [left, right, band] = self.regions.clone();
+        for pend in [&mut self.band_from_left, &mut self.band_from_right] {
+            pend.clear();
+            pend.resize(band.len(), 0);
         }
-        report.sweeps = 1;
-        report.spring_checks = n as u64;
-        let mut forward = true;
-        while self.next_count > 0 {
-            if report.sweeps >= self.params.max_sweeps {
-                return false;
-            }
-            forward = !forward;
-            // the next round's queue becomes this one's (which the last round emptied)
-            std::mem::swap(&mut self.this_round, &mut self.next_round);
-            self.next_count = 0;
-            let order = if forward {
-                Order::Forward
+        let slots = Slots {
+            a: &self.a,
+            b: &self.b,
+            wa: &self.wa,
+            wb: &self.wb,
+            tol2: &self.tol2,
+            target: &self.target,
+            over_relax: self.params.over_relax,
+            offsets: &self.point_springs_offsets,
+            springs: &self.point_springs,
+        };
+        let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
+        // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
+        // half's springs have both ends on its side of the split, and it fixes nothing else
+        let points = unsafe { Points::new(pos) };
+        let (mut fixes, mut checks, mut sweeps) = (0u64, 0u64, 0u32);
+        let max = self.params.max_sweeps;
+        let converged = loop {
+            let budget = max.saturating_sub(sweeps);
+            let (this_lr, this_band) = self.this_round.split_at_mut(band.start);
+            let (next_lr, next_band) = self.next_round.split_at_mut(band.start);
+            // the halves
+            let (this_l, this_r) = this_lr.split_at_mut(right.start);
+            let (next_l, next_r) = next_lr.split_at_mut(right.start);
+            let mut l = Sweep::new(
+                &slots,
+                left.start,
+                this_l,
+                next_l,
+                band.start,
+                &mut self.band_from_left,
+            );
+            let mut r = Sweep::new(
+                &slots,
+                right.start,
+                this_r,
+                next_r,
+                band.start,
+                &mut self.band_from_right,
+            );
+            let (dl, dr) = if parallel {
+                rayon::join(|| l.converge(points, budget), || r.converge(points, budget))
             } else {
-                Order::Backward
+                (l.converge(points, budget), r.converge(points, budget))
             };
-            for step in 0..words {
-                let w = if forward { step } else { words - 1 - step };
-                // re-read the word after every fix: a fix may queue springs further on in it
-                while self.this_round[w] != 0 {
-                    let bits = self.this_round[w];
-                    let bit = if forward {
-                        bits.trailing_zeros()
-                    } else {
-                        63 - bits.leading_zeros()
-                    };
-                    self.this_round[w] &= !(1u64 << bit);
-                    let k = w * 64 + bit as usize;
-                    report.spring_checks += 1;
-                    let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-                    if pos[b].distance_squared(pos[a]) > self.tol2[k] {
-                        self.fix(pos, k, order);
-                    }
-                }
+            (fixes, checks) = (fixes + l.fixes + r.fixes, checks + l.checks + r.checks);
+            sweeps += dl.0.max(dr.0);
+            if !(dl.1 && dr.1) {
+                break false;
             }
-            report.sweeps += 1;
-        }
-        true
-    }
-
-    /// Shortens spring `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
-    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
-    /// behind it into the next.
-    #[inline(never)]
-    fn fix(&mut self, pos: &mut [DVec3], k: usize, order: Order) {
-        let (a, b) = (self.a[k] as usize, self.b[k] as usize);
-        let d = pos[b] - pos[a];
-        let l = d.length();
-        let c = d * (self.params.over_relax * (l - self.target[k]) / l);
-        for (p, w) in [(a, self.wa[k]), (b, -self.wb[k])] {
-            if w == 0.0 {
-                continue;
+            // the band, with what the halves queued for it
+            for w in 0..band.len() {
+                this_band[w] |= self.band_from_left[w] | self.band_from_right[w];
+                (self.band_from_left[w], self.band_from_right[w]) = (0, 0);
             }
-            pos[p] += c * w;
-            let range =
-                self.point_springs_offsets[p] as usize..self.point_springs_offsets[p + 1] as usize;
-            for i in range {
-                let s = self.point_springs[i] as usize;
-                let ahead = match order {
-                    // the full sweep visits every spring ahead anyway
-                    Order::Full => {
-                        if s > k {
-                            continue;
-                        }
-                        false
-                    }
-                    Order::Forward => s > k,
-                    Order::Backward => s < k,
-                };
-                let (w, bit) = (s / 64, 1u64 << (s % 64));
-                if ahead {
-                    self.this_round[w] |= bit;
-                } else if s != k && self.next_round[w] & bit == 0 {
-                    self.next_round[w] |= bit;
-                    self.next_count += 1;
-                }
+            let mut scratch = [];
+            let out: &mut [u64] = if band.is_empty() {
+                &mut scratch
+            } else {
+                this_lr
+            };
+            let mut b = Sweep::new(&slots, band.start, this_band, next_band, 0, out);
+            let db = b.converge(points, max.saturating_sub(sweeps));
+            (fixes, checks) = (fixes + b.fixes, checks + b.checks);
+            sweeps += db.0;
+            if !db.1 {
+                break false;
             }
-        }
+            if self.this_round[..band.start].iter().all(|&w| w == 0) {
+                break true;
+            }
+        };
+        report.sweeps = sweeps.max(1);
+        // a slot `first_check` flagged is counted twice (its first check and the round's)
+        report.spring_checks += checks;
+        self.fixes = fixes;
+        converged
     }
 
     /// Largest strain over the limit among the constrained springs (0 when none).
     fn excess(&self, pos: &[DVec3]) -> f64 {
         let lim = 1.0 + self.limit;
         (0..self.a.len())
+            .filter(|&k| self.spring[k] != u32::MAX)
             .map(|k| {
                 let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
                 (l / self.rest[k] - lim).max(0.0)
@@ -488,6 +801,200 @@ impl Provot {
         }
         cloth.pos.copy_from_slice(&cloth.prev);
         Some(0.0)
+    }
+}
+
+/// One Jacobi pass of the long-range attachments over the points `start..` that `xyz` (x/y/z
+/// copies) holds, of `n` in all: each free point moves itself onto each of its attachment spheres
+/// it is outside of, nearest pin first (slot s of point p at s·n + p in `q` and `radius`).
+fn attach_points(start: usize, xyz: [&mut [f64]; 3], q: &[Vec<f64>; 3], radius: &[f64], n: usize) {
+    let [x, y, z] = xyz;
+    let len = x.len();
+    let [qx, qy, qz] = q;
+    for s in 0..ATTACHMENTS {
+        let slot = s * n + start..s * n + start + len;
+        kernels::attach_slot(
+            [&mut *x, &mut *y, &mut *z],
+            [&qx[slot.clone()], &qy[slot.clone()], &qz[slot.clone()]],
+            &radius[slot],
+        );
+    }
+}
+
+/// The points the rounds move, shared by the two halves' sweeps on two threads.
+#[derive(Clone, Copy)]
+struct Points {
+    ptr: *mut DVec3,
+    len: usize,
+}
+
+// SAFETY: `Points::new`'s contract: sweeps running at once touch disjoint points
+unsafe impl Send for Points {}
+unsafe impl Sync for Points {}
+
+impl Points {
+    /// # Safety
+    /// Until the last copy is dropped, `pos` is used only through them, and copies used on
+    /// different threads at once read and write disjoint points.
+    unsafe fn new(pos: &mut [DVec3]) -> Points {
+        Points {
+            ptr: pos.as_mut_ptr(),
+            len: pos.len(),
+        }
+    }
+
+    #[inline(always)]
+    fn get(self, p: usize) -> DVec3 {
+        assert!(p < self.len);
+        // SAFETY: in bounds (checked), and no other thread touches p (`Points::new`)
+        unsafe { *self.ptr.add(p) }
+    }
+
+    #[inline(always)]
+    fn add(self, p: usize, d: DVec3) {
+        assert!(p < self.len);
+        // SAFETY: as in `get`
+        unsafe { *self.ptr.add(p) += d }
+    }
+}
+
+/// The sweep order's slot arrays, borrowed apart from the queues so the rounds keep them in
+/// registers instead of reloading them through `self` after every fix.
+struct Slots<'a> {
+    a: &'a [u32],
+    b: &'a [u32],
+    wa: &'a [f64],
+    wb: &'a [f64],
+    tol2: &'a [f64],
+    target: &'a [f64],
+    over_relax: f64,
+    offsets: &'a [u32],
+    springs: &'a [u32],
+}
+
+/// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
+/// `base` on) and where it queues springs of other regions (`out`, words from `out_base` on).
+struct Sweep<'a, 's> {
+    slots: &'a Slots<'s>,
+    base: usize,
+    this: &'a mut [u64],
+    next: &'a mut [u64],
+    out_base: usize,
+    out: &'a mut [u64],
+    fixes: u64,
+    checks: u64,
+}
+
+impl<'a, 's> Sweep<'a, 's> {
+    fn new(
+        slots: &'a Slots<'s>,
+        base: usize,
+        this: &'a mut [u64],
+        next: &'a mut [u64],
+        out_base: usize,
+        out: &'a mut [u64],
+    ) -> Self {
+        Sweep {
+            slots,
+            base,
+            this,
+            next,
+            out_base,
+            out,
+            fixes: 0,
+            checks: 0,
+        }
+    }
+
+    /// Rounds, alternately forward and backward, until one queues nothing for the next (true)
+    /// or `budget` rounds ran with more queued (false). Returns the rounds run.
+    fn converge(&mut self, pos: Points, budget: u32) -> (u32, bool) {
+        let mut rounds = 0;
+        let mut forward = true;
+        while self.this.iter().any(|&w| w != 0) {
+            if rounds >= budget {
+                return (rounds, false);
+            }
+            let queued = if forward {
+                self.round::<true>(pos)
+            } else {
+                self.round::<false>(pos)
+            };
+            rounds += 1;
+            if !queued {
+                break;
+            }
+            forward = !forward;
+            // the next round's queue becomes this one's (which the last round emptied)
+            std::mem::swap(&mut self.this, &mut self.next);
+        }
+        (rounds, true)
+    }
+
+    /// Checks and fixes the slots queued in `this`, in order (ascending when FORWARD), emptying
+    /// it; returns whether anything was queued for the next round.
+    fn round<const FORWARD: bool>(&mut self, pos: Points) -> bool {
+        let words = self.this.len();
+        let mut queued = 0u64;
+        for step in 0..words {
+            let w = if FORWARD { step } else { words - 1 - step };
+            // re-read the word after every fix: a fix may queue springs further on in it
+            while self.this[w] != 0 {
+                let bits = self.this[w];
+                let bit = if FORWARD {
+                    bits.trailing_zeros()
+                } else {
+                    63 - bits.leading_zeros()
+                };
+                self.this[w] = bits & !(1u64 << bit);
+                let k = (self.base + w) * 64 + bit as usize;
+                self.checks += 1;
+                let (a, b) = (self.slots.a[k] as usize, self.slots.b[k] as usize);
+                if pos.get(b).distance_squared(pos.get(a)) > self.slots.tol2[k] {
+                    queued |= self.fix::<FORWARD>(pos, k);
+                }
+            }
+        }
+        queued != 0
+    }
+
+    /// Shortens slot `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
+    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
+    /// behind it into the next (nonzero return: something was), another region's into `out`.
+    #[inline(never)]
+    fn fix<const FORWARD: bool>(&mut self, pos: Points, k: usize) -> u64 {
+        self.fixes += 1;
+        let sl = self.slots;
+        let (a, b) = (sl.a[k] as usize, sl.b[k] as usize);
+        let d = pos.get(b) - pos.get(a);
+        let l = d.length();
+        let c = d * (sl.over_relax * (l - sl.target[k]) / l);
+        let (base, words) = (self.base, self.this.len());
+        let mut queued = 0;
+        for (p, w) in [(a, sl.wa[k]), (b, -sl.wb[k])] {
+            if w == 0.0 {
+                continue;
+            }
+            pos.add(p, c * w);
+            let range = sl.offsets[p] as usize..sl.offsets[p + 1] as usize;
+            for &s in &sl.springs[range] {
+                let s = s as usize;
+                let bit = 1u64 << (s % 64);
+                let w = (s / 64).wrapping_sub(base);
+                if w >= words {
+                    self.out[s / 64 - self.out_base] |= bit;
+                    continue;
+                }
+                let ahead = if FORWARD { s > k } else { s < k };
+                // without branches: the point's springs fall either side of k unpredictably
+                let ahead_mask = (ahead as u64).wrapping_neg();
+                let behind_mask = ((!ahead && s != k) as u64).wrapping_neg();
+                self.this[w] |= bit & ahead_mask;
+                self.next[w] |= bit & behind_mask;
+                queued |= bit & behind_mask;
+            }
+        }
+        queued
     }
 }
 
@@ -700,14 +1207,16 @@ mod tests {
         assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
     }
 
-    /// Alternating full sweeps over every constrained spring, the plain form of the worklist.
-    fn full_sweeps(p: &Provot, pos: &mut [DVec3]) -> u32 {
+    /// Alternating full sweeps over the slots `range` of the sweep order until one fixes
+    /// nothing, the plain form of the worklist: the sweeps and the fixes.
+    fn full_sweeps(p: &Provot, pos: &mut [DVec3], range: std::ops::Range<usize>) -> (u32, u32) {
+        let mut fixes = 0;
         for sweep in 1.. {
             let mut fixed = false;
             let order: Vec<usize> = if sweep % 2 == 1 {
-                (0..p.a.len()).collect()
+                range.clone().collect()
             } else {
-                (0..p.a.len()).rev().collect()
+                range.clone().rev().collect()
             };
             for k in order {
                 let (a, b) = (p.a[k] as usize, p.b[k] as usize);
@@ -718,11 +1227,11 @@ mod tests {
                     let c = d * (p.params.over_relax * (l - p.target[k]) / l);
                     pos[a] += c * p.wa[k];
                     pos[b] += c * -p.wb[k];
-                    fixed = true;
+                    (fixed, fixes) = (true, fixes + 1);
                 }
             }
             if !fixed {
-                return sweep;
+                return (sweep, fixes);
             }
         }
         unreachable!()
@@ -739,12 +1248,73 @@ mod tests {
         });
         let mut reference = c.pos.clone();
         p.refresh(&c, LIMIT);
-        let sweeps = full_sweeps(&p, &mut reference);
+        assert!(p.regions[1].is_empty(), "a small grid is one region");
+        let (sweeps, _) = full_sweeps(&p, &mut reference, 0..p.a.len());
         let r = p.run(&mut c, LIMIT);
         assert!(sweeps >= 3, "the shake needs several sweeps ({sweeps})");
         assert_eq!(r.sweeps, sweeps);
         assert!(r.spring_checks < sweeps as u64 * p.a.len() as u64);
         assert_eq!(c.pos, reference);
+    }
+
+    #[test]
+    fn a_split_grid_moves_every_point_exactly_as_full_sweeps_of_halves_then_band_do() {
+        // 40 × 30 points: swept as two halves and the band between them
+        let mut c = cloth(40, 30, vec![[0, 29], [39, 29], [20, 0]]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 8);
+        let mut p = Provot::new(ProvotParams {
+            attachments: false,
+            ..ProvotParams::default()
+        });
+        p.refresh(&c, LIMIT);
+        let slots = |r: &std::ops::Range<usize>| r.start * 64..(r.end * 64).min(p.a.len());
+        let [left, right, band] = p.regions.clone().map(|r| slots(&r));
+        assert!(!right.is_empty() && !band.is_empty());
+        // every constrained spring is in one region, the band's cross the middle column
+        let constrained: usize = [&left, &right, &band]
+            .iter()
+            .map(|r| (*r).clone().filter(|&k| p.spring[k] != u32::MAX).count())
+            .sum();
+        assert_eq!(constrained, p.constrained);
+        for k in band.clone().filter(|&k| p.spring[k] != u32::MAX) {
+            let (ia, ib) = (p.a[k] as usize % 40, p.b[k] as usize % 40);
+            assert!(ia.min(ib) < 20 && ia.max(ib) >= 20, "band slot {k}");
+        }
+        let mut reference = c.pos.clone();
+        let mut band_fixes = 0;
+        loop {
+            full_sweeps(&p, &mut reference, left.clone());
+            full_sweeps(&p, &mut reference, right.clone());
+            let (_, fixes) = full_sweeps(&p, &mut reference, band.clone());
+            band_fixes += fixes;
+            if fixes == 0 {
+                break;
+            }
+        }
+        assert!(band_fixes > 0, "the band had work to do");
+        let r = p.run(&mut c, LIMIT);
+        assert!(r.converged && r.sweeps >= 3, "{r:?}");
+        assert_eq!(c.pos, reference);
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn springs_off_the_grid_pattern_are_checked_one_by_one_and_meet_the_bound() {
+        let mut c = cloth(12, 10, vec![[0, 9], [11, 9]]);
+        // a long spring across the cloth: no grid family, so the pass keeps the plain order
+        let (a, b) = (c.index(2, 3), c.index(9, 7));
+        let s = &mut c.springs;
+        (s.a.push(a as u32), s.b.push(b as u32), s.alive.push(true));
+        s.rest.push(c.pos[a].distance(c.pos[b]));
+        s.kind.push(s.kind[0]);
+        c.prev = c.pos.clone();
+        shake(&mut c, 0.01, 12);
+        let mut p = Provot::default();
+        let r = p.run(&mut c, LIMIT);
+        assert!(p.runs.is_empty(), "no runs off the grid");
+        assert!(r.converged && r.fallback.is_none(), "{r:?}");
+        assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
     }
 
     /// Shortest rest distances from every pin by Floyd–Warshall, paths not passing through
