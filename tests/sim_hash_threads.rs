@@ -2,7 +2,7 @@
 //! and two threads.
 
 use clothlab::lab::{Lab, Orientation, PlaneSpec, SphereSpec};
-use clothlab::sim::collide::spatial_hash::brute_force_pairs;
+use clothlab::sim::collide::spatial_hash::{brute_force_pairs, Layout};
 use clothlab::sim::collide::SpatialHash;
 use clothlab::sim::run::{simulate, Duration, Run};
 use glam::DVec3;
@@ -15,10 +15,18 @@ proptest! {
         pts in prop::collection::vec((-0.3f64..0.3, -0.3f64..0.3, -0.3f64..0.3), 2..300),
         radius in 0.005f64..0.12,
         cell_scale in 1.0f64..3.0,
+        far_point in any::<bool>(),
     ) {
-        let pos: Vec<DVec3> = pts.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+        let mut pos: Vec<DVec3> = pts.iter().map(|&(x, y, z)| DVec3::new(x, y, z)).collect();
+        if far_point {
+            // a box too large for the dense grid: the hashed layout
+            pos.push(DVec3::new(4e8, 0.0, -4e8));
+        }
         let mut hash = SpatialHash::new();
         hash.build(&pos, radius * cell_scale);
+        if far_point {
+            prop_assert_eq!(hash.layout(), Layout::Hashed);
+        }
         prop_assert_eq!(hash.pairs(&pos, radius), brute_force_pairs(&pos, radius));
     }
 }
@@ -50,10 +58,15 @@ fn hash_pairs_equal_brute_force_on_a_crumpled_cloth() {
     );
     let reach = 2.0 * run.scene.self_collision.unwrap();
     let mut hash = SpatialHash::new();
-    hash.build(&run.cloth.pos, reach);
-    let pairs = hash.pairs(&run.cloth.pos, reach);
-    assert!(!pairs.is_empty());
-    assert_eq!(pairs, brute_force_pairs(&run.cloth.pos, reach));
+    // self-collision's cell (a dense grid) and the narrowest allowed one (too many cells for a
+    // grid over the pile: hash buckets)
+    for (cell, layout) in [(2.0 * reach, Layout::Dense), (reach, Layout::Hashed)] {
+        hash.build(&run.cloth.pos, cell);
+        assert_eq!(hash.layout(), layout);
+        let pairs = hash.pairs(&run.cloth.pos, reach);
+        assert!(!pairs.is_empty());
+        assert_eq!(pairs, brute_force_pairs(&run.cloth.pos, reach));
+    }
 }
 
 /// Runs `lab` for `steps` in a pool of `threads` threads; returns positions and the stats.

@@ -17,8 +17,8 @@ pub struct Push {
     pub near: u32,
 }
 
-/// From this many points the pushes are computed on all threads: each point scans tens of
-/// candidates (about a microsecond of work), so a 256-point loop already outweighs a rayon join.
+/// From this many points the pair search runs on all threads: each point tests a dozen or so
+/// candidates, so a few hundred points already outweigh a rayon join.
 pub const PAR_MIN_POINTS: usize = 256;
 
 /// Hash cell side for a thickness: twice the reach (2·thickness), so each query visits the
@@ -31,6 +31,10 @@ pub fn cell_size(thickness: f64) -> f64 {
 
 /// Computes the pushes of every point (hash already built over `cloth.pos`) and returns the number
 /// of pairs closer than 2·thickness.
+///
+/// Each pair is found once and pushes both ends (the push on one end is exactly the negative of
+/// the other's: the same distance, `d` negated); a point's pushes are summed in the order the hash
+/// reports its pairs, which depends on the positions alone, never on the threads.
 pub fn compute_pushes(
     cloth: &Cloth,
     hash: &SpatialHash,
@@ -38,21 +42,25 @@ pub fn compute_pushes(
     pushes: &mut Vec<Push>,
 ) -> usize {
     let reach = 2.0 * thickness;
+    pushes.clear();
     pushes.resize(cloth.point_count(), Push::default());
-    let pos = &cloth.pos;
-    par::fill_heavy(pushes, 0, PAR_MIN_POINTS, |i| {
-        let mut p = Push::default();
-        hash.for_each_near(pos, i, reach, |_, d, d2| {
-            p.near += 1;
-            if d2 > 0.0 {
-                let dist = d2.sqrt();
-                p.sum += d * ((reach - dist) / dist);
-                p.pushes += 1;
-            }
-        });
-        p
+    let mut pairs = 0;
+    hash.for_each_pair(reach, PAR_MIN_POINTS, |p| {
+        pairs += 1;
+        let (a, b) = (p.a as usize, p.b as usize);
+        pushes[a].near += 1;
+        pushes[b].near += 1;
+        // coincident points give no direction
+        if p.d2 > 0.0 {
+            let dist = p.d2.sqrt();
+            let v = p.d * ((reach - dist) / dist);
+            pushes[a].sum += v;
+            pushes[a].pushes += 1;
+            pushes[b].sum -= v;
+            pushes[b].pushes += 1;
+        }
     });
-    pushes.iter().map(|p| p.near as usize).sum::<usize>() / 2
+    pairs
 }
 
 /// Moves each free point by its average push / steps_per_frame.

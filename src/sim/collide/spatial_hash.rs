@@ -1,26 +1,137 @@
 //! A spatial hash that finds exactly the point pairs closer than a radius, in O(n).
 //!
-//! Points are counting-sorted by the hash bucket of their cell into arrays reused from step to
-//! step (no map, no allocation once warm). With cells at least as wide as the radius, any point
-//! within the radius lies in the cells covering its bounding box (8 when cells are twice the
-//! radius, at most 27 around its own cell when at least the radius), so visiting those buckets
-//! (each once, even when two cells share a bucket) and testing exact distances finds the same pairs
-//! as a brute-force O(n²) search; the course checked only the point's own cell and missed pairs
-//! that straddle a cell boundary.
+//! Points are counting-sorted by cell into arrays reused from step to step (no map, no allocation
+//! once warm), with their coordinates copied in that order as separate x, y and z arrays so the
+//! candidates of a query are tested contiguously. When the points' bounding box holds few enough
+//! cells (a cloth, a surface, always does unless it has blown up), the cells are a dense grid over
+//! that box: neighbouring cells are found by index arithmetic, and the cells of one x-row are
+//! adjacent in the sorted order, so a 3 × 3 × 3 block of cells is 9 contiguous runs. Otherwise (a
+//! huge or non-finite box) cells go to hash buckets, and a query visits the buckets of the cells
+//! covering its bounding box, each once even when two cells share a bucket. Either way every point
+//! within the radius lies in the visited cells and exact distances are tested, so the pairs are
+//! those of a brute-force O(n²) search; the course checked only the point's own cell and missed
+//! pairs that straddle a cell boundary.
+//!
+//! [`SpatialHash::for_each_pair`], the search self-collision uses, finds each pair once: the
+//! points of a cell test the later points of their cell and of the cells after it in the block
+//! around it (listed once per cell as contiguous runs; tested 8 at a time with AVX-512).
+
+use std::sync::Mutex;
 
 use glam::DVec3;
+use rayon::prelude::*;
+
+/// The dense grid is used while it has at most this many cells per point (plus
+/// [`DENSE_MIN_CELLS`]): its cell table is cleared and prefix-summed every build, so it must stay
+/// proportional to the points; a flat or crumpled cloth needs a few cells per point.
+pub const DENSE_CELLS_PER_POINT: usize = 16;
+
+/// Cells the dense grid may always use, however few the points.
+pub const DENSE_MIN_CELLS: usize = 4096;
+
+/// Sorted positions per task when [`SpatialHash::for_each_pair`] runs on several threads. Fixed,
+/// and the tasks' pairs are reported in task order, so the order is that of one sequential scan
+/// whatever the number of threads.
+const PAIR_CHUNK: usize = 256;
+
+/// How the cells are indexed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Layout {
+    /// hash buckets (no points yet, or a bounding box too large or not finite for a grid)
+    #[default]
+    Hashed,
+    /// a dense grid over the points' bounding box
+    Dense,
+}
+
+/// A pair of points closer than the radius, reported once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearPair {
+    pub a: u32,
+    pub b: u32,
+    /// `pos[a] − pos[b]`
+    pub d: DVec3,
+    /// `d.length_squared()`
+    pub d2: f64,
+}
+
+/// The dense layout's cells: cell (x, y, z) of the box starting at `origin` is number
+/// `(z · dims[1] + y) · dims[0] + x`, with x = ⌊(p.x − origin.x) · inv_cell⌋ and so on.
+#[derive(Clone, Copy, Debug, Default)]
+struct Grid {
+    origin: DVec3,
+    inv_cell: f64,
+    dims: [usize; 3],
+    /// the box's largest side: bounds |p − origin|, and so the rounding of the cell mapping
+    extent: f64,
+}
+
+impl Grid {
+    /// The grid coordinates of `p`, clamped into the box (the mapping is monotonic per axis).
+    #[inline(always)]
+    fn coords(&self, p: DVec3) -> [usize; 3] {
+        let c = (p - self.origin) * self.inv_cell;
+        // `as usize` truncates, which is the floor for c ≥ 0, and saturates below 0 and on NaN
+        [
+            (c.x as usize).min(self.dims[0] - 1),
+            (c.y as usize).min(self.dims[1] - 1),
+            (c.z as usize).min(self.dims[2] - 1),
+        ]
+    }
+
+    #[inline(always)]
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
+    }
+
+    /// Whether every pair closer than `radius` lies in cells at most one apart on each axis: the
+    /// computed distance bounds the true one to within a few ulps, and each cell coordinate is
+    /// within 3 ulps of |p − origin| (≤ extent) of its exact value, so the exact coordinates
+    /// differ by less than one cell when radius (1 + 1e-9) + extent · 1e-15 < cell.
+    fn neighbours_within_one_cell(&self, radius: f64) -> bool {
+        radius * (1.0 + 1e-9) + self.extent * 1e-15 < 1.0 / self.inv_cell
+    }
+}
+
+/// One task's working memory in [`SpatialHash::for_each_pair`].
+#[derive(Clone, Debug, Default)]
+struct Task {
+    /// a cell's candidate runs of sorted positions, `lo..hi`
+    runs: Vec<(usize, usize)>,
+    pairs: Vec<NearPair>,
+}
+
+/// The tasks' buffers, kept from call to call (the search takes `&self`, so they sit behind a
+/// lock taken once per call).
+#[derive(Debug, Default)]
+struct Tasks(Mutex<Vec<Task>>);
+
+impl Clone for Tasks {
+    /// A clone starts with empty buffers: they hold nothing between calls.
+    fn clone(&self) -> Self {
+        Self::default()
+    }
+}
 
 /// Reusable sorted cell lists.
 #[derive(Clone, Debug, Default)]
 pub struct SpatialHash {
     cell: f64,
+    layout: Layout,
+    /// hashed layout: bucket = key & mask
     mask: u64,
-    /// bucket b holds `sorted[starts[b]..starts[b + 1]]`
+    grid: Grid,
+    /// cell (or bucket) c holds `sorted[starts[c]..starts[c + 1]]`, in ascending point order
     starts: Vec<u32>,
     sorted: Vec<u32>,
-    /// `pos[sorted[k]]`: a query scans a bucket's candidates contiguously, without indirection
-    sorted_pos: Vec<DVec3>,
-    bucket_of: Vec<u32>,
+    /// the cell of `sorted[k]`
+    sorted_cell: Vec<u32>,
+    /// `pos[sorted[k]]` split by axis: candidates are scanned contiguously
+    xs: Vec<f64>,
+    ys: Vec<f64>,
+    zs: Vec<f64>,
+    cell_of_point: Vec<u32>,
+    tasks: Tasks,
 }
 
 /// `x.floor() as i64` without a libm call (baseline x86-64 has no rounding instruction): the same
@@ -49,13 +160,108 @@ fn cell_key(c: [i64; 3]) -> u64 {
     z ^ (z >> 33)
 }
 
+/// The half-width a point's query range of cells is computed for: the radius widened by far more
+/// than the rounding of `x ± radius` and of the cell mapping, so a point whose computed distance
+/// is under the radius is never in a cell outside the range (the mappings are monotonic; the extra
+/// cells this rarely adds are tested like any other).
+#[inline(always)]
+fn query_reach(xi: DVec3, radius: f64) -> f64 {
+    radius + (radius + xi.abs().max_element()) * 1e-12
+}
+
+/// Candidates' coordinates, one slice per axis (of equal length).
+#[derive(Clone, Copy)]
+struct Coords<'a> {
+    xs: &'a [f64],
+    ys: &'a [f64],
+    zs: &'a [f64],
+}
+
+/// Bit l of the result is set when candidate `lo + l` of `c` (l < 64, `lo + l < hi`) is closer
+/// than `r2.sqrt()` to `xi`, the distance being that of `xi − point` squared as
+/// `DVec3::length_squared` computes it. The hits come back as bits, not calls, so the loop holds
+/// no call (a call would make the compiler keep its vectors in memory).
+#[inline(always)]
+fn scan64_portable(c: Coords, lo: usize, hi: usize, xi: DVec3, r2: f64) -> u64 {
+    let mut bits = 0u64;
+    for q in lo..hi.min(lo + 64) {
+        let d = DVec3::new(xi.x - c.xs[q], xi.y - c.ys[q], xi.z - c.zs[q]);
+        bits |= ((d.length_squared() < r2) as u64) << (q - lo);
+    }
+    bits
+}
+
+/// [`scan64_portable`] 8 candidates at a time: the same IEEE operations in the same order per
+/// lane (x² + y², then + z²; no fused multiply-add), so the same hits.
+///
+/// # Safety
+/// The CPU must have AVX-512F.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+#[inline]
+unsafe fn scan64_avx512(c: Coords, lo: usize, hi: usize, xi: DVec3, r2: f64) -> u64 {
+    use std::arch::x86_64::*;
+    let hi = hi.min(lo + 64).min(c.xs.len());
+    let (xs, ys, zs) = (&c.xs[..hi], &c.ys[..hi], &c.zs[..hi]);
+    let (vx, vy, vz) = (
+        _mm512_set1_pd(xi.x),
+        _mm512_set1_pd(xi.y),
+        _mm512_set1_pd(xi.z),
+    );
+    let vr2 = _mm512_set1_pd(r2);
+    let mut bits = 0u64;
+    let mut q = lo;
+    while q < hi {
+        let left = hi - q;
+        let lanes: __mmask8 = if left >= 8 { 0xff } else { (1u8 << left) - 1 };
+        // SAFETY: the masked loads touch only lanes q..hi, inside the slices
+        let (x, y, z) = unsafe {
+            (
+                _mm512_maskz_loadu_pd(lanes, xs.as_ptr().add(q)),
+                _mm512_maskz_loadu_pd(lanes, ys.as_ptr().add(q)),
+                _mm512_maskz_loadu_pd(lanes, zs.as_ptr().add(q)),
+            )
+        };
+        let (dx, dy, dz) = (
+            _mm512_sub_pd(vx, x),
+            _mm512_sub_pd(vy, y),
+            _mm512_sub_pd(vz, z),
+        );
+        let d2 = _mm512_add_pd(
+            _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+            _mm512_mul_pd(dz, dz),
+        );
+        // ordered less-than: false on NaN, as `<` is
+        let m = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(lanes, d2, vr2);
+        bits |= (m as u64) << (q - lo);
+        q += 8;
+    }
+    bits
+}
+
+fn has_avx512() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx512f")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
+}
+
 impl SpatialHash {
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Which cell indexing the last [`build`](Self::build) chose.
+    pub fn layout(&self) -> Layout {
+        self.layout
+    }
+
     #[inline]
-    fn cell_of(&self, p: DVec3) -> [i64; 3] {
+    fn hashed_cell_of(&self, p: DVec3) -> [i64; 3] {
         let c = p / self.cell;
         // saturating, so even non-finite positions land in some cell
         [floor_i64(c.x), floor_i64(c.y), floor_i64(c.z)]
@@ -63,35 +269,128 @@ impl SpatialHash {
 
     /// Sorts `pos` into cells of side `cell` (must be ≥ the radius later queried).
     pub fn build(&mut self, pos: &[DVec3], cell: f64) {
+        self.cell = cell;
+        if !self.try_dense(pos, cell) {
+            self.build_hashed(pos);
+        }
+    }
+
+    /// Sorts into the dense grid when the bounding box is finite and small enough; false otherwise.
+    fn try_dense(&mut self, pos: &[DVec3], cell: f64) -> bool {
+        let Some(&first) = pos.first() else {
+            return false;
+        };
+        let (mut lo, mut hi) = (first, first);
+        let mut finite = true;
+        for &p in pos {
+            lo = lo.min(p);
+            hi = hi.max(p);
+            finite &= p.is_finite();
+        }
+        let inv_cell = 1.0 / cell;
+        let extent = (hi - lo) * inv_cell;
+        let limit = (DENSE_CELLS_PER_POINT * pos.len() + DENSE_MIN_CELLS) as f64;
+        // the product in f64 first: a wide box must not overflow the integer cell count
+        let cells_f =
+            (extent.x.floor() + 1.0) * (extent.y.floor() + 1.0) * (extent.z.floor() + 1.0);
+        if !(finite && inv_cell.is_finite() && cell > 0.0 && cells_f <= limit) {
+            return false;
+        }
+        let dims = [
+            extent.x as usize + 1,
+            extent.y as usize + 1,
+            extent.z as usize + 1,
+        ];
+        let grid = Grid {
+            origin: lo,
+            inv_cell,
+            dims,
+            extent: (hi - lo).max_element(),
+        };
+        self.layout = Layout::Dense;
+        self.grid = grid;
+        self.cell_of_point.clear();
+        self.cell_of_point
+            .extend(pos.iter().map(|&p| grid.index(grid.coords(p)) as u32));
+        self.sort_by_cell(pos, dims[0] * dims[1] * dims[2]);
+        true
+    }
+
+    fn build_hashed(&mut self, pos: &[DVec3]) {
         let n = pos.len();
         let size = (2 * n).next_power_of_two().max(16);
-        self.cell = cell;
+        self.layout = Layout::Hashed;
         self.mask = size as u64 - 1;
-        self.starts.clear();
-        self.starts.resize(size + 1, 0);
-        self.bucket_of.clear();
+        self.cell_of_point.clear();
         for &p in pos {
-            let b = (cell_key(self.cell_of(p)) & self.mask) as u32;
-            self.bucket_of.push(b);
-            self.starts[b as usize + 1] += 1;
+            let b = (cell_key(self.hashed_cell_of(p)) & self.mask) as u32;
+            self.cell_of_point.push(b);
         }
-        for b in 0..size {
-            self.starts[b + 1] += self.starts[b];
+        self.sort_by_cell(pos, size);
+    }
+
+    /// Counting sort of the points by `cell_of_point` into `cells` cells, stable (each cell in
+    /// ascending point order), with the coordinates copied in the sorted order.
+    fn sort_by_cell(&mut self, pos: &[DVec3], cells: usize) {
+        let n = pos.len();
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
+        for &c in &self.cell_of_point {
+            self.starts[c as usize] += 1;
         }
+        // inclusive prefix sums: starts[c] = the end of cell c
+        let mut sum = 0;
+        for s in &mut self.starts[..cells] {
+            sum += *s;
+            *s = sum;
+        }
+        self.starts[cells] = n as u32;
         self.sorted.clear();
         self.sorted.resize(n, 0);
-        // fill from the back of each bucket so the bucket ends up in ascending point order
-        for i in (0..n).rev() {
-            let b = self.bucket_of[i] as usize + 1;
-            self.starts[b] -= 1;
-            self.sorted[self.starts[b] as usize] = i as u32;
+        self.sorted_cell.clear();
+        self.sorted_cell.resize(n, 0);
+        for v in [&mut self.xs, &mut self.ys, &mut self.zs] {
+            v.clear();
+            v.resize(n, 0.0);
         }
-        // `starts[b + 1]` now holds the start of bucket b; shift back to the usual layout
-        self.starts.rotate_left(1);
-        self.starts[size] = n as u32;
-        self.sorted_pos.clear();
-        self.sorted_pos
-            .extend(self.sorted.iter().map(|&i| pos[i as usize]));
+        // fill each cell from its back so it ends up in ascending point order, and starts[c]
+        // moves down to the start of cell c
+        for i in (0..n).rev() {
+            let c = self.cell_of_point[i];
+            self.starts[c as usize] -= 1;
+            let k = self.starts[c as usize] as usize;
+            self.sorted[k] = i as u32;
+            self.sorted_cell[k] = c;
+            let p = pos[i];
+            self.xs[k] = p.x;
+            self.ys[k] = p.y;
+            self.zs[k] = p.z;
+        }
+    }
+
+    /// Calls `f(j, xi − pos[j], squared distance)` for the candidates j in `lo..hi` of the
+    /// sorted order closer than `r2.sqrt()` to `xi`, in order.
+    #[inline(always)]
+    fn scan(&self, lo: usize, hi: usize, xi: DVec3, r2: f64, f: &mut impl FnMut(u32, DVec3, f64)) {
+        let (xs, ys, zs, ids) = (
+            &self.xs[lo..hi],
+            &self.ys[lo..hi],
+            &self.zs[lo..hi],
+            &self.sorted[lo..hi],
+        );
+        for k in 0..ids.len() {
+            let d = DVec3::new(xi.x - xs[k], xi.y - ys[k], xi.z - zs[k]);
+            let d2 = d.length_squared();
+            if d2 < r2 {
+                f(ids[k], d, d2);
+            }
+        }
+    }
+
+    /// The point at sorted position k.
+    #[inline(always)]
+    fn sorted_point(&self, k: usize) -> DVec3 {
+        DVec3::new(self.xs[k], self.ys[k], self.zs[k])
     }
 
     /// Calls `f(j, pos[i] − pos[j], squared distance)` for every j ≠ i closer than `radius` to
@@ -99,8 +398,7 @@ impl SpatialHash {
     /// candidates' positions come from the hash's own sorted copy).
     ///
     /// The cells holding the ball's bounding box hold every neighbour: with cells at least
-    /// 2·radius wide that is a 2 × 2 × 2 block (8 buckets, not 27); with cells between radius and
-    /// 2·radius wide, the 27 cells around the point's own.
+    /// 2·radius wide that is a 2 × 2 × 2 block (in the dense grid, 4 runs of 2 adjacent cells).
     #[inline]
     pub fn for_each_near(
         &self,
@@ -111,15 +409,55 @@ impl SpatialHash {
     ) {
         let r2 = radius * radius;
         let xi = pos[i];
-        let c = self.cell_of(xi);
-        // the cells of x − radius and x + radius bound the ball; with cells at least 2·radius wide
-        // they are at most one apart per axis (8 buckets); narrower cells need the 27 around c
-        let lo = self.cell_of(xi - DVec3::splat(radius));
-        let hi = self.cell_of(xi + DVec3::splat(radius));
-        let span = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        let (lo, span) = if span.iter().all(|&s| (0..=1).contains(&s)) {
+        let m = query_reach(xi, radius);
+        let mut near = |j: u32, d: DVec3, d2: f64| {
+            if j as usize != i {
+                f(j as usize, d, d2);
+            }
+        };
+        match self.layout {
+            Layout::Dense => {
+                let g = &self.grid;
+                let lo = g.coords(xi - DVec3::splat(m));
+                let hi = g.coords(xi + DVec3::splat(m));
+                let [nx, ny, _] = g.dims;
+                for z in lo[2]..=hi[2] {
+                    for y in lo[1]..=hi[1] {
+                        let row = (z * ny + y) * nx;
+                        let a = self.starts[row + lo[0]] as usize;
+                        let b = self.starts[row + hi[0] + 1] as usize;
+                        self.scan(a, b, xi, r2, &mut near);
+                    }
+                }
+            }
+            Layout::Hashed => self.for_each_near_hashed(xi, m, r2, &mut near),
+        }
+    }
+
+    /// The hashed layout's query: every candidate of the buckets covering the ball of half-width
+    /// `m` around `xi`, the point itself included.
+    fn for_each_near_hashed(
+        &self,
+        xi: DVec3,
+        m: f64,
+        r2: f64,
+        f: &mut impl FnMut(u32, DVec3, f64),
+    ) {
+        // the cells of x − m and x + m bound the ball: with cells at least the radius wide, at
+        // most 4 per axis (3 but for the widening margin)
+        let lo = self.hashed_cell_of(xi - DVec3::splat(m));
+        let hi = self.hashed_cell_of(xi + DVec3::splat(m));
+        let span = [
+            hi[0].wrapping_sub(lo[0]),
+            hi[1].wrapping_sub(lo[1]),
+            hi[2].wrapping_sub(lo[2]),
+        ];
+        // coordinates so large that x ± radius rounds across many cells (a blown-up cloth): the
+        // 27 cells around the point's own, as far as such coordinates can be told apart
+        let (lo, span) = if span.iter().all(|&s| (0..=3).contains(&s)) {
             (lo, span)
         } else {
+            let c = self.hashed_cell_of(xi);
             (
                 [
                     c[0].wrapping_sub(1),
@@ -129,7 +467,7 @@ impl SpatialHash {
                 [2, 2, 2],
             )
         };
-        let mut seen = [u32::MAX; 27];
+        let mut seen = [u32::MAX; 64];
         let mut n_seen = 0;
         for dx in 0..=span[0] {
             for dy in 0..=span[1] {
@@ -145,38 +483,230 @@ impl SpatialHash {
                     }
                     seen[n_seen] = b;
                     n_seen += 1;
-                    let (lo, hi) = (
+                    let (a, e) = (
                         self.starts[b as usize] as usize,
                         self.starts[b as usize + 1] as usize,
                     );
-                    let near = self.sorted[lo..hi].iter().zip(&self.sorted_pos[lo..hi]);
-                    for (&j, &xj) in near {
-                        let j = j as usize;
-                        if j == i {
-                            continue;
-                        }
-                        let d = xi - xj;
-                        let d2 = d.length_squared();
-                        if d2 < r2 {
-                            f(j, d, d2);
-                        }
-                    }
+                    self.scan(a, e, xi, r2, f);
                 }
             }
         }
     }
 
-    /// Every unordered pair closer than `radius`, as (lower, higher) index, sorted; for tests and
-    /// diagnostics (allocates).
-    pub fn pairs(&self, pos: &[DVec3], radius: f64) -> Vec<(u32, u32)> {
-        let mut out = Vec::new();
-        for i in 0..pos.len() {
-            self.for_each_near(pos, i, radius, |j, _, _| {
-                if i < j {
-                    out.push((i as u32, j as u32));
-                }
-            });
+    /// Calls `f` once for every pair of points closer than `radius` (unordered: each pair once,
+    /// with `d = pos[a] − pos[b]`), in an order fixed by the positions alone. From `par_min`
+    /// points on, the search runs on all threads in fixed tasks whose pairs are then reported in
+    /// task order: the same pairs in the same order on any number of threads. (`f` must not
+    /// search this hash again: the tasks' buffers are held while it runs.)
+    ///
+    /// Half the distance tests of querying every point: in the dense grid, the point at sorted
+    /// position k tests only later positions (the rest of its own cell, the later cells of its
+    /// row, the later rows of its block), which finds each pair from its earlier end.
+    pub fn for_each_pair(&self, radius: f64, par_min: usize, mut f: impl FnMut(&NearPair)) {
+        let n = self.sorted.len();
+        // a poisoned lock only means an earlier call panicked; the buffers are refilled anyway
+        let mut tasks = self.tasks.0.lock().unwrap_or_else(|e| e.into_inner());
+        let parallel = n >= par_min.max(2 * PAIR_CHUNK) && rayon::current_num_threads() > 1;
+        let count = if parallel { n.div_ceil(PAIR_CHUNK) } else { 1 };
+        if tasks.len() < count {
+            tasks.resize_with(count, Task::default);
         }
+        if !parallel {
+            let Task { runs, .. } = &mut tasks[0];
+            self.pairs_from(0, n, radius, runs, &mut f);
+            return;
+        }
+        tasks[..count]
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(t, task)| {
+                let Task { runs, pairs } = task;
+                pairs.clear();
+                let k0 = t * PAIR_CHUNK;
+                let k1 = (k0 + PAIR_CHUNK).min(n);
+                self.pairs_from(k0, k1, radius, runs, &mut |p| pairs.push(*p));
+            });
+        for task in &tasks[..count] {
+            task.pairs.iter().for_each(&mut f);
+        }
+    }
+
+    /// The pairs whose earlier end (in the sorted order) is at a sorted position in `k0..k1`.
+    fn pairs_from(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        runs: &mut Vec<(usize, usize)>,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        match self.layout {
+            Layout::Dense => {
+                if has_avx512() {
+                    // SAFETY: the CPU has AVX-512F (checked above)
+                    unsafe { self.dense_pairs_avx512(k0, k1, radius, runs, f) }
+                } else {
+                    self.dense_pairs::<false>(k0, k1, radius, runs, f)
+                }
+            }
+            Layout::Hashed => {
+                // buckets follow no spatial order: each pair is reported from its lower index
+                let r2 = radius * radius;
+                for k in k0..k1 {
+                    let xi = self.sorted_point(k);
+                    let a = self.sorted[k];
+                    let m = query_reach(xi, radius);
+                    self.for_each_near_hashed(xi, m, r2, &mut |b, d, d2| {
+                        if a < b {
+                            f(&NearPair { a, b, d, d2 });
+                        }
+                    });
+                }
+            }
+        }
+    }
+
+    /// [`dense_pairs`](Self::dense_pairs) with the AVX-512 scan.
+    ///
+    /// # Safety
+    /// The CPU must have AVX-512F.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    unsafe fn dense_pairs_avx512(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        runs: &mut Vec<(usize, usize)>,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        self.dense_pairs::<true>(k0, k1, radius, runs, f)
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    unsafe fn dense_pairs_avx512(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        runs: &mut Vec<(usize, usize)>,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        self.dense_pairs::<false>(k0, k1, radius, runs, f)
+    }
+
+    /// The dense grid's pair search, cell by cell: a cell's block (the cells its points' queries
+    /// cover) is listed once as runs of sorted positions, its own row's run first (from the
+    /// cell's first point to the end of the block in that row), then the later rows'; each point
+    /// scans its own row from just past itself and the later rows whole, so it meets the later
+    /// points of its cell, the later cells of its row and the later rows, never an earlier point.
+    ///
+    /// `AVX512` picks the AVX-512 scan: only where the CPU has AVX-512F.
+    #[inline(always)]
+    fn dense_pairs<const AVX512: bool>(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        runs: &mut Vec<(usize, usize)>,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        let g = &self.grid;
+        let [nx, ny, nz] = g.dims;
+        let r2 = radius * radius;
+        let within_one = g.neighbours_within_one_cell(radius);
+        let mut k = k0;
+        while k < k1 {
+            let c = self.sorted_cell[k] as usize;
+            let (first, end) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+            let own = [c % nx, (c / nx) % ny, c / (nx * ny)];
+            let (lo, hi) = if within_one {
+                (
+                    own.map(|v| v.saturating_sub(1)),
+                    [
+                        (own[0] + 1).min(nx - 1),
+                        (own[1] + 1).min(ny - 1),
+                        (own[2] + 1).min(nz - 1),
+                    ],
+                )
+            } else {
+                // cells narrower than that: the union of the cell's points' query ranges
+                let (mut lo, mut hi) = (own, own);
+                for q in first..end {
+                    let x = self.sorted_point(q);
+                    let m = query_reach(x, radius);
+                    let (a, b) = (g.coords(x - DVec3::splat(m)), g.coords(x + DVec3::splat(m)));
+                    for ax in 0..3 {
+                        lo[ax] = lo[ax].min(a[ax]);
+                        hi[ax] = hi[ax].max(b[ax]);
+                    }
+                }
+                (lo, hi)
+            };
+            runs.clear();
+            let own_row = own[2] * ny + own[1];
+            runs.push((first, self.starts[own_row * nx + hi[0] + 1] as usize));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    let row = z * ny + y;
+                    let (a, b) = (
+                        self.starts[row * nx + lo[0]] as usize,
+                        self.starts[row * nx + hi[0] + 1] as usize,
+                    );
+                    if row > own_row && a < b {
+                        runs.push((a, b));
+                    }
+                }
+            }
+            let stop = end.min(k1);
+            for q in k..stop {
+                let xi = self.sorted_point(q);
+                let a = self.sorted[q];
+                for (r, &(lo, hi)) in runs.iter().enumerate() {
+                    // the own row's run from just past the point
+                    let lo = if r == 0 { q + 1 } else { lo };
+                    let c = Coords {
+                        xs: &self.xs[..hi],
+                        ys: &self.ys[..hi],
+                        zs: &self.zs[..hi],
+                    };
+                    // 64 candidates at a time, in order
+                    for seg in (lo..hi).step_by(64) {
+                        #[cfg(target_arch = "x86_64")]
+                        let mut bits = if AVX512 {
+                            // SAFETY: AVX512 is set only where the CPU has AVX-512F
+                            unsafe { scan64_avx512(c, seg, hi, xi, r2) }
+                        } else {
+                            scan64_portable(c, seg, hi, xi, r2)
+                        };
+                        #[cfg(not(target_arch = "x86_64"))]
+                        let mut bits = scan64_portable(c, seg, hi, xi, r2);
+                        while bits != 0 {
+                            let h = seg + bits.trailing_zeros() as usize;
+                            bits &= bits - 1;
+                            let d = xi - self.sorted_point(h);
+                            f(&NearPair {
+                                a,
+                                b: self.sorted[h],
+                                d,
+                                d2: d.length_squared(),
+                            });
+                        }
+                    }
+                }
+            }
+            k = stop;
+        }
+    }
+
+    /// Every unordered pair closer than `radius`, as (lower, higher) index, sorted; for tests and
+    /// diagnostics (allocates). `pos` must be the positions the hash was built over.
+    pub fn pairs(&self, pos: &[DVec3], radius: f64) -> Vec<(u32, u32)> {
+        debug_assert_eq!(pos.len(), self.sorted.len());
+        let mut out = Vec::new();
+        self.for_each_pair(radius, usize::MAX, |p| {
+            out.push((p.a.min(p.b), p.a.max(p.b)));
+        });
         out.sort_unstable();
         out
     }
@@ -224,5 +754,174 @@ mod tests {
         for x in cases {
             assert_eq!(floor_i64(x), x.floor() as i64, "x = {x:e}");
         }
+    }
+
+    /// Deterministic points in a cube of side `side` (xorshift; no test dependency needed).
+    fn points(n: usize, side: f64, seed: u64) -> Vec<DVec3> {
+        let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as f64 / (1u64 << 53) as f64 * side
+        };
+        (0..n).map(|_| DVec3::new(next(), next(), next())).collect()
+    }
+
+    /// Every pair reported by `for_each_pair`, as reported (on the current thread pool).
+    fn reported(hash: &SpatialHash, radius: f64, par_min: usize) -> Vec<NearPair> {
+        let mut out = Vec::new();
+        hash.for_each_pair(radius, par_min, |p| out.push(*p));
+        out
+    }
+
+    fn check_against_brute_force(pos: &[DVec3], radius: f64, cell: f64, layout: Layout) {
+        let mut hash = SpatialHash::new();
+        hash.build(pos, cell);
+        assert_eq!(hash.layout(), layout, "radius {radius}, cell {cell}");
+        let brute = brute_force_pairs(pos, radius);
+        assert_eq!(
+            hash.pairs(pos, radius),
+            brute,
+            "radius {radius}, cell {cell}"
+        );
+        // each pair once, with the difference and squared distance of its two points
+        for p in reported(&hash, radius, usize::MAX) {
+            let d = pos[p.a as usize] - pos[p.b as usize];
+            assert_eq!(
+                p.d.to_array().map(f64::to_bits),
+                d.to_array().map(f64::to_bits)
+            );
+            assert_eq!(p.d2.to_bits(), d.length_squared().to_bits());
+        }
+        // and each point's own query finds exactly its brute-force neighbours
+        for i in 0..pos.len() {
+            let mut near = Vec::new();
+            hash.for_each_near(pos, i, radius, |j, d, d2| {
+                assert_eq!(d, pos[i] - pos[j]);
+                assert_eq!(d2, d.length_squared());
+                near.push(j as u32);
+            });
+            near.sort_unstable();
+            let mut expect: Vec<u32> = brute
+                .iter()
+                .filter_map(|&(a, b)| {
+                    (a as usize == i)
+                        .then_some(b)
+                        .or((b as usize == i).then_some(a))
+                })
+                .collect();
+            expect.sort_unstable();
+            assert_eq!(near, expect, "point {i}");
+        }
+    }
+
+    #[test]
+    fn dense_grid_finds_the_brute_force_pairs_for_every_cell_size() {
+        let pos = points(600, 0.5, 1);
+        // 2·radius (self-collision's choice), just over the radius, exactly the radius (the
+        // per-point range path) and 3·radius
+        for (radius, scale) in [(0.04, 2.0), (0.04, 1.0 + 1e-6), (0.03, 1.0), (0.05, 3.0)] {
+            check_against_brute_force(&pos, radius, radius * scale, Layout::Dense);
+        }
+    }
+
+    #[test]
+    fn pairs_on_cell_boundaries_and_at_the_radius_exactly() {
+        // a lattice whose spacing is the cell side and the radius: points on cell faces, pairs at
+        // exactly the radius (not closer: no pair) and the diagonal ones (farther)
+        let h = 0.25;
+        let mut pos = Vec::new();
+        for x in 0..6 {
+            for y in 0..6 {
+                for z in 0..3 {
+                    pos.push(DVec3::new(x as f64, y as f64, z as f64) * h);
+                }
+            }
+        }
+        check_against_brute_force(&pos, h, h, Layout::Dense);
+        check_against_brute_force(&pos, h, 2.0 * h, Layout::Dense);
+        // one ulp more than the spacing: the axis neighbours are pairs
+        let r = f64::from_bits(h.to_bits() + 1);
+        assert!(!brute_force_pairs(&pos, r).is_empty());
+        check_against_brute_force(&pos, r, 2.0 * r, Layout::Dense);
+        // coincident points are a pair too
+        pos.push(pos[7]);
+        check_against_brute_force(&pos, 0.1, 0.2, Layout::Dense);
+    }
+
+    #[test]
+    fn hashed_layout_for_boxes_a_grid_cannot_hold() {
+        // one point far away: the box is too large for a dense grid
+        let mut pos = points(300, 0.4, 2);
+        pos.push(DVec3::new(1e9, -1e9, 3.0));
+        check_against_brute_force(&pos, 0.05, 0.1, Layout::Hashed);
+        // a non-finite point pairs with nothing and the rest are still found
+        pos.push(DVec3::new(f64::NAN, 0.1, 0.1));
+        pos.push(DVec3::new(0.1, f64::INFINITY, 0.1));
+        check_against_brute_force(&pos, 0.05, 0.1, Layout::Hashed);
+        check_against_brute_force(&pos, 0.05, 0.05, Layout::Hashed);
+    }
+
+    #[test]
+    fn empty_and_single_point_clouds_have_no_pairs() {
+        let mut hash = SpatialHash::new();
+        hash.build(&[], 0.1);
+        assert!(hash.pairs(&[], 0.05).is_empty());
+        hash.build(&[DVec3::ONE], 0.1);
+        assert_eq!(hash.layout(), Layout::Dense);
+        assert!(hash.pairs(&[DVec3::ONE], 0.05).is_empty());
+    }
+
+    #[test]
+    fn pairs_come_in_the_same_order_on_one_and_two_threads() {
+        // dense enough that many cells hold several points and the tasks split cells
+        let pos = points(3000, 0.6, 3);
+        let (radius, cell) = (0.03, 0.06);
+        let mut hash = SpatialHash::new();
+        hash.build(&pos, cell);
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| reported(&hash, radius, 1))
+        };
+        let (one, two) = (on(1), on(2));
+        assert!(one.len() > 1000, "{} pairs", one.len());
+        assert_eq!(one, two);
+        assert_eq!(one, reported(&hash, radius, usize::MAX));
+    }
+
+    #[test]
+    fn vector_scan_finds_the_same_hits_as_the_scalar_one() {
+        let pos = points(200, 0.2, 4);
+        let (xs, ys, zs): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+            pos.iter().map(|p| p.x).collect(),
+            pos.iter().map(|p| p.y).collect(),
+            pos.iter().map(|p| p.z).collect(),
+        );
+        let c = Coords {
+            xs: &xs,
+            ys: &ys,
+            zs: &zs,
+        };
+        let mut hits = 0;
+        for (k, &xi) in pos.iter().enumerate() {
+            for len in [0, 1, 7, 8, 9, 63, 64, 80] {
+                let lo = (k * 7) % 120;
+                let hi = (lo + len).min(pos.len());
+                let scalar = scan64_portable(c, lo, hi, xi, 0.08 * 0.08);
+                hits += scalar.count_ones();
+                assert!(hi - lo >= 64 || scalar >> (hi - lo) == 0);
+                #[cfg(target_arch = "x86_64")]
+                if has_avx512() {
+                    // SAFETY: the CPU has AVX-512F (checked above)
+                    let wide = unsafe { scan64_avx512(c, lo, hi, xi, 0.08 * 0.08) };
+                    assert_eq!(wide, scalar, "k {k}, lo {lo}, hi {hi}");
+                }
+            }
+        }
+        assert!(hits > 100);
     }
 }
