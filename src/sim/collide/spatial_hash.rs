@@ -79,6 +79,28 @@ impl Grid {
         ]
     }
 
+    /// The cell number of a point of the box the grid was made for (finite, between its
+    /// corners), without `coords`' clamps: the mapping is monotonic, so each coordinate lies in
+    /// [0, the box's far corner's], which is dims − 1 after truncation.
+    #[inline(always)]
+    fn cell_of_inside(&self, p: DVec3) -> usize {
+        let c = (p - self.origin) * self.inv_cell;
+        debug_assert!(
+            (0..3).all(|a| c[a] >= 0.0 && (c[a] as usize) < self.dims[a]),
+            "{p} is outside the grid's box"
+        );
+        // SAFETY: each coordinate is finite and in [0, dims) < 2³² (the grid has at most
+        // DENSE_CELLS_PER_POINT cells per point), as argued above
+        let [x, y, z] = unsafe {
+            [
+                c.x.to_int_unchecked::<u32>(),
+                c.y.to_int_unchecked::<u32>(),
+                c.z.to_int_unchecked::<u32>(),
+            ]
+        };
+        self.index([x as usize, y as usize, z as usize])
+    }
+
     #[inline(always)]
     fn index(&self, c: [usize; 3]) -> usize {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
@@ -124,8 +146,6 @@ pub struct SpatialHash {
     /// cell (or bucket) c holds `sorted[starts[c]..starts[c + 1]]`, in ascending point order
     starts: Vec<u32>,
     sorted: Vec<u32>,
-    /// the cell of `sorted[k]`
-    sorted_cell: Vec<u32>,
     /// `pos[sorted[k]]` split by axis: candidates are scanned contiguously
     xs: Vec<f64>,
     ys: Vec<f64>,
@@ -309,10 +329,17 @@ impl SpatialHash {
         };
         self.layout = Layout::Dense;
         self.grid = grid;
+        let cells = dims[0] * dims[1] * dims[2];
+        self.starts.clear();
+        self.starts.resize(cells + 1, 0);
         self.cell_of_point.clear();
-        self.cell_of_point
-            .extend(pos.iter().map(|&p| grid.index(grid.coords(p)) as u32));
-        self.sort_by_cell(pos, dims[0] * dims[1] * dims[2]);
+        // the cells and their counts in one pass
+        for &p in pos {
+            let c = grid.cell_of_inside(p);
+            self.cell_of_point.push(c as u32);
+            self.starts[c] += 1;
+        }
+        self.sort_by_cell(pos, cells);
         true
     }
 
@@ -321,23 +348,22 @@ impl SpatialHash {
         let size = (2 * n).next_power_of_two().max(16);
         self.layout = Layout::Hashed;
         self.mask = size as u64 - 1;
+        self.starts.clear();
+        self.starts.resize(size + 1, 0);
         self.cell_of_point.clear();
         for &p in pos {
             let b = (cell_key(self.hashed_cell_of(p)) & self.mask) as u32;
             self.cell_of_point.push(b);
+            self.starts[b as usize] += 1;
         }
         self.sort_by_cell(pos, size);
     }
 
-    /// Counting sort of the points by `cell_of_point` into `cells` cells, stable (each cell in
-    /// ascending point order), with the coordinates copied in the sorted order.
+    /// Counting sort of the points by `cell_of_point` into `cells` cells (`starts[c]` holding
+    /// cell c's count), stable (each cell in ascending point order), with the coordinates copied
+    /// in the sorted order.
     fn sort_by_cell(&mut self, pos: &[DVec3], cells: usize) {
         let n = pos.len();
-        self.starts.clear();
-        self.starts.resize(cells + 1, 0);
-        for &c in &self.cell_of_point {
-            self.starts[c as usize] += 1;
-        }
         // inclusive prefix sums: starts[c] = the end of cell c
         let mut sum = 0;
         for s in &mut self.starts[..cells] {
@@ -345,12 +371,9 @@ impl SpatialHash {
             *s = sum;
         }
         self.starts[cells] = n as u32;
-        self.sorted.clear();
+        // every slot is written below: only the length needs setting
         self.sorted.resize(n, 0);
-        self.sorted_cell.clear();
-        self.sorted_cell.resize(n, 0);
         for v in [&mut self.xs, &mut self.ys, &mut self.zs] {
-            v.clear();
             v.resize(n, 0.0);
         }
         // fill each cell from its back so it ends up in ascending point order, and starts[c]
@@ -360,7 +383,6 @@ impl SpatialHash {
             self.starts[c as usize] -= 1;
             let k = self.starts[c as usize] as usize;
             self.sorted[k] = i as u32;
-            self.sorted_cell[k] = c;
             let p = pos[i];
             self.xs[k] = p.x;
             self.ys[k] = p.y;
@@ -617,9 +639,12 @@ impl SpatialHash {
         let within_one = g.neighbours_within_one_cell(radius);
         let mut k = k0;
         while k < k1 {
-            let c = self.sorted_cell[k] as usize;
+            let c = self.cell_of_point[self.sorted[k] as usize] as usize;
             let (first, end) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-            let own = [c % nx, (c / nx) % ny, c / (nx * ny)];
+            // the cell's coordinates from its first point: the mapping the build used (and no
+            // integer divisions)
+            let own = g.coords(self.sorted_point(first));
+            debug_assert_eq!(g.index(own), c);
             let (lo, hi) = if within_one {
                 (
                     own.map(|v| v.saturating_sub(1)),
