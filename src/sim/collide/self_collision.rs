@@ -21,10 +21,10 @@ pub struct Push {
 /// candidates, so a few hundred points already outweigh a rayon join.
 pub const PAR_MIN_POINTS: usize = 256;
 
-/// Hash cell side for a thickness: twice the reach (2·thickness), so each query visits the
-/// 2 × 2 × 2 cells around its bounding box. On a cloth, a surface, the candidates grow with the
-/// cells' area (8 · 4 = 32 reach² here, 27 reach² for 27 cells of one reach) while the bucket
-/// lookups drop from 27 to 8.
+/// Hash cell side for a thickness: twice the reach (2·thickness), so a cell's neighbours all lie
+/// in the 3 × 3 × 3 cells around it and a 50 × 50 cloth has about 3.5 points a cell, which share
+/// the cell's candidate runs. Measured on labs/self_collision.toml (pair search, one thread): one
+/// reach (1.5 × slower on the flat cloth) and 1.5 reach (the same) gave nothing better.
 pub fn cell_size(thickness: f64) -> f64 {
     4.0 * thickness
 }
