@@ -23,8 +23,9 @@ pub const PAR_MIN_POINTS: usize = 256;
 
 /// Hash cell side for a thickness: twice the reach (2·thickness), so a cell's neighbours all lie
 /// in the 3 × 3 × 3 cells around it and a 50 × 50 cloth has about 3.5 points a cell, which share
-/// the cell's candidate runs. Measured on labs/self_collision.toml (pair search, one thread): one
-/// reach (1.5 × slower on the flat cloth) and 1.5 reach (the same) gave nothing better.
+/// the cell's candidate runs. Measured on labs/self_collision.toml (pair search, one thread, a
+/// loaded machine): one reach was 1.5 × slower on the flat cloth; 1.5 reach the same on the flat
+/// cloth and about 10 % faster on the pile, within the noise of that run.
 pub fn cell_size(thickness: f64) -> f64 {
     4.0 * thickness
 }
