@@ -125,9 +125,13 @@ fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
 
 #[test]
 fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_threads() {
-    // pinned2 is swept as two halves and the band between them; a slit through the band's
-    // columns leaves holes in both, which the pass must skip alike on any thread count
-    let lab = shipped("pinned2.toml");
+    // pinned2 at 64² (from SPLIT_MIN_POINTS on) is swept as two halves and the band between
+    // them; a slit through the band's columns leaves holes in both, which the pass must skip
+    // alike on any thread count
+    let mut lab = shipped("pinned2.toml");
+    (lab.cloth.nx, lab.cloth.ny) = (64, 64);
+    lab.cloth.pinned = vec![[0, 63], [63, 63]];
+    assert!(64 * 64 >= clothlab::sim::constraints::SPLIT_MIN_POINTS);
     let run_on = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
@@ -138,12 +142,12 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
                 let nx = run.cloth.nx;
                 for step in 0..160 {
                     if step == 40 {
-                        // cut every spring with an end in columns 23..=27 of rows 20..=30
+                        // cut every spring with an end in columns 30..=34 of rows 26..=38
                         let s = &mut run.cloth.springs;
                         for k in 0..s.len() {
                             let cut = |p: u32| {
                                 let (i, j) = (p as usize % nx, p as usize / nx);
-                                (23..=27).contains(&i) && (20..=30).contains(&j)
+                                (30..=34).contains(&i) && (26..=38).contains(&j)
                             };
                             if cut(s.a[k]) || cut(s.b[k]) {
                                 s.alive[k] = false;
@@ -160,7 +164,7 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
     };
     let (one, checks) = run_on(1);
     assert!(
-        checks > 160 * 14_000,
+        checks > 160 * 23_000,
         "the pass checked every spring each step ({checks})"
     );
     assert_eq!(one, run_on(2).0);

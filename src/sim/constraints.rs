@@ -233,7 +233,7 @@ const FAMILIES: [(i64, i64); 6] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 
 /// From this many points on, a grid is swept as two halves and the band between them, the halves
 /// on two threads when there are two (below it, one region: the band's extra rounds would cost
 /// more than the halves save).
-pub const SPLIT_MIN_POINTS: usize = 1024;
+pub const SPLIT_MIN_POINTS: usize = 4096;
 
 /// Which part of a split grid a region of the sweep order is.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1259,8 +1259,9 @@ mod tests {
 
     #[test]
     fn a_split_grid_moves_every_point_exactly_as_full_sweeps_of_halves_then_band_do() {
-        // 40 × 30 points: swept as two halves and the band between them
-        let mut c = cloth(40, 30, vec![[0, 29], [39, 29], [20, 0]]);
+        // 80 × 60 points: swept as two halves and the band between them
+        assert!(80 * 60 >= SPLIT_MIN_POINTS);
+        let mut c = cloth(80, 60, vec![[0, 59], [79, 59], [40, 0]]);
         c.prev = c.pos.clone();
         shake(&mut c, 0.01, 8);
         let mut p = Provot::new(ProvotParams {
@@ -1278,8 +1279,8 @@ mod tests {
             .sum();
         assert_eq!(constrained, p.constrained);
         for k in band.clone().filter(|&k| p.spring[k] != u32::MAX) {
-            let (ia, ib) = (p.a[k] as usize % 40, p.b[k] as usize % 40);
-            assert!(ia.min(ib) < 20 && ia.max(ib) >= 20, "band slot {k}");
+            let (ia, ib) = (p.a[k] as usize % 80, p.b[k] as usize % 80);
+            assert!(ia.min(ib) < 40 && ia.max(ib) >= 40, "band slot {k}");
         }
         let mut reference = c.pos.clone();
         let mut band_fixes = 0;

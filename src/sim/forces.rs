@@ -26,6 +26,11 @@ fn model(scene: &Scene) -> ForceModel {
         k: stiffness(scene),
         kd: scene.spring_damping,
         weight: scene.gravity * scene.point_mass,
+        parallel_from: if scene.provot.is_some() {
+            stencil::PAR_MIN_POINTS_SERIAL_STEP
+        } else {
+            stencil::PAR_MIN_POINTS
+        },
     }
 }
 

@@ -48,10 +48,17 @@ const STEP: [(isize, usize); FAMILIES] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0
 /// columns off) are read without bounds tests; slots without a spring get a zero force.
 const PAD: usize = 2;
 
-/// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few
-/// tens of microseconds, the order of two rayon wake-ups on a loaded 2-core machine
-/// (docs/speed.md has the measurements).
-pub const PAR_MIN_POINTS: usize = 3000;
+/// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few tens
+/// of microseconds, the order of waking a sleeping rayon worker. With nothing but forces and
+/// integration in the step (warp_bench), the worker is still spinning when the next step starts,
+/// and two threads pay from 32² (quiet machine, 32²: 55,000 against 45,000 steps/s).
+pub const PAR_MIN_POINTS: usize = 800;
+
+/// [`PAR_MIN_POINTS`] when the rest of the step is mostly serial (the Provot pass): the worker
+/// has gone to sleep by the next step, and waking it costs more than it saves below this (pinned2
+/// at 32², quiet machine: 17,800–18,700 steps/s on two threads from 800 points, 22,000 from 3,000;
+/// docs/speed.md).
+pub const PAR_MIN_POINTS_SERIAL_STEP: usize = 3000;
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
@@ -148,12 +155,15 @@ impl Stencil {
     }
 }
 
-/// The constants of the force model the kernel needs (per family stiffness, damping, weight).
+/// The constants of the force model the kernel needs (per family stiffness, damping, weight),
+/// and from how many points it splits the rows across threads.
 #[derive(Clone, Copy, Debug)]
 pub struct ForceModel {
     pub k: [f64; 3],
     pub kd: f64,
     pub weight: DVec3,
+    /// [`PAR_MIN_POINTS`] or [`PAR_MIN_POINTS_SERIAL_STEP`]
+    pub parallel_from: usize,
 }
 
 /// What happens to each point's total force once summed.
@@ -262,8 +272,8 @@ impl Scratch {
 }
 
 /// How many tasks (consecutive ranges of blocks) the kernel splits an nx × ny cloth into.
-fn task_count(nx: usize, ny: usize) -> usize {
-    if nx * ny >= PAR_MIN_POINTS {
+fn task_count(nx: usize, ny: usize, parallel_from: usize) -> usize {
+    if nx * ny >= parallel_from {
         let blocks = ny.div_ceil(block_rows(nx, ny));
         rayon::current_num_threads().clamp(1, blocks)
     } else {
@@ -292,7 +302,7 @@ pub fn run(
     };
     assert_eq!((io.out.len(), io.out_vel.len()), outputs);
     assert!(scratch.live_of == st.id, "refresh_live before run");
-    let tasks = task_count(st.nx, st.ny);
+    let tasks = task_count(st.nx, st.ny, model.parallel_from);
     if scratch.tasks.len() < tasks {
         scratch.tasks.resize_with(tasks, TaskBuffers::default);
     }
@@ -927,7 +937,7 @@ mod tests {
 
     #[test]
     fn stencil_forces_match_the_generic_pass_and_are_the_same_bits_on_one_and_two_threads() {
-        // 70 × 60 points is above PAR_MIN_POINTS, so two threads split the rows
+        // 70 × 60 points is above both parallel thresholds, so two threads split the rows
         let (cloth, scene, wind) = busy(70, 60, |_| {});
         let [one, generic] = both_ways(&cloth, &scene, &wind, 1);
         let [two, _] = both_ways(&cloth, &scene, &wind, 2);
