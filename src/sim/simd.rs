@@ -4,9 +4,9 @@
 /// (AVX-512, AVX2, or baseline): the same IEEE operations in the same order, no FMA, so every
 /// path gives the same bits. Slices come in as arguments so the compiler knows they do not alias.
 macro_rules! widest_simd {
-    ($(#[$doc:meta])* fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
+    ($(#[$doc:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? $body:block) => {
         $(#[$doc])*
-        fn $name($($arg: $ty),*) $(-> $ret)? {
+        $vis fn $name($($arg: $ty),*) $(-> $ret)? {
             #[inline(always)]
             fn portable($($arg: $ty),*) $(-> $ret)? $body
             #[cfg(target_arch = "x86_64")]
@@ -36,3 +36,15 @@ macro_rules! widest_simd {
 }
 
 pub(crate) use widest_simd;
+
+widest_simd! {
+    /// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
+    /// loops read.
+    pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+        let n = src.len();
+        let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+        for p in 0..n {
+            (x[p], y[p], z[p]) = (src[p].x, src[p].y, src[p].z);
+        }
+    }
+}

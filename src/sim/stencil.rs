@@ -25,7 +25,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use glam::DVec3;
 
 use crate::sim::integrate::{symplectic_euler, verlet};
-use crate::sim::simd::widest_simd;
+use crate::sim::simd::{split_xyz, widest_simd};
 use crate::sim::{SpringKind, Springs};
 
 /// Structural along x, structural along y, shear ↘ (to i−1, j−1), shear ↙ (to i+1, j−1), bending
@@ -457,14 +457,14 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
         let at = w.at(r)..w.at(r) + nx;
         let [x, y, z, u, v, wv] = &mut buf.state;
         let (pos, vel) = (&k.pos[r * nx..(r + 1) * nx], &k.vel[r * nx..(r + 1) * nx]);
-        split(
+        split_xyz(
             pos,
             &mut x[at.clone()],
             &mut y[at.clone()],
             &mut z[at.clone()],
         );
         if with_vel {
-            split(vel, &mut u[at.clone()], &mut v[at.clone()], &mut wv[at]);
+            split_xyz(vel, &mut u[at.clone()], &mut v[at.clone()], &mut wv[at]);
         }
     }
     let block = w.at(w.jb)..w.at(je);
@@ -521,22 +521,6 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
             b: Some(ib),
         };
         spring_row(&ends, damped, targets, force, false);
-    }
-}
-
-widest_simd! {
-    /// `x[i], y[i], z[i] = src[i]`, as zipped iterators so the loop carries no bounds checks.
-    fn split(src: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-        for (((p, x), y), z) in src
-            .iter()
-            .zip(x.iter_mut())
-            .zip(y.iter_mut())
-            .zip(z.iter_mut())
-        {
-            *x = p.x;
-            *y = p.y;
-            *z = p.z;
-        }
     }
 }
 

@@ -6,6 +6,8 @@
 
 use glam::DVec3;
 
+use crate::sim::simd::widest_simd;
+
 /// A stretch of the sweep order whose springs join consecutive points to the points `offset`
 /// before them: spring `first + i` joins point `a + i` (its `a` end) to `a + i − offset`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -16,74 +18,23 @@ pub struct Run {
     pub offset: u32,
 }
 
-/// Picks the widest instruction set the CPU has for a portable loop (`$portable` must be
-/// `#[inline(always)]` so each copy is compiled for its own target features).
-macro_rules! dispatch {
-    ($portable:ident, $avx512:ident, $avx2:ident, ($($arg:ident: $ty:ty),*)) => {
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx512f")]
-        unsafe fn $avx512($($arg: $ty),*) {
-            $portable($($arg),*)
-        }
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = "avx2")]
-        unsafe fn $avx2($($arg: $ty),*) {
-            $portable($($arg),*)
-        }
-    };
-}
-
 /// x/y/z copies of `pos` (each at least as long).
 pub fn split(pos: &[DVec3], [x, y, z]: [&mut [f64]; 3]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { split_avx512(pos, x, y, z) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { split_avx2(pos, x, y, z) };
-        }
-    }
-    split_portable(pos, x, y, z)
-}
-
-dispatch!(split_portable, split_avx512, split_avx2, (pos: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]));
-
-#[inline(always)]
-fn split_portable(pos: &[DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    let n = pos.len();
-    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
-    for p in 0..n {
-        (x[p], y[p], z[p]) = (pos[p].x, pos[p].y, pos[p].z);
-    }
+    crate::sim::simd::split_xyz(pos, x, y, z)
 }
 
 /// Writes the x/y/z copies back into `pos`.
 pub fn merge(pos: &mut [DVec3], [x, y, z]: [&[f64]; 3]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { merge_avx512(pos, x, y, z) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { merge_avx2(pos, x, y, z) };
-        }
-    }
-    merge_portable(pos, x, y, z)
+    merge_simd(pos, x, y, z)
 }
 
-dispatch!(merge_portable, merge_avx512, merge_avx2, (pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]));
-
-#[inline(always)]
-fn merge_portable(pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]) {
-    let n = pos.len();
-    let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
-    for p in 0..n {
-        pos[p] = DVec3::new(x[p], y[p], z[p]);
+widest_simd! {
+    fn merge_simd(pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]) {
+        let n = pos.len();
+        let (x, y, z) = (&x[..n], &y[..n], &z[..n]);
+        for p in 0..n {
+            pos[p] = DVec3::new(x[p], y[p], z[p]);
+        }
     }
 }
 
@@ -93,60 +44,48 @@ fn merge_portable(pos: &mut [DVec3], x: &[f64], y: &[f64], z: &[f64]) {
 pub fn attach_slot(xyz: [&mut [f64]; 3], q: [&[f64]; 3], radius: &[f64]) {
     let [x, y, z] = xyz;
     let [qx, qy, qz] = q;
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { attach_avx512(x, y, z, qx, qy, qz, radius) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { attach_avx2(x, y, z, qx, qy, qz, radius) };
-        }
-    }
-    attach_portable(x, y, z, qx, qy, qz, radius)
+    attach_simd(x, y, z, qx, qy, qz, radius)
 }
 
-dispatch!(attach_portable, attach_avx512, attach_avx2, (x: &mut [f64], y: &mut [f64], z: &mut [f64], qx: &[f64], qy: &[f64], qz: &[f64], radius: &[f64]));
-
-#[inline(always)]
-fn attach_portable(
-    x: &mut [f64],
-    y: &mut [f64],
-    z: &mut [f64],
-    qx: &[f64],
-    qy: &[f64],
-    qz: &[f64],
-    radius: &[f64],
-) {
-    let n = radius.len();
-    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
-    let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
-    // in blocks of eight: most blocks have no point outside, and skip the square roots and
-    // divisions, the costly part
-    let mut p0 = 0;
-    while p0 < n {
-        let p1 = (p0 + 8).min(n);
-        let mut any = false;
-        for p in p0..p1 {
-            let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
-            let r = radius[p];
-            any |= dx * dx + dy * dy + dz * dz > r * r;
-        }
-        if any {
+widest_simd! {
+    fn attach_simd(
+        x: &mut [f64],
+        y: &mut [f64],
+        z: &mut [f64],
+        qx: &[f64],
+        qy: &[f64],
+        qz: &[f64],
+        radius: &[f64],
+    ) {
+        let n = radius.len();
+        let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+        let (qx, qy, qz) = (&qx[..n], &qy[..n], &qz[..n]);
+        // in blocks of eight: most blocks have no point outside, and skip the square roots and
+        // divisions, the costly part
+        let mut p0 = 0;
+        while p0 < n {
+            let p1 = (p0 + 8).min(n);
+            let mut any = false;
             for p in p0..p1 {
                 let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
-                let l2 = dx * dx + dy * dy + dz * dz;
                 let r = radius[p];
-                let s = r / l2.sqrt();
-                // selects rather than a branch, so the loop vectorises; the same value either way
-                let out = l2 > r * r;
-                x[p] = if out { qx[p] + dx * s } else { x[p] };
-                y[p] = if out { qy[p] + dy * s } else { y[p] };
-                z[p] = if out { qz[p] + dz * s } else { z[p] };
+                any |= dx * dx + dy * dy + dz * dz > r * r;
             }
+            if any {
+                for p in p0..p1 {
+                    let (dx, dy, dz) = (x[p] - qx[p], y[p] - qy[p], z[p] - qz[p]);
+                    let l2 = dx * dx + dy * dy + dz * dz;
+                    let r = radius[p];
+                    let s = r / l2.sqrt();
+                    // selects rather than a branch, so the loop vectorises; the same value either way
+                    let out = l2 > r * r;
+                    x[p] = if out { qx[p] + dx * s } else { x[p] };
+                    y[p] = if out { qy[p] + dy * s } else { y[p] };
+                    z[p] = if out { qz[p] + dz * s } else { z[p] };
+                }
+            }
+            p0 = p1;
         }
-        p0 = p1;
     }
 }
 
@@ -155,42 +94,30 @@ fn attach_portable(
 /// its slots from `base` on.
 pub fn over_limit(xyz: [&[f64]; 3], runs: &[Run], tol2: &[f64], flags: &mut [u8], base: usize) {
     let [x, y, z] = xyz;
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            // SAFETY: the CPU has AVX-512F (checked above)
-            return unsafe { over_limit_avx512(x, y, z, runs, tol2, flags, base) };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { over_limit_avx2(x, y, z, runs, tol2, flags, base) };
-        }
-    }
-    over_limit_portable(x, y, z, runs, tol2, flags, base)
+    over_limit_simd(x, y, z, runs, tol2, flags, base)
 }
 
-dispatch!(over_limit_portable, over_limit_avx512, over_limit_avx2, (x: &[f64], y: &[f64], z: &[f64], runs: &[Run], tol2: &[f64], flags: &mut [u8], base: usize));
-
-#[inline(always)]
-fn over_limit_portable(
-    x: &[f64],
-    y: &[f64],
-    z: &[f64],
-    runs: &[Run],
-    tol2: &[f64],
-    flags: &mut [u8],
-    base: usize,
-) {
-    for run in runs {
-        let (n, first) = (run.len as usize, run.first as usize);
-        let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
-        let (xa, ya, za) = (&x[a..a + n], &y[a..a + n], &z[a..a + n]);
-        let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
-        let tol2 = &tol2[first..first + n];
-        let flags = &mut flags[first - base..first - base + n];
-        for i in 0..n {
-            let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
-            flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
+widest_simd! {
+    fn over_limit_simd(
+        x: &[f64],
+        y: &[f64],
+        z: &[f64],
+        runs: &[Run],
+        tol2: &[f64],
+        flags: &mut [u8],
+        base: usize,
+    ) {
+        for run in runs {
+            let (n, first) = (run.len as usize, run.first as usize);
+            let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
+            let (xa, ya, za) = (&x[a..a + n], &y[a..a + n], &z[a..a + n]);
+            let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
+            let tol2 = &tol2[first..first + n];
+            let flags = &mut flags[first - base..first - base + n];
+            for i in 0..n {
+                let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
+                flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
+            }
         }
     }
 }
