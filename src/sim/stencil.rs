@@ -414,8 +414,9 @@ widest_simd! {
             // rows below jb − 2 were finished before; the top two wait for the next block
             // unless none comes
             let complete = if je == ny { je } else { je.saturating_sub(2) };
-            for q in jb.saturating_sub(2).max(r0)..complete.min(r1) {
-                finish_row(k, q, r0, w, buf, &mut rows);
+            let (q0, q1) = (jb.saturating_sub(2).max(r0), complete.min(r1));
+            if q0 < q1 {
+                finish_rows(k, q0..q1, r0, w, buf, &mut rows);
             }
             prev = Some(jb);
             if jb >= r1 {
@@ -453,19 +454,23 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
             w.jb.saturating_sub(2)
         }
     };
-    for r in first..je {
-        let at = w.at(r)..w.at(r) + nx;
-        let [x, y, z, u, v, wv] = &mut buf.state;
-        let (pos, vel) = (&k.pos[r * nx..(r + 1) * nx], &k.vel[r * nx..(r + 1) * nx]);
+    // the window's rows are contiguous, as are the cloth's
+    let (at, from) = (w.at(first)..w.at(je), first * nx..je * nx);
+    let [x, y, z, u, v, wv] = &mut buf.state;
+    let m = at.clone();
+    split_xyz(
+        &k.pos[from.clone()],
+        &mut x[m.clone()],
+        &mut y[m.clone()],
+        &mut z[m],
+    );
+    if with_vel {
         split_xyz(
-            pos,
-            &mut x[at.clone()],
-            &mut y[at.clone()],
-            &mut z[at.clone()],
+            &k.vel[from],
+            &mut u[at.clone()],
+            &mut v[at.clone()],
+            &mut wv[at],
         );
-        if with_vel {
-            split_xyz(vel, &mut u[at.clone()], &mut v[at.clone()], &mut wv[at]);
-        }
     }
     let block = w.at(w.jb)..w.at(je);
     for (c, s) in buf.sum.iter_mut().enumerate() {
@@ -552,10 +557,8 @@ struct Targets<'a> {
 /// function of the inputs on a given CPU, so the bits never depend on the number of threads.
 fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
     let m = e.rest.len();
-    let mut ok = e.live.len() == m && t.a + m <= t.sum.iter().map(Vec::len).min().unwrap_or(0);
-    if let Some(b) = t.b {
-        ok &= b + m <= t.sum.iter().map(Vec::len).min().unwrap_or(0);
-    }
+    let sum_len = t.sum.iter().map(Vec::len).min().unwrap_or(0);
+    let mut ok = e.live.len() == m && t.a + m <= sum_len && t.b.is_none_or(|b| b + m <= sum_len);
     for s in e.a.into_iter().chain(e.b) {
         ok &= s.len() == m;
     }
@@ -739,25 +742,25 @@ widest_simd! {
     }
 }
 
-/// Row `q` has all its springs: add wind, then store or integrate each point into the task's
-/// outputs (whose rows start at `r0`).
+/// Rows `qs` have all their springs: add wind, then store or integrate each point into the
+/// task's outputs (whose rows start at `r0`).
 #[inline(always)]
-fn finish_row(
+fn finish_rows(
     k: &Kernel,
-    q: usize,
+    qs: std::ops::Range<usize>,
     r0: usize,
     w: Window,
     buf: &mut TaskBuffers,
     rows: &mut Outputs,
 ) {
     let (nx, ny) = (k.st.nx, k.st.ny);
-    let p0 = q * nx;
-    let at = w.at(q)..w.at(q) + nx;
+    let points = qs.start * nx..qs.end * nx;
+    let at = w.at(qs.start)..w.at(qs.end);
     let TaskBuffers { sum, state, .. } = buf;
     let [sx, sy, sz] = sum.each_mut().map(|c| &mut c[at.clone()]);
     if let Some(w) = k.wind_share {
-        for i in 0..nx {
-            let f = crate::sim::forces::wind_at_point(nx, ny, w, p0 + i);
+        for (i, p) in points.clone().enumerate() {
+            let f = crate::sim::forces::wind_at_point(nx, ny, w, p);
             sx[i] += f.x;
             sy[i] += f.y;
             sz[i] += f.z;
@@ -765,11 +768,11 @@ fn finish_row(
     }
     let line = Line {
         force: [sx, sy, sz],
-        pinned: &k.pinned[p0..p0 + nx],
+        pinned: &k.pinned[points],
         x: std::array::from_fn(|c| &state[c][at.clone()]),
         v: std::array::from_fn(|c| &state[3 + c][at.clone()]),
     };
-    let l = (q - r0) * nx..(q - r0 + 1) * nx;
+    let l = (qs.start - r0) * nx..(qs.end - r0) * nx;
     match k.finish {
         Finish::Store => store_row(&line, &mut rows.out[l]),
         Finish::Verlet(c) => verlet_row(&line, c, &mut rows.out[l]),
@@ -779,7 +782,7 @@ fn finish_row(
     }
 }
 
-/// One finished row: its points' total forces and start-of-step positions and velocities, as
+/// Finished rows: their points' total forces and start-of-step positions and velocities, as
 /// x, y, z arrays (from the window; velocities only when loaded).
 struct Line<'a> {
     force: [&'a [f64]; 3],
