@@ -14,6 +14,15 @@ fn shipped(name: &str) -> Lab {
     clothlab::lab::load(&path).expect("a shipped lab")
 }
 
+/// `f` on a pool of `threads` threads.
+fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(f)
+}
+
 #[test]
 fn pinned4_keeps_every_spring_within_the_bound_after_every_step() {
     let mut run = Run::new(&shipped("pinned4.toml"));
@@ -103,17 +112,13 @@ fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
     (lab.cloth.nx, lab.cloth.ny) = (70, 70);
     lab.cloth.pinned = vec![[0, 69], [69, 69]];
     let run_on = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut run = Run::new(&lab);
-                for _ in 0..250 {
-                    run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
-                }
-                (run.cloth.pos, run.stats.provot_sweeps_total)
-            })
+        on_threads(threads, || {
+            let mut run = Run::new(&lab);
+            for _ in 0..250 {
+                run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+            }
+            (run.cloth.pos, run.stats.provot_sweeps_total)
+        })
     };
     let (one, sweeps) = run_on(1);
     assert!(
@@ -133,34 +138,30 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
     lab.cloth.pinned = vec![[0, 63], [63, 63]];
     assert!(64 * 64 >= clothlab::sim::constraints::SPLIT_MIN_POINTS);
     let run_on = |threads: usize| {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(|| {
-                let mut run = Run::new(&lab);
-                let nx = run.cloth.nx;
-                for step in 0..160 {
-                    if step == 40 {
-                        // cut every spring with an end in columns 30..=34 of rows 26..=38
-                        let s = &mut run.cloth.springs;
-                        for k in 0..s.len() {
-                            let cut = |p: u32| {
-                                let (i, j) = (p as usize % nx, p as usize / nx);
-                                (30..=34).contains(&i) && (26..=38).contains(&j)
-                            };
-                            if cut(s.a[k]) || cut(s.b[k]) {
-                                s.alive[k] = false;
-                            }
+        on_threads(threads, || {
+            let mut run = Run::new(&lab);
+            let nx = run.cloth.nx;
+            for step in 0..160 {
+                if step == 40 {
+                    // cut every spring with an end in columns 30..=34 of rows 26..=38
+                    let s = &mut run.cloth.springs;
+                    for k in 0..s.len() {
+                        let cut = |p: u32| {
+                            let (i, j) = (p as usize % nx, p as usize / nx);
+                            (30..=34).contains(&i) && (26..=38).contains(&j)
+                        };
+                        if cut(s.a[k]) || cut(s.b[k]) {
+                            s.alive[k] = false;
                         }
                     }
-                    run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
-                    let excess = max_excess_strain(&run.cloth, PROVOT_LIMIT);
-                    assert!(excess <= GUARANTEED_TOLERANCE, "step {step}: {excess:e}");
                 }
-                assert_eq!(run.stats.provot_cap_hits, 0);
-                (run.cloth.pos, run.stats.provot_spring_checks_total)
-            })
+                run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+                let excess = max_excess_strain(&run.cloth, PROVOT_LIMIT);
+                assert!(excess <= GUARANTEED_TOLERANCE, "step {step}: {excess:e}");
+            }
+            assert_eq!(run.stats.provot_cap_hits, 0);
+            (run.cloth.pos, run.stats.provot_spring_checks_total)
+        })
     };
     let (one, checks) = run_on(1);
     assert!(

@@ -564,12 +564,12 @@ impl SpatialHash {
     ) {
         match self.layout {
             Layout::Dense => {
+                #[cfg(target_arch = "x86_64")]
                 if has_avx512() {
                     // SAFETY: the CPU has AVX-512F (checked above)
-                    unsafe { self.dense_pairs_avx512(k0, k1, radius, runs, f) }
-                } else {
-                    self.dense_pairs::<false>(k0, k1, radius, runs, f)
+                    return unsafe { self.dense_pairs_avx512(k0, k1, radius, runs, f) };
                 }
+                self.dense_pairs::<false>(k0, k1, radius, runs, f)
             }
             Layout::Hashed => {
                 // buckets follow no spatial order: each pair is reported from its lower index
@@ -603,18 +603,6 @@ impl SpatialHash {
         f: &mut impl FnMut(&NearPair),
     ) {
         self.dense_pairs::<true>(k0, k1, radius, runs, f)
-    }
-
-    #[cfg(not(target_arch = "x86_64"))]
-    unsafe fn dense_pairs_avx512(
-        &self,
-        k0: usize,
-        k1: usize,
-        radius: f64,
-        runs: &mut Vec<(usize, usize)>,
-        f: &mut impl FnMut(&NearPair),
-    ) {
-        self.dense_pairs::<false>(k0, k1, radius, runs, f)
     }
 
     /// The dense grid's pair search, cell by cell: a cell's block (the cells its points' queries
