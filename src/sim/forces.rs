@@ -15,7 +15,8 @@ use crate::sim::integrate::{symplectic_euler, verlet};
 use crate::sim::stencil::{self, Finish, ForceModel, Io};
 use crate::sim::{par, Cloth, Scene, Springs};
 
-/// Buffers of the force pass kept from step to step (the stencil kernel's snapshot and blocks).
+/// Buffers of the force pass kept from step to step (the stencil kernel's live masks, task
+/// windows and spare velocity buffer).
 #[derive(Default)]
 pub struct ForceKernel {
     stencil: stencil::Scratch,
