@@ -73,6 +73,9 @@ fn tear_lab_breaks_springs_and_pinned2_breaks_none() {
         assert!(!v[key].is_null(), "missing {key}");
     }
     assert_eq!(v["provot_cap_hits"], 0);
+    // a pass checks every constrained spring at least once (14,502 on this 50² cloth)
+    let checks = v["provot_spring_checks_mean"].as_f64().unwrap();
+    assert!(checks >= 14_502.0, "{v}");
 }
 
 #[test]

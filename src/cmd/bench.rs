@@ -23,7 +23,8 @@ pub struct Args {
     /// Thread counts to run each size with
     #[arg(long, value_delimiter = ',', default_values_t = [1usize, 2])]
     pub threads: Vec<usize>,
-    /// Timed steps per repeat (default: about a quarter of a second's worth, at least 20)
+    /// Timed steps per repeat (default: 2·10⁷ spring-steps' worth, 20 to 20,000 steps, so the
+    /// count depends on the lab alone and two binaries time the same simulation)
     #[arg(long)]
     pub steps: Option<u64>,
     /// Timed repeats per case; the median is reported
@@ -106,8 +107,18 @@ pub fn rescaled(lab: &Lab, n: usize) -> Lab {
     out
 }
 
-/// Times `lab` on `threads` threads: a warm-up, then `repeats` runs of `steps` steps (or about
-/// 0.25 s each when `steps` is None), continuing one simulation.
+/// Spring-steps a repeat times by default: about 0.1 s at today's 5 ns a spring-step.
+const DEFAULT_SPRING_STEPS: usize = 20_000_000;
+
+/// Timed steps per repeat when `--steps` is not given: a count of the lab's alone (never of the
+/// machine's speed), so a faster binary simulates exactly what a slower one did and the stage
+/// columns compare; the same work a repeat whatever the grid.
+pub fn default_steps(springs: usize) -> u64 {
+    (DEFAULT_SPRING_STEPS / springs.max(1)).clamp(20, 20_000) as u64
+}
+
+/// Times `lab` on `threads` threads: a warm-up of a quarter of `steps` (at least 5), then
+/// `repeats` runs of `steps` steps ([`default_steps`] when None), continuing one simulation.
 pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -> BenchRow {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -115,14 +126,10 @@ pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) ->
         .expect("a rayon pool");
     pool.install(|| {
         let mut run = Run::new(lab);
-        let warmup = Instant::now();
-        let mut warm_steps = 0u64;
-        while warm_steps < 5 || (warmup.elapsed().as_secs_f64() < 0.05 && warm_steps < 10_000) {
+        let steps = steps.unwrap_or_else(|| default_steps(run.cloth.springs.len()));
+        for _ in 0..(steps / 4).max(5) {
             step(&mut run);
-            warm_steps += 1;
         }
-        let per_step = warmup.elapsed().as_secs_f64() / warm_steps as f64;
-        let steps = steps.unwrap_or_else(|| ((0.25 / per_step.max(1e-9)) as u64).max(20));
         let mut rates = Vec::new();
         let mut stages = Vec::new();
         let mut sweeps = Vec::new();
@@ -306,6 +313,17 @@ mod tests {
         let (m0, m1) = (lab.point_mass(), rescaled(&lab, 64).point_mass());
         let expected = m0 * (63.0f64 / 64.0).powi(2) / (31.0f64 / 32.0).powi(2);
         assert!((m1 - expected).abs() / m0 < 1e-12, "{m1} vs {expected}");
+    }
+
+    #[test]
+    fn the_default_step_count_follows_the_springs_alone() {
+        // the same work a repeat on every grid, never the machine's speed, so two binaries time
+        // the same simulation
+        assert_eq!(default_steps(14_502), 1_379, "pinned2, 50²");
+        assert_eq!(default_steps(390_658), 51, "warp_bench, 256²");
+        assert_eq!(default_steps(502), 20_000, "at most 20,000");
+        assert_eq!(default_steps(5_000_000), 20, "at least 20");
+        assert_eq!(default_steps(0), 20_000, "a cloth without springs");
     }
 
     #[test]

@@ -127,6 +127,13 @@ pub fn to_json(lab: &Lab, s: &Stats, threads: usize) -> Value {
         0.0
     };
     let st = &s.stage;
+    let per_step = |total: u64| {
+        if s.steps > 0 {
+            total as f64 / s.steps as f64
+        } else {
+            0.0
+        }
+    };
     json!({
         "lab": lab.source.as_ref().map(|p| p.display().to_string()),
         "integrator": lab.sim.integrator.name(),
@@ -157,11 +164,8 @@ pub fn to_json(lab: &Lab, s: &Stats, threads: usize) -> Value {
         "pinned_drift": num(s.pinned_drift),
         "provot_sweeps_max": s.provot_sweeps_max,
         "provot_cap_hits": s.provot_cap_hits,
-        "provot_sweeps_mean": num(if s.steps > 0 {
-            s.provot_sweeps_total as f64 / s.steps as f64
-        } else {
-            0.0
-        }),
+        "provot_sweeps_mean": num(per_step(s.provot_sweeps_total)),
+        "provot_spring_checks_mean": num(per_step(s.provot_spring_checks_total)),
         "provot_fallbacks": s.provot_fallbacks,
         "provot_fallback_t_min": s.provot_fallback_t_min.map_or(Value::Null, num),
         "stage_times_s": {

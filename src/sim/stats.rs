@@ -152,7 +152,7 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     }
     let s = &cloth.springs;
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
-    let e = spring_sums(&cloth.pos, &s.a, &s.b, &s.rest, &s.kind, &s.alive, k_of);
+    let e = spring_sums_split(&cloth.pos, s, 0..s.len(), k_of);
     stats.points = cloth.point_count();
     stats.springs = s.len();
     stats.active_springs = e.active;
@@ -163,7 +163,7 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     stats.max_speed = p.max_v2.sqrt();
     stats.min_y = if p.min_y.is_finite() { p.min_y } else { 0.0 };
     stats.pinned_drift = drift;
-    stats.max_strain = e.max_strain;
+    stats.max_strain = e.strain();
     stats.energy_bound = stats.budget.bound(stats.sim_time_s, grav);
 }
 
@@ -205,8 +205,68 @@ widest_simd! {
 /// Σ k·stretch², max strain (springs with a rest length) and the count over the live springs.
 struct SpringSums {
     k_stretch2: f64,
-    max_strain: f64,
+    /// the largest strain as stretch / rest (rest > 0), kept apart so no spring pays a division
+    max_strain: (f64, f64),
     active: usize,
+}
+
+impl SpringSums {
+    /// `self` then `later` (the springs after it), in that order.
+    fn then(self, later: SpringSums) -> SpringSums {
+        SpringSums {
+            k_stretch2: self.k_stretch2 + later.k_stretch2,
+            max_strain: larger_strain(self.max_strain, later.max_strain),
+            active: self.active + later.active,
+        }
+    }
+
+    fn strain(&self) -> f64 {
+        self.max_strain.0 / self.max_strain.1
+    }
+}
+
+/// The larger of two strains given as (stretch, rest), rest > 0, compared without dividing.
+#[inline(always)]
+fn larger_strain(s: (f64, f64), t: (f64, f64)) -> (f64, f64) {
+    if t.0 * s.1 > s.0 * t.1 {
+        t
+    } else {
+        s
+    }
+}
+
+/// Springs summed in one piece at most: longer lists are split in halves (at a multiple of
+/// [`LANES`], by length alone) summed apart, on two threads where there are two, and added in
+/// order, so the bits are the same on any thread count. At 128² (97k springs) the sums are a
+/// serial 6 % of a 2-thread step otherwise.
+const SPRINGS_PER_PIECE: usize = 16_384;
+
+/// [`spring_sums`] over the springs `range` of `s`, split as [`SPRINGS_PER_PIECE`] says.
+fn spring_sums_split(
+    pos: &[DVec3],
+    s: &crate::sim::Springs,
+    range: std::ops::Range<usize>,
+    k_of: [f64; 3],
+) -> SpringSums {
+    let n = range.len();
+    if n <= SPRINGS_PER_PIECE {
+        let r = range;
+        return spring_sums(
+            pos,
+            &s.a[r.clone()],
+            &s.b[r.clone()],
+            &s.rest[r.clone()],
+            &s.kind[r.clone()],
+            &s.alive[r],
+            k_of,
+        );
+    }
+    let mid = range.start + (n / 2).next_multiple_of(LANES);
+    let (first, second) = rayon::join(
+        || spring_sums_split(pos, s, range.start..mid, k_of),
+        || spring_sums_split(pos, s, mid..range.end, k_of),
+    );
+    first.then(second)
 }
 
 widest_simd! {
@@ -219,7 +279,11 @@ widest_simd! {
         alive: &[bool],
         k_of: [f64; 3],
     ) -> SpringSums {
-        let (mut e, mut strain, mut active) = ([0.0; LANES], [0.0f64; LANES], [0usize; LANES]);
+        let mut e = [0.0; LANES];
+        // the strain as (stretch, rest): comparing cross products instead of dividing keeps the
+        // loop at one square root a spring
+        let (mut strain_num, mut strain_den) = ([0.0f64; LANES], [1.0f64; LANES]);
+        let mut active = [0usize; LANES];
         let n = a.len();
         assert!(b.len() == n && rest.len() == n && kind.len() == n && alive.len() == n);
         for c in (0..n).step_by(LANES) {
@@ -231,17 +295,19 @@ widest_simd! {
                 let stretch = d.length() - rest[k];
                 let energy = k_of[kind[k] as usize] * stretch * stretch;
                 e[l] += if live { energy } else { 0.0 };
-                let ratio = stretch / rest[k];
                 let counts = live && rest[k] > 0.0;
-                strain[l] = strain[l].max(if counts { ratio } else { 0.0 });
+                let larger = counts && stretch * strain_den[l] > strain_num[l] * rest[k];
+                strain_num[l] = if larger { stretch } else { strain_num[l] };
+                strain_den[l] = if larger { rest[k] } else { strain_den[l] };
                 active[l] += live as usize;
             }
         }
-        SpringSums {
-            k_stretch2: e.iter().sum(),
-            max_strain: strain.iter().fold(0.0, |a, &b| a.max(b)),
-            active: active.iter().sum(),
-        }
+        let lane = |l: usize| SpringSums {
+            k_stretch2: e[l],
+            max_strain: (strain_num[l], strain_den[l]),
+            active: active[l],
+        };
+        (1..LANES).fold(lane(0), |sum, l| sum.then(lane(l)))
     }
 }
 
@@ -261,4 +327,81 @@ pub fn divergence(cloth: &Cloth, stats: &Stats) -> Option<String> {
         ));
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lab::Lab;
+    use crate::sim::build::{build_cloth, SplitMix64};
+
+    /// A 60 × 60 cloth (21,002 springs, so the sums are split) stretched unevenly, moving, with
+    /// every 17th spring torn.
+    fn jostled() -> (Cloth, Scene) {
+        let mut lab = Lab::default();
+        (lab.cloth.nx, lab.cloth.ny) = (60, 60);
+        let scene = Scene::from_lab(&lab);
+        let mut cloth = build_cloth(&lab);
+        let mut rng = SplitMix64(5);
+        for p in 0..cloth.point_count() {
+            let jitter = DVec3::new(
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+                rng.uniform(-1.0, 1.0),
+            );
+            cloth.pos[p] += jitter * 0.004;
+            cloth.vel[p] = jitter;
+        }
+        for k in (0..cloth.springs.len()).step_by(17) {
+            cloth.springs.alive[k] = false;
+        }
+        (cloth, scene)
+    }
+
+    #[test]
+    fn the_spring_sums_match_a_plain_loop_and_not_the_thread_count() {
+        let (cloth, scene) = jostled();
+        assert!(
+            cloth.springs.len() > SPRINGS_PER_PIECE,
+            "the sums are split"
+        );
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut stats = Stats::default();
+                measure(&cloth, &scene, &mut stats);
+                stats
+            })
+        };
+        let (one, two) = (on(1), on(2));
+        for (a, b) in [
+            (one.elastic_energy, two.elastic_energy),
+            (one.max_strain, two.max_strain),
+            (one.kinetic_energy, two.kinetic_energy),
+        ] {
+            assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b}");
+        }
+
+        let s = &cloth.springs;
+        let (mut energy, mut strain, mut active) = (0.0, 0.0f64, 0);
+        for k in (0..s.len()).filter(|&k| s.alive[k]) {
+            let stretch =
+                cloth.pos[s.b[k] as usize].distance(cloth.pos[s.a[k] as usize]) - s.rest[k];
+            energy += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;
+            strain = strain.max(stretch / s.rest[k]);
+            active += 1;
+        }
+        assert_eq!(one.active_springs, active);
+        assert!(strain > 0.05, "the jitter stretches some spring: {strain}");
+        // the largest strain is one spring's own quotient, however the springs were compared
+        assert_eq!(one.max_strain, strain);
+        assert!(
+            (one.elastic_energy - energy).abs() <= 1e-12 * energy,
+            "{} vs {energy}",
+            one.elastic_energy
+        );
+    }
 }
