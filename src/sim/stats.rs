@@ -11,6 +11,7 @@ use serde::Serialize;
 use glam::DVec3;
 
 use crate::sim::simd::widest_simd;
+use crate::sim::stencil::{FamilySlots, Stencil, FAMILIES};
 use crate::sim::{Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
@@ -152,7 +153,10 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     }
     let s = &cloth.springs;
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
-    let e = spring_sums_split(&cloth.pos, s, 0..s.len(), k_of);
+    let e = match &s.stencil {
+        Some(st) => stencil_sums(&cloth.pos, st, &s.alive, k_of),
+        None => spring_sums_split(&cloth.pos, s, 0..s.len(), k_of),
+    };
     stats.points = cloth.point_count();
     stats.springs = s.len();
     stats.active_springs = e.active;
@@ -211,6 +215,13 @@ struct SpringSums {
 }
 
 impl SpringSums {
+    /// No springs.
+    const NONE: SpringSums = SpringSums {
+        k_stretch2: 0.0,
+        max_strain: (0.0, 1.0),
+        active: 0,
+    };
+
     /// `self` then `later` (the springs after it), in that order.
     fn then(self, later: SpringSums) -> SpringSums {
         SpringSums {
@@ -267,6 +278,139 @@ fn spring_sums_split(
         || spring_sums_split(pos, s, mid..range.end, k_of),
     );
     first.then(second)
+}
+
+/// The spring sums of a cloth on the stencil's grid, family by family over contiguous slots: both
+/// ends' positions stream in order instead of being gathered (warp_bench 64², one thread: the
+/// sums take 5.7 % of the run instead of [`spring_sums`]'s 8.7 %). The first three families and
+/// the last three are summed apart (on two threads where there are two and the grid is large)
+/// and added in that order, so the bits are the same on any thread count.
+fn stencil_sums(pos: &[DVec3], st: &Stencil, alive: &[bool], k_of: [f64; 3]) -> SpringSums {
+    let mut present = st.families();
+    let families: [Option<FamilySlots>; FAMILIES] = std::array::from_fn(|_| present.next());
+    let sum = |fams: &[Option<FamilySlots>]| {
+        fams.iter().flatten().fold(SpringSums::NONE, |sum, f| {
+            let k = k_of[f.kind as usize];
+            sum.then(family_sums(
+                pos,
+                f.offset,
+                f.first,
+                f.spring_of,
+                f.rest,
+                alive,
+                k,
+            ))
+        })
+    };
+    let (first, second) = families.split_at(FAMILIES / 2);
+    let (a, b) = if pos.len() * FAMILIES > SPRINGS_PER_PIECE {
+        rayon::join(|| sum(first), || sum(second))
+    } else {
+        (sum(first), sum(second))
+    };
+    a.then(b)
+}
+
+/// One family's slots as [`family_sums`] reads them (all slices of one length).
+struct Slots<'a> {
+    a: &'a [DVec3],
+    b: &'a [DVec3],
+    springs: &'a [u32],
+    rest: &'a [f64],
+    alive: &'a [bool],
+    /// `alive.len() − 1`
+    last: usize,
+    k: f64,
+}
+
+/// [`family_sums`]'s running sums, slot t in lane t % LANES: k·stretch², the largest strain as
+/// (stretch, rest), live springs.
+struct Lanes {
+    e: [f64; LANES],
+    num: [f64; LANES],
+    den: [f64; LANES],
+    active: [f64; LANES],
+}
+
+/// Slots [`Lanes::add`] takes at a time, through x/y/z copies on the stack.
+const BLOCK: usize = 256;
+
+impl Lanes {
+    /// Adds the `len` ≤ [`BLOCK`] slots from `c` on.
+    #[inline(always)]
+    fn add(&mut self, s: &Slots, c: usize, len: usize) {
+        // x/y/z copies of both ends, rest lengths and a liveness mask (the one gather), zero
+        // past `len`: the lane loop below is then contiguous vector work with no branch
+        let mut d = [[0.0f64; BLOCK]; 3];
+        let (mut rest, mut live) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        for t in 0..len {
+            let (a, b) = (s.a[c + t], s.b[c + t]);
+            (d[0][t], d[1][t], d[2][t]) = (b.x - a.x, b.y - a.y, b.z - a.z);
+            rest[t] = s.rest[c + t];
+            let spring = s.springs[c + t];
+            let up = spring != u32::MAX && s.alive[(spring as usize).min(s.last)];
+            live[t] = if up { 1.0 } else { 0.0 };
+        }
+        for base in (0..BLOCK).step_by(LANES) {
+            for l in 0..LANES {
+                let t = base + l;
+                let (dx, dy, dz, r) = (d[0][t], d[1][t], d[2][t], rest[t]);
+                let stretch = (dx * dx + dy * dy + dz * dz).sqrt() - r;
+                let on = live[t] != 0.0;
+                self.e[l] += if on { s.k * stretch * stretch } else { 0.0 };
+                let larger = on & (r > 0.0) & (stretch * self.den[l] > self.num[l] * r);
+                self.num[l] = if larger { stretch } else { self.num[l] };
+                self.den[l] = if larger { r } else { self.den[l] };
+                self.active[l] += live[t];
+            }
+        }
+    }
+}
+
+widest_simd! {
+    /// [`spring_sums`] over one family's slots `first..` (slot p: the spring `spring_of[p]`
+    /// between points p and p − offset, `u32::MAX` where there is none), all of stiffness `k`.
+    fn family_sums(
+        pos: &[DVec3],
+        offset: usize,
+        first: usize,
+        spring_of: &[u32],
+        rest: &[f64],
+        alive: &[bool],
+        k: f64,
+    ) -> SpringSums {
+        let n = pos.len().min(spring_of.len()).min(rest.len());
+        if first >= n || alive.is_empty() {
+            return SpringSums::NONE;
+        }
+        // one slice per stream, all of one length, so the loop carries no bounds checks
+        let (a, b) = (&pos[first..n], &pos[first - offset..n - offset]);
+        let (springs, rest) = (&spring_of[first..n], &rest[first..n]);
+        let last = alive.len() - 1;
+        let m = a.len();
+        // blocks of BLOCK slots, so the lane loop has a fixed length and becomes vector code
+        let mut lanes = Lanes {
+            e: [0.0; LANES],
+            num: [0.0; LANES],
+            den: [1.0; LANES],
+            active: [0.0; LANES],
+        };
+        let full = m - m % BLOCK;
+        let slots = Slots { a, b, springs, rest, alive, last, k };
+        for c in (0..full).step_by(BLOCK) {
+            lanes.add(&slots, c, BLOCK);
+        }
+        if full < m {
+            lanes.add(&slots, full, m - full);
+        }
+        let Lanes { e, num: strain_num, den: strain_den, active } = lanes;
+        let lane = |l: usize| SpringSums {
+            k_stretch2: e[l],
+            max_strain: (strain_num[l], strain_den[l]),
+            active: active[l] as usize,
+        };
+        (1..LANES).fold(lane(0), |sum, l| sum.then(lane(l)))
+    }
 }
 
 widest_simd! {
@@ -335,11 +479,12 @@ mod tests {
     use crate::lab::Lab;
     use crate::sim::build::{build_cloth, SplitMix64};
 
-    /// A 60 × 60 cloth (21,002 springs, so the sums are split) stretched unevenly, moving, with
-    /// every 17th spring torn.
-    fn jostled() -> (Cloth, Scene) {
+    /// A 70 × 70 cloth (28,702 springs, so the sums run in two pieces) stretched unevenly,
+    /// moving, with every 17th spring torn; `stencil` false drops the stencil, so the sums take
+    /// the gathering path.
+    fn jostled(stencil: bool) -> (Cloth, Scene) {
         let mut lab = Lab::default();
-        (lab.cloth.nx, lab.cloth.ny) = (60, 60);
+        (lab.cloth.nx, lab.cloth.ny) = (70, 70);
         let scene = Scene::from_lab(&lab);
         let mut cloth = build_cloth(&lab);
         let mut rng = SplitMix64(5);
@@ -355,53 +500,59 @@ mod tests {
         for k in (0..cloth.springs.len()).step_by(17) {
             cloth.springs.alive[k] = false;
         }
+        if !stencil {
+            cloth.springs.stencil = None;
+        }
         (cloth, scene)
     }
 
     #[test]
     fn the_spring_sums_match_a_plain_loop_and_not_the_thread_count() {
-        let (cloth, scene) = jostled();
-        assert!(
-            cloth.springs.len() > SPRINGS_PER_PIECE,
-            "the sums are split"
-        );
-        let on = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap();
-            pool.install(|| {
-                let mut stats = Stats::default();
-                measure(&cloth, &scene, &mut stats);
-                stats
-            })
-        };
-        let (one, two) = (on(1), on(2));
-        for (a, b) in [
-            (one.elastic_energy, two.elastic_energy),
-            (one.max_strain, two.max_strain),
-            (one.kinetic_energy, two.kinetic_energy),
-        ] {
-            assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b}");
-        }
+        for stencil in [true, false] {
+            let (cloth, scene) = jostled(stencil);
+            assert_eq!(cloth.springs.stencil.is_some(), stencil);
+            assert!(
+                cloth.springs.len() > SPRINGS_PER_PIECE,
+                "the sums are split"
+            );
+            let on = |threads: usize| {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut stats = Stats::default();
+                    measure(&cloth, &scene, &mut stats);
+                    stats
+                })
+            };
+            let (one, two) = (on(1), on(2));
+            for (a, b) in [
+                (one.elastic_energy, two.elastic_energy),
+                (one.max_strain, two.max_strain),
+                (one.kinetic_energy, two.kinetic_energy),
+            ] {
+                assert_eq!(a.to_bits(), b.to_bits(), "{a} vs {b} (stencil {stencil})");
+            }
 
-        let s = &cloth.springs;
-        let (mut energy, mut strain, mut active) = (0.0, 0.0f64, 0);
-        for k in (0..s.len()).filter(|&k| s.alive[k]) {
-            let stretch =
-                cloth.pos[s.b[k] as usize].distance(cloth.pos[s.a[k] as usize]) - s.rest[k];
-            energy += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;
-            strain = strain.max(stretch / s.rest[k]);
-            active += 1;
+            let s = &cloth.springs;
+            let (mut energy, mut strain, mut active) = (0.0, 0.0f64, 0);
+            for k in (0..s.len()).filter(|&k| s.alive[k]) {
+                let ends = (cloth.pos[s.a[k] as usize], cloth.pos[s.b[k] as usize]);
+                let stretch = ends.0.distance(ends.1) - s.rest[k];
+                energy += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;
+                strain = strain.max(stretch / s.rest[k]);
+                active += 1;
+            }
+            assert_eq!(one.active_springs, active, "stencil {stencil}");
+            assert!(strain > 0.05, "the jitter stretches some spring: {strain}");
+            // the largest strain is one spring's own quotient, however the springs were compared
+            assert_eq!(one.max_strain, strain, "stencil {stencil}");
+            let e = one.elastic_energy;
+            assert!(
+                (e - energy).abs() <= 1e-12 * energy,
+                "{e} vs {energy} (stencil {stencil})"
+            );
         }
-        assert_eq!(one.active_springs, active);
-        assert!(strain > 0.05, "the jitter stretches some spring: {strain}");
-        // the largest strain is one spring's own quotient, however the springs were compared
-        assert_eq!(one.max_strain, strain);
-        assert!(
-            (one.elastic_energy - energy).abs() <= 1e-12 * energy,
-            "{} vs {energy}",
-            one.elastic_energy
-        );
     }
 }

@@ -155,6 +155,33 @@ impl Stencil {
     }
 }
 
+/// One family's springs as the stencil lays them out, for passes over every spring that want
+/// contiguous slots instead of gathers (`stats::measure`): slot `p` (from `first` on) is the
+/// spring `spring_of[p]` (`u32::MAX`: none) between points `p` and `p − offset`.
+pub(crate) struct FamilySlots<'a> {
+    pub kind: SpringKind,
+    pub offset: usize,
+    pub first: usize,
+    pub spring_of: &'a [u32],
+    pub rest: &'a [f64],
+}
+
+impl Stencil {
+    /// The present families, in the kernel's order.
+    pub(crate) fn families(&self) -> impl Iterator<Item = FamilySlots<'_>> {
+        (0..FAMILIES).filter(|&f| self.present[f]).map(move |f| {
+            let (dx, dy) = STEP[f];
+            FamilySlots {
+                kind: FAMILY_KIND[f],
+                offset: offset(self.nx, f),
+                first: dy * self.nx + dx.max(0) as usize,
+                spring_of: &self.spring_of[f],
+                rest: &self.rest[f],
+            }
+        })
+    }
+}
+
 /// The constants of the force model the kernel needs (per family stiffness, damping, weight),
 /// and from how many points it splits the rows across threads.
 #[derive(Clone, Copy, Debug)]
