@@ -579,7 +579,8 @@ struct Targets<'a> {
 /// and kept in `force` when `keep` (or on any path that needs it), with the widest vector unit
 /// the CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root
 /// estimate refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square
-/// root and a division; elsewhere it is 1 / √. Either way each spring's force, and each sum's
+/// root and a division, and products are fused into the sums they feed; elsewhere it is 1 / √ and
+/// plain multiplies. Either way each spring's force, and each sum's
 /// order of additions (every point: its `a` slot's force, then minus its `b` slot's), is a fixed
 /// function of the inputs on a given CPU, so the bits never depend on the number of threads.
 fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
@@ -662,6 +663,9 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
 /// sums right away, with the inverse length y of l² from `vrsqrt14pd` (relative error < 2⁻¹⁴)
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
+/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums):
+/// the loop is bound by floating-point throughput, and fusing takes 8 of its 46 vector
+/// operations per eight springs out (5 for the families whose forces are kept).
 ///
 /// # Safety
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
@@ -699,6 +703,9 @@ unsafe fn spring_row_avx512(
         let dx = _mm512_sub_pd(ld(e.b[0]), ld(e.a[0]));
         let dy = _mm512_sub_pd(ld(e.b[1]), ld(e.a[1]));
         let dz = _mm512_sub_pd(ld(e.b[2]), ld(e.a[2]));
+        // l² unfused, rounded as the rest lengths' were (`DVec3::distance`), so a cloth at rest
+        // measures its springs at their rest lengths (tests/sim_physics: a weightless cloth stays
+        // exactly at rest)
         let l2 = _mm512_add_pd(
             _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
             _mm512_mul_pd(dz, dz),
@@ -706,8 +713,9 @@ unsafe fn spring_row_avx512(
         let h = _mm512_mul_pd(half, l2);
         let mut y = _mm512_rsqrt14_pd(l2);
         for _ in 0..2 {
-            let hyy = _mm512_mul_pd(_mm512_mul_pd(h, y), y);
-            y = _mm512_mul_pd(y, _mm512_sub_pd(three_halves, hyy));
+            // y (3/2 − (h y) y)
+            let step = _mm512_fnmadd_pd(_mm512_mul_pd(h, y), y, three_halves);
+            y = _mm512_mul_pd(y, step);
         }
         let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(l2, zero);
         let inv_l = _mm512_maskz_mov_pd(positive, y);
@@ -719,31 +727,28 @@ unsafe fn spring_row_avx512(
             let du = _mm512_sub_pd(ld(e.b[3]), ld(e.a[3]));
             let dv = _mm512_sub_pd(ld(e.b[4]), ld(e.a[4]));
             let dw = _mm512_sub_pd(ld(e.b[5]), ld(e.a[5]));
-            let dot = _mm512_add_pd(
-                _mm512_add_pd(_mm512_mul_pd(dx, du), _mm512_mul_pd(dy, dv)),
-                _mm512_mul_pd(dz, dw),
-            );
-            f = _mm512_add_pd(f, _mm512_mul_pd(_mm512_mul_pd(kd, dot), inv_l));
+            let dot = _mm512_fmadd_pd(dz, dw, _mm512_fmadd_pd(dy, dv, _mm512_mul_pd(dx, du)));
+            f = _mm512_fmadd_pd(_mm512_mul_pd(kd, dot), inv_l, f);
         }
         let s = _mm512_mul_pd(f, scale);
-        let fv = [
-            _mm512_mul_pd(dx, s),
-            _mm512_mul_pd(dy, s),
-            _mm512_mul_pd(dz, s),
-        ];
+        let d = [dx, dy, dz];
         // SAFETY: as the loads
         unsafe {
             for c in 0..3 {
                 let p = sa[c].add(t);
-                let v = _mm512_add_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
-                _mm512_mask_storeu_pd(p, mask, v);
+                let sum_a = _mm512_maskz_loadu_pd(mask, p);
+                if keep {
+                    let fv = _mm512_mul_pd(d[c], s);
+                    _mm512_mask_storeu_pd(p, mask, _mm512_add_pd(sum_a, fv));
+                    _mm512_mask_storeu_pd(fo[c].add(t), mask, fv);
+                } else {
+                    // both ends take the same exact product d·s, each rounded once
+                    _mm512_mask_storeu_pd(p, mask, _mm512_fmadd_pd(d[c], s, sum_a));
+                }
                 if let Some(sb) = sb {
                     let p = sb[c].add(t);
-                    let v = _mm512_sub_pd(_mm512_maskz_loadu_pd(mask, p), fv[c]);
-                    _mm512_mask_storeu_pd(p, mask, v);
-                }
-                if keep {
-                    _mm512_mask_storeu_pd(fo[c].add(t), mask, fv[c]);
+                    let sum_b = _mm512_maskz_loadu_pd(mask, p);
+                    _mm512_mask_storeu_pd(p, mask, _mm512_fnmadd_pd(d[c], s, sum_b));
                 }
             }
         }
