@@ -86,6 +86,10 @@ pub struct Stats {
     pub energy_bound: f64,
     #[serde(skip)]
     pub(crate) budget: EnergyBudget,
+    /// `measure` saw only finite positions and velocities (false: not, or not measured), so
+    /// `divergence` need not look for the first non-finite one
+    #[serde(skip)]
+    pub(crate) all_finite: bool,
 }
 
 /// What can feed kinetic energy: the initial total energy (kinetic + gravity + elastic), plus
@@ -167,6 +171,9 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     stats.max_speed = p.max_v2.sqrt();
     stats.min_y = if p.min_y.is_finite() { p.min_y } else { 0.0 };
     stats.pinned_drift = drift;
+    // a finite sum can still hide a non-finite coordinate only if it is NaN or infinite itself;
+    // an overflowing sum of finite ones just makes `divergence` look
+    stats.all_finite = p.coordinates.is_finite();
     stats.max_strain = e.strain();
     stats.energy_bound = stats.budget.bound(stats.sim_time_s, grav);
 }
@@ -175,18 +182,21 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
 /// combined in lane order: vectorisable, and one fixed order, whatever the thread count.
 const LANES: usize = 8;
 
-/// Σ |v|², Σ g·x, max |v|², min y over the points.
+/// Σ |v|², Σ g·x, max |v|², min y over the points, and Σ of every coordinate of x and v (finite
+/// when they all are; a non-finite one makes it NaN or infinite).
 struct PointSums {
     v2: f64,
     g_dot_x: f64,
     max_v2: f64,
     min_y: f64,
+    coordinates: f64,
 }
 
 widest_simd! {
     fn point_sums(pos: &[DVec3], vel: &[DVec3], g: DVec3) -> PointSums {
         let (mut v2s, mut gx) = ([0.0; LANES], [0.0; LANES]);
         let (mut max_v2, mut min_y) = ([0.0f64; LANES], [f64::INFINITY; LANES]);
+        let mut coordinates = [0.0; LANES];
         let n = pos.len().min(vel.len());
         for (x, v) in pos[..n].chunks(LANES).zip(vel[..n].chunks(LANES)) {
             for l in 0..x.len().min(v.len()) {
@@ -195,6 +205,7 @@ widest_simd! {
                 gx[l] += g.dot(x[l]);
                 max_v2[l] = max_v2[l].max(v2);
                 min_y[l] = min_y[l].min(x[l].y);
+                coordinates[l] += x[l].element_sum() + v[l].element_sum();
             }
         }
         PointSums {
@@ -202,6 +213,7 @@ widest_simd! {
             g_dot_x: gx.iter().sum(),
             max_v2: max_v2.iter().fold(0.0, |a, &b| a.max(b)),
             min_y: min_y.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
+            coordinates: coordinates.iter().sum(),
         }
     }
 }
@@ -458,9 +470,12 @@ widest_simd! {
 /// Why the current state makes no sense, if it does not: a non-finite position or velocity, or
 /// kinetic energy beyond the budget (needs `measure` first).
 pub fn divergence(cloth: &Cloth, stats: &Stats) -> Option<String> {
-    if let Some(k) =
-        (0..cloth.point_count()).find(|&k| !cloth.pos[k].is_finite() || !cloth.vel[k].is_finite())
-    {
+    let nonfinite = |k: &usize| !cloth.pos[*k].is_finite() || !cloth.vel[*k].is_finite();
+    let first = match stats.all_finite {
+        true => None,
+        false => (0..cloth.point_count()).find(nonfinite),
+    };
+    if let Some(k) = first {
         return Some(format!("non-finite position or velocity at point {k}"));
     }
     if !stats.kinetic_energy.is_finite() || stats.kinetic_energy > stats.energy_bound {
@@ -504,6 +519,34 @@ mod tests {
             cloth.springs.stencil = None;
         }
         (cloth, scene)
+    }
+
+    #[test]
+    fn a_non_finite_point_is_named_after_measuring_and_a_finite_cloth_is_not_diverged() {
+        let (mut cloth, scene) = jostled(true);
+        let mut stats = Stats::default();
+        measure(&cloth, &scene, &mut stats);
+        stats.energy_bound = f64::INFINITY;
+        assert!(stats.all_finite);
+        assert_eq!(divergence(&cloth, &stats), None);
+        for (k, bad) in [(1234, f64::NAN), (77, f64::INFINITY)] {
+            let p = cloth.vel[k];
+            cloth.vel[k].z = bad;
+            measure(&cloth, &scene, &mut stats);
+            assert!(!stats.all_finite);
+            assert_eq!(
+                divergence(&cloth, &stats).as_deref(),
+                Some(format!("non-finite position or velocity at point {k}").as_str())
+            );
+            cloth.vel[k] = p;
+        }
+        // never measured: the scan runs anyway
+        cloth.pos[9].x = f64::NEG_INFINITY;
+        let unmeasured = Stats::default();
+        assert_eq!(
+            divergence(&cloth, &unmeasured).as_deref(),
+            Some("non-finite position or velocity at point 9")
+        );
     }
 
     #[test]
