@@ -174,9 +174,16 @@ pub struct Provot {
     flags: Vec<u8>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,
-    /// per point, its constrained springs (CSR, slots of the sweep order)
-    point_springs_offsets: Vec<u32>,
-    point_springs: Vec<u32>,
+    /// per slot, what a round's check reads, packed so one cache line serves a check (padded
+    /// with empty slots to whole words)
+    checks: Vec<SlotCheck>,
+    /// per slot, what a fix reads besides
+    aims: Vec<SlotAim>,
+    /// per slot, what its fix queues (`SlotAim::queue`; kept apart as the limit rebuilds `aims`)
+    queue_of: Vec<Queue>,
+    /// the queues' words and bits, each slot's as after, before, elsewhere (see `SlotAim`)
+    queue_words: Vec<u32>,
+    queue_bits: Vec<u64>,
     /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
@@ -184,6 +191,39 @@ pub struct Provot {
     band_from_left: Vec<u64>,
     band_from_right: Vec<u64>,
     fixes: u64,
+}
+
+/// A slot as the rounds check it: its ends and ((1 + limit + tolerance) · rest)².
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(16))]
+struct SlotCheck {
+    a: u32,
+    b: u32,
+    tol2: f64,
+}
+
+/// A slot as a fix moves it: where it aims, the share of the correction each end takes (0, ½ or
+/// 1, exact in f32, so 32 bytes hold a slot) and which springs its fix queues.
+#[derive(Clone, Copy, Debug, Default)]
+struct SlotAim {
+    target: f64,
+    wa: f32,
+    wb: f32,
+    queue: Queue,
+}
+
+const _: () = assert!(std::mem::size_of::<SlotAim>() == 32);
+
+/// The constrained springs at the ends a slot's fix moves (not the slot itself), as words of the
+/// sweep order with their bits: from `first` on in `queue_words` / `queue_bits`, `after` words
+/// of its region's springs later in slot order, then `before` words of those earlier (the slot's
+/// own word can be in both, split at its bit), then `elsewhere` words of other regions.
+#[derive(Clone, Copy, Debug, Default)]
+struct Queue {
+    first: u32,
+    after: u16,
+    before: u16,
+    elsewhere: u16,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -364,6 +404,29 @@ impl Provot {
                 })
                 .collect();
             self.target = self.rest.iter().map(|r| aim * r).collect();
+            // the rounds' packed copies (empty slots up to a whole word: never over the bound)
+            let words = self.a.len().div_ceil(64);
+            self.checks = (0..words * 64)
+                .map(|k| match k < self.a.len() {
+                    true => SlotCheck {
+                        a: self.a[k],
+                        b: self.b[k],
+                        tol2: self.tol2[k],
+                    },
+                    false => SlotCheck {
+                        tol2: f64::INFINITY,
+                        ..SlotCheck::default()
+                    },
+                })
+                .collect();
+            self.aims = (0..self.a.len())
+                .map(|k| SlotAim {
+                    target: self.target[k],
+                    wa: self.wa[k] as f32,
+                    wb: self.wb[k] as f32,
+                    queue: self.queue_of[k],
+                })
+                .collect();
             let n = cloth.point_count();
             self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
             for p in 0..n {
@@ -445,24 +508,53 @@ impl Provot {
             );
         }
         self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
+        // per point, its constrained slots
         let n = cloth.point_count();
-        let mut offsets = vec![0u32; n + 1];
-        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
-            offsets[self.a[k] as usize + 1] += 1;
-            offsets[self.b[k] as usize + 1] += 1;
-        }
-        for p in 0..n {
-            offsets[p + 1] += offsets[p];
-        }
-        let mut fill = offsets.clone();
-        self.point_springs = vec![0; offsets[n] as usize];
+        let mut slots_at = vec![Vec::new(); n];
         for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             for p in [self.a[k], self.b[k]] {
-                self.point_springs[fill[p as usize] as usize] = k as u32;
-                fill[p as usize] += 1;
+                slots_at[p as usize].push(k);
             }
         }
-        self.point_springs_offsets = offsets;
+        // per slot, the springs at its moving ends, sorted by slot and grouped by word
+        let region = |k: usize| self.regions.iter().position(|r| r.contains(&(k / 64)));
+        (self.queue_words.clear(), self.queue_bits.clear());
+        self.queue_of = vec![Queue::default(); self.a.len()];
+        let mut near = Vec::new();
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
+            near.clear();
+            for (p, w) in [(self.a[k], self.wa[k]), (self.b[k], self.wb[k])] {
+                if w != 0.0 {
+                    near.extend(slots_at[p as usize].iter().filter(|&&s| s != k));
+                }
+            }
+            near.sort_unstable();
+            near.dedup();
+            let mine = region(k);
+            let first = self.queue_words.len();
+            let mut group = |pick: &dyn Fn(usize) -> bool| {
+                let start = self.queue_words.len();
+                for &s in near.iter().filter(|&&s| pick(s)) {
+                    let (word, bit) = ((s / 64) as u32, 1u64 << (s % 64));
+                    if self.queue_words[start..].last() == Some(&word) {
+                        *self.queue_bits.last_mut().unwrap() |= bit;
+                    } else {
+                        self.queue_words.push(word);
+                        self.queue_bits.push(bit);
+                    }
+                }
+                u16::try_from(self.queue_words.len() - start).expect("under 65,536 words")
+            };
+            let after = group(&|s| region(s) == mine && s > k);
+            let before = group(&|s| region(s) == mine && s < k);
+            let elsewhere = group(&|s| region(s) != mine);
+            self.queue_of[k] = Queue {
+                first: first as u32,
+                after,
+                before,
+                elsewhere,
+            };
+        }
     }
 
     fn build_attachments(&mut self, cloth: &Cloth) {
@@ -665,15 +757,11 @@ impl Provot {
             pend.resize(band.len(), 0);
         }
         let slots = Slots {
-            a: &self.a,
-            b: &self.b,
-            wa: &self.wa,
-            wb: &self.wb,
-            tol2: &self.tol2,
-            target: &self.target,
+            checks: &self.checks,
+            aims: &self.aims,
             over_relax: self.params.over_relax,
-            offsets: &self.point_springs_offsets,
-            springs: &self.point_springs,
+            queue_words: &self.queue_words,
+            queue_bits: &self.queue_bits,
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
         // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
@@ -861,15 +949,11 @@ impl Points {
 /// The sweep order's slot arrays, borrowed apart from the queues so the rounds keep them in
 /// registers instead of reloading them through `self` after every fix.
 struct Slots<'a> {
-    a: &'a [u32],
-    b: &'a [u32],
-    wa: &'a [f64],
-    wb: &'a [f64],
-    tol2: &'a [f64],
-    target: &'a [f64],
+    checks: &'a [SlotCheck],
+    aims: &'a [SlotAim],
     over_relax: f64,
-    offsets: &'a [u32],
-    springs: &'a [u32],
+    queue_words: &'a [u32],
+    queue_bits: &'a [u64],
 }
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
@@ -909,9 +993,14 @@ impl<'a, 's> Sweep<'a, 's> {
     /// Rounds, alternately forward and backward, until one queues nothing for the next (true)
     /// or `budget` rounds ran with more queued (false). Returns the rounds run.
     fn converge(&mut self, pos: Points, budget: u32) -> (u32, bool) {
+        // only the first queue needs a scan: a round empties `this`, and `next` holds something
+        // exactly when the round says it queued something
+        if self.this.iter().all(|&w| w == 0) {
+            return (0, true);
+        }
         let mut rounds = 0;
         let mut forward = true;
-        while self.this.iter().any(|&w| w != 0) {
+        loop {
             if rounds >= budget {
                 return (rounds, false);
             }
@@ -922,79 +1011,101 @@ impl<'a, 's> Sweep<'a, 's> {
             };
             rounds += 1;
             if !queued {
-                break;
+                return (rounds, true);
             }
             forward = !forward;
             // the next round's queue becomes this one's (which the last round emptied)
             std::mem::swap(&mut self.this, &mut self.next);
         }
-        (rounds, true)
     }
 
     /// Checks and fixes the slots queued in `this`, in order (ascending when FORWARD), emptying
     /// it; returns whether anything was queued for the next round.
     fn round<const FORWARD: bool>(&mut self, pos: Points) -> bool {
         let words = self.this.len();
-        let mut queued = 0u64;
+        let (mut queued, mut checks) = (0u64, 0u64);
         for step in 0..words {
             let w = if FORWARD { step } else { words - 1 - step };
-            // re-read the word after every fix: a fix may queue springs further on in it
-            while self.this[w] != 0 {
-                let bits = self.this[w];
+            // the word's bits stay in a register; a fix queues into the (emptied) word in memory
+            let mut bits = std::mem::take(&mut self.this[w]);
+            if bits == 0 {
+                continue;
+            }
+            let first = (self.base + w) * 64;
+            let slots: &[SlotCheck; 64] = self.slots.checks[first..first + 64]
+                .try_into()
+                .expect("checks padded to whole words");
+            while bits != 0 {
                 let bit = if FORWARD {
                     bits.trailing_zeros()
                 } else {
                     63 - bits.leading_zeros()
                 };
-                self.this[w] = bits & !(1u64 << bit);
-                let k = (self.base + w) * 64 + bit as usize;
-                self.checks += 1;
-                let (a, b) = (self.slots.a[k] as usize, self.slots.b[k] as usize);
-                if pos.get(b).distance_squared(pos.get(a)) > self.slots.tol2[k] {
-                    queued |= self.fix::<FORWARD>(pos, k);
+                bits &= !(1u64 << bit);
+                checks += 1;
+                let slot = slots[bit as usize];
+                let (a, b) = (slot.a as usize, slot.b as usize);
+                let d = pos.get(b) - pos.get(a);
+                let l2 = d.length_squared();
+                if l2 > slot.tol2 {
+                    queued |= self.fix::<FORWARD>(pos, first + bit as usize, (a, b), d, l2);
+                    // a fix may queue springs further on in this word
+                    bits |= std::mem::take(&mut self.this[w]);
                 }
             }
         }
+        self.checks += checks;
         queued != 0
     }
 
-    /// Shortens slot `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
-    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
-    /// behind it into the next (nonzero return: something was), another region's into `out`.
+    /// Shortens slot `k` (ends `a`, `b`, `d` = pos[b] − pos[a] with |d|² = `l2`), which is beyond
+    /// the bound, towards its target (over-relaxed), and queues the springs at the points it
+    /// moved: ahead of `k` in this round's order into this round, behind it into the next
+    /// (nonzero return: something was), another region's into `out`.
     #[inline(never)]
-    fn fix<const FORWARD: bool>(&mut self, pos: Points, k: usize) -> u64 {
+    fn fix<const FORWARD: bool>(
+        &mut self,
+        pos: Points,
+        k: usize,
+        (a, b): (usize, usize),
+        d: DVec3,
+        l2: f64,
+    ) -> u64 {
         self.fixes += 1;
         let sl = self.slots;
-        let (a, b) = (sl.a[k] as usize, sl.b[k] as usize);
-        let d = pos.get(b) - pos.get(a);
-        let l = d.length();
-        let c = d * (sl.over_relax * (l - sl.target[k]) / l);
-        let (base, words) = (self.base, self.this.len());
-        let mut queued = 0;
-        for (p, w) in [(a, sl.wa[k]), (b, -sl.wb[k])] {
-            if w == 0.0 {
-                continue;
-            }
-            pos.add(p, c * w);
-            let range = sl.offsets[p] as usize..sl.offsets[p + 1] as usize;
-            for &s in &sl.springs[range] {
-                let s = s as usize;
-                let bit = 1u64 << (s % 64);
-                let w = (s / 64).wrapping_sub(base);
-                if w >= words {
-                    self.out[s / 64 - self.out_base] |= bit;
-                    continue;
-                }
-                let ahead = if FORWARD { s > k } else { s < k };
-                // without branches: the point's springs fall either side of k unpredictably
-                let ahead_mask = (ahead as u64).wrapping_neg();
-                let behind_mask = ((!ahead && s != k) as u64).wrapping_neg();
-                self.this[w] |= bit & ahead_mask;
-                self.next[w] |= bit & behind_mask;
-                queued |= bit & behind_mask;
-            }
+        let aim = sl.aims[k];
+        // d.length() as the plain pass computes it: the square root of the same dot product
+        let l = l2.sqrt();
+        let c = d * (sl.over_relax * (l - aim.target) / l);
+        let (wa, wb) = (aim.wa as f64, aim.wb as f64);
+        if wa != 0.0 {
+            pos.add(a, c * wa);
         }
-        queued
+        if wb != 0.0 {
+            pos.add(b, c * -wb);
+        }
+        let q = aim.queue;
+        let after = q.first as usize..q.first as usize + q.after as usize;
+        let before = after.end..after.end + q.before as usize;
+        let elsewhere = before.end..before.end + q.elsewhere as usize;
+        let (ahead, behind) = if FORWARD {
+            (after, before)
+        } else {
+            (before, after)
+        };
+        let (words, bits) = (sl.queue_words, sl.queue_bits);
+        let base = self.base;
+        for i in ahead {
+            self.this[words[i] as usize - base] |= bits[i];
+        }
+        let queued = !behind.is_empty();
+        for i in behind {
+            self.next[words[i] as usize - base] |= bits[i];
+        }
+        for i in elsewhere {
+            self.out[words[i] as usize - self.out_base] |= bits[i];
+        }
+        queued as u64
     }
 }
 
