@@ -259,7 +259,7 @@ impl CacheKey {
             nx: cloth.nx,
             ny: cloth.ny,
             springs: s.len(),
-            alive: s.alive.iter().filter(|&&a| a).count(),
+            alive: kernels::count_true(&s.alive),
             pins,
             pin_hash,
             rest_probe: [probe(s.rest.first()), probe(s.rest.last())],
@@ -1027,10 +1027,11 @@ impl<'a, 's> Sweep<'a, 's> {
         for step in 0..words {
             let w = if FORWARD { step } else { words - 1 - step };
             // the word's bits stay in a register; a fix queues into the (emptied) word in memory
-            let mut bits = std::mem::take(&mut self.this[w]);
+            let mut bits = self.this[w];
             if bits == 0 {
                 continue;
             }
+            self.this[w] = 0;
             let first = (self.base + w) * 64;
             let slots: &[SlotCheck; 64] = self.slots.checks[first..first + 64]
                 .try_into()

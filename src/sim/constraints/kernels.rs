@@ -122,20 +122,42 @@ widest_simd! {
     }
 }
 
+widest_simd! {
+    /// How many of `flags` are true (the cache key counts the live springs with it every step).
+    pub fn count_true(flags: &[bool]) -> usize {
+        // in blocks that a u32 sum of bytes cannot overflow, so the lanes stay narrow
+        flags
+            .chunks(1 << 16)
+            .map(|block| block.iter().map(|&f| f as u32).sum::<u32>() as usize)
+            .sum()
+    }
+}
+
 /// Packs 0/1 bytes into a bitset, byte `k` to bit `k % 64` of word `k / 64` (`words` must hold
 /// them all; the bits past the last byte are cleared).
 pub fn pack(flags: &[u8], words: &mut [u64]) {
-    for (w, chunk) in words.iter_mut().zip(flags.chunks(64)) {
-        let mut bits = 0u64;
-        for (i, eight) in chunk.chunks(8).enumerate() {
-            let mut lanes = [0u8; 8];
-            lanes[..eight.len()].copy_from_slice(eight);
-            // eight 0/1 bytes to eight bits: the multiply sums byte i's bit into bit 56 + i, and
-            // no two products meet in one bit, so nothing carries
-            let byte = u64::from_le_bytes(lanes).wrapping_mul(0x0102_0408_1020_4080) >> 56;
-            bits |= byte << (8 * i);
+    pack_simd(flags, words)
+}
+
+widest_simd! {
+    fn pack_simd(flags: &[u8], words: &mut [u64]) {
+        let mut chunks = flags.chunks_exact(64);
+        for (w, chunk) in words.iter_mut().zip(&mut chunks) {
+            // a fixed 64-byte compare into a mask: one instruction with AVX-512
+            let chunk: &[u8; 64] = chunk.try_into().unwrap();
+            let mut bits = 0u64;
+            for (i, &f) in chunk.iter().enumerate() {
+                bits |= ((f != 0) as u64) << i;
+            }
+            *w = bits;
         }
-        *w = bits;
+        let rest = chunks.remainder();
+        if !rest.is_empty() {
+            words[flags.len() / 64] = rest
+                .iter()
+                .enumerate()
+                .fold(0, |bits, (i, &f)| bits | ((f != 0) as u64) << i);
+        }
     }
 }
 
@@ -153,6 +175,19 @@ mod tests {
             let want = flags.get(k).map_or(0, |&f| f as u64);
             assert_eq!(bit, want, "bit {k}");
         }
+    }
+
+    #[test]
+    fn count_true_counts_across_its_blocks() {
+        // past one u32 block of 65,536, with a pattern that is not a multiple of any lane count
+        let flags: Vec<bool> = (0..70_001).map(|k| k % 3 == 0 || k % 7 == 2).collect();
+        let want = flags.iter().filter(|&&f| f).count();
+        assert_eq!(count_true(&flags), want);
+        assert_eq!(
+            count_true(&flags[..61]),
+            flags[..61].iter().filter(|&&f| f).count()
+        );
+        assert_eq!(count_true(&[]), 0);
     }
 
     #[test]
