@@ -163,6 +163,8 @@ pub struct Provot {
     /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
     lra_pin: Vec<u32>,
     lra_dist: Vec<f64>,
+    /// attachment slots that some point uses (the nearest pins of a point fill slots in order)
+    slots_used: usize,
     /// attachment slot s of every point, slot-major (index s·n + p): radius (∞ when none) and
     /// the pin's position, gathered again only when a pin moved
     slot_radius: Vec<f64>,
@@ -575,6 +577,8 @@ impl Provot {
                 self.lra_dist[p * ATTACHMENTS + slot] = d;
             }
         }
+        // pinned2 has two pins, so two of the four slots are empty for every point
+        self.slots_used = nearest.iter().map(Vec::len).max().unwrap_or(0);
         // the pins' positions are gathered into the slots at the next pass
         self.pin_pos.clear();
     }
@@ -636,12 +640,12 @@ impl Provot {
         let (y0, y1) = y.split_at_mut(half);
         let (z0, z1) = z.split_at_mut(half);
         let (p0, p1) = pos.split_at_mut(half);
-        let (q, radius) = (&self.slot_pin, &self.slot_radius);
+        let (q, radius, slots) = (&self.slot_pin, &self.slot_radius, self.slots_used);
         let prepare = |start: usize, pos: &mut [DVec3], xyz: [&mut [f64]; 3]| {
             let [x, y, z] = xyz;
             kernels::split(pos, [&mut *x, &mut *y, &mut *z]);
             if attach {
-                attach_points(start, [&mut *x, &mut *y, &mut *z], q, radius, n);
+                attach_points(start, [&mut *x, &mut *y, &mut *z], q, (radius, slots), n);
                 kernels::merge(pos, [x, y, z]);
             }
         };
@@ -895,11 +899,19 @@ impl Provot {
 /// One Jacobi pass of the long-range attachments over the points `start..` that `xyz` (x/y/z
 /// copies) holds, of `n` in all: each free point moves itself onto each of its attachment spheres
 /// it is outside of, nearest pin first (slot s of point p at s·n + p in `q` and `radius`).
-fn attach_points(start: usize, xyz: [&mut [f64]; 3], q: &[Vec<f64>; 3], radius: &[f64], n: usize) {
+/// Only the first `slots` slots are visited: the others have no pin for any point (an infinite
+/// radius everywhere, which never moves a point).
+fn attach_points(
+    start: usize,
+    xyz: [&mut [f64]; 3],
+    q: &[Vec<f64>; 3],
+    (radius, slots): (&[f64], usize),
+    n: usize,
+) {
     let [x, y, z] = xyz;
     let len = x.len();
     let [qx, qy, qz] = q;
-    for s in 0..ATTACHMENTS {
+    for s in 0..slots {
         let slot = s * n + start..s * n + start + len;
         kernels::attach_slot(
             [&mut *x, &mut *y, &mut *z],
@@ -1049,7 +1061,9 @@ impl<'a, 's> Sweep<'a, 's> {
                 let d = pos.get(b) - pos.get(a);
                 let l2 = d.length_squared();
                 if l2 > slot.tol2 {
-                    queued |= self.fix::<FORWARD>(pos, first + bit as usize, (a, b), d, l2);
+                    // d by components, so it stays in registers
+                    let (k, d) = (first + bit as usize, (d.x, d.y, d.z));
+                    queued |= self.fix::<FORWARD>(pos, k, (a, b), d, l2);
                     // a fix may queue springs further on in this word
                     bits |= std::mem::take(&mut self.this[w]);
                 }
@@ -1069,9 +1083,10 @@ impl<'a, 's> Sweep<'a, 's> {
         pos: Points,
         k: usize,
         (a, b): (usize, usize),
-        d: DVec3,
+        (dx, dy, dz): (f64, f64, f64),
         l2: f64,
     ) -> u64 {
+        let d = DVec3::new(dx, dy, dz);
         self.fixes += 1;
         let sl = self.slots;
         let aim = sl.aims[k];
