@@ -750,7 +750,10 @@ impl Provot {
     /// threads and in turn on one, with the same result; then the band, whose fixes may queue
     /// springs of the halves again. The queues are bitsets over the slots, scanned in order, so a
     /// round costs a pass over its region's words plus what it fixes; and when every queue is
-    /// empty, every spring was checked after its ends last moved.
+    /// empty, every spring was checked after its ends last moved. What a fix queues depends only
+    /// on its slot (the springs at its moving ends, and on which side of it in the order, or in
+    /// which region, they lie), so it is precomputed per slot as whole words and bits
+    /// (`Queue`): a fix ORs a dozen words instead of placing two dozen springs one by one.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
         let words = self.this_round.len();
         self.next_round.clear();
@@ -1425,6 +1428,74 @@ mod tests {
         assert!(r.converged && r.sweeps >= 3, "{r:?}");
         assert_eq!(c.pos, reference);
         assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_region() {
+        // a split grid (halves and band) with pins on the top edge and in the middle, so some
+        // slots have a pinned end that a fix does not move
+        let mut c = cloth(80, 60, vec![[0, 59], [79, 59], [40, 30], [39, 30]]);
+        c.springs.alive[17] = false;
+        let mut p = Provot::default();
+        p.refresh(&c, LIMIT);
+        assert!(!p.regions[2].is_empty(), "a band");
+        let region = |k: usize| p.regions.iter().position(|r| r.contains(&(k / 64)));
+        let live = |k: usize| p.spring[k] != u32::MAX;
+        let slots = |words: std::ops::Range<usize>| -> Vec<usize> {
+            let mut out: Vec<usize> = words
+                .flat_map(|i| {
+                    let (w, bits) = (p.queue_words[i] as usize, p.queue_bits[i]);
+                    (0..64)
+                        .filter(move |b| bits >> b & 1 == 1)
+                        .map(move |b| w * 64 + b)
+                })
+                .collect();
+            out.sort_unstable();
+            out
+        };
+        // every point's constrained springs, as the plain pass walked them
+        let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
+        for s in (0..p.a.len()).filter(|&s| live(s)) {
+            at[p.a[s] as usize].push(s);
+            at[p.b[s] as usize].push(s);
+        }
+        let (mut pinned_ends, mut with_elsewhere) = (0, 0);
+        for k in (0..p.a.len()).filter(|&k| live(k)) {
+            // what the plain pass would queue: every spring at a moving end but k itself
+            let mut want: Vec<usize> = Vec::new();
+            for (end, w) in [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])] {
+                if w != 0.0 {
+                    want.extend(at[end as usize].iter().filter(|&&s| s != k));
+                }
+            }
+            want.sort_unstable();
+            want.dedup();
+            let q = p.queue_of[k];
+            let first = q.first as usize;
+            let after = slots(first..first + q.after as usize);
+            let b0 = first + q.after as usize;
+            let before = slots(b0..b0 + q.before as usize);
+            let e0 = b0 + q.before as usize;
+            let elsewhere = slots(e0..e0 + q.elsewhere as usize);
+            assert!(
+                after.iter().all(|&s| s > k && region(s) == region(k)),
+                "slot {k}"
+            );
+            assert!(
+                before.iter().all(|&s| s < k && region(s) == region(k)),
+                "slot {k}"
+            );
+            assert!(
+                elsewhere.iter().all(|&s| region(s) != region(k)),
+                "slot {k}"
+            );
+            let mut got: Vec<usize> = [after, before, elsewhere].concat();
+            got.sort_unstable();
+            assert_eq!(got, want, "slot {k}");
+            pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
+            with_elsewhere += (q.elsewhere > 0) as usize;
+        }
+        assert!(pinned_ends > 0 && with_elsewhere > 0);
     }
 
     #[test]
