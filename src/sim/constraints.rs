@@ -181,11 +181,13 @@ pub struct Provot {
     checks: Vec<SlotCheck>,
     /// per slot, what a fix reads besides
     aims: Vec<SlotAim>,
-    /// per slot, what its fix queues (`SlotAim::queue`; kept apart as the limit rebuilds `aims`)
-    queue_of: Vec<Queue>,
-    /// the queues' words and bits, each slot's as after, before, elsewhere (see `SlotAim`)
-    queue_words: Vec<u32>,
-    queue_bits: Vec<u64>,
+    /// per slot, where its ends' words split (`SlotAim::cuts`; kept apart as the limit rebuilds
+    /// `aims`)
+    cuts_of: Vec<[Cuts; 2]>,
+    /// per point, the words of the sweep order holding its constrained springs, ascending, with
+    /// those springs' bits (CSR): a fix queues a word at a time
+    point_words_offsets: Vec<u32>,
+    point_words: Vec<WordBits>,
     /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
@@ -205,27 +207,34 @@ struct SlotCheck {
 }
 
 /// A slot as a fix moves it: where it aims, the share of the correction each end takes (0, ½ or
-/// 1, exact in f32, so 32 bytes hold a slot) and which springs its fix queues.
+/// 1, exact in f32, so 32 bytes hold a slot) and where its ends' word lists split.
 #[derive(Clone, Copy, Debug, Default)]
 struct SlotAim {
     target: f64,
     wa: f32,
     wb: f32,
-    queue: Queue,
+    cuts: [Cuts; 2],
 }
 
 const _: () = assert!(std::mem::size_of::<SlotAim>() == 32);
 
-/// The constrained springs at the ends a slot's fix moves (not the slot itself), as words of the
-/// sweep order with their bits: from `first` on in `queue_words` / `queue_bits`, `after` words
-/// of its region's springs later in slot order, then `before` words of those earlier (the slot's
-/// own word can be in both, split at its bit), then `elsewhere` words of other regions.
+/// Where slot k's word sits in the word list of one of its ends (`point_words`, from that
+/// point's first entry): entries `own_first..own` are the words of k's region before k's word,
+/// `own` is k's word itself (every end lists its own springs), `own + 1..own_end` the region's
+/// words after it; entries before `own_first` and from `own_end` on are other regions' words.
+/// What a fix queues from each entry thus depends only on its slot, and costs one OR.
 #[derive(Clone, Copy, Debug, Default)]
-struct Queue {
-    first: u32,
-    after: u16,
-    before: u16,
-    elsewhere: u16,
+struct Cuts {
+    own_first: u16,
+    own: u16,
+    own_end: u16,
+}
+
+/// Some of a point's springs: the bits of word `word` of the sweep order that are its slots.
+#[derive(Clone, Copy, Debug, Default)]
+struct WordBits {
+    bits: u64,
+    word: u32,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -426,7 +435,7 @@ impl Provot {
                     target: self.target[k],
                     wa: self.wa[k] as f32,
                     wb: self.wb[k] as f32,
-                    queue: self.queue_of[k],
+                    cuts: self.cuts_of[k],
                 })
                 .collect();
             let n = cloth.point_count();
@@ -510,52 +519,53 @@ impl Provot {
             );
         }
         self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
-        // per point, its constrained slots
+        // per point, the words of its constrained slots, ascending, merged (CSR)
         let n = cloth.point_count();
-        let mut slots_at = vec![Vec::new(); n];
+        let mut at = vec![Vec::new(); n];
         for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             for p in [self.a[k], self.b[k]] {
-                slots_at[p as usize].push(k);
+                at[p as usize].push(k);
             }
         }
-        // per slot, the springs at its moving ends, sorted by slot and grouped by word
-        let region = |k: usize| self.regions.iter().position(|r| r.contains(&(k / 64)));
-        (self.queue_words.clear(), self.queue_bits.clear());
-        self.queue_of = vec![Queue::default(); self.a.len()];
-        let mut near = Vec::new();
-        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
-            near.clear();
-            for (p, w) in [(self.a[k], self.wa[k]), (self.b[k], self.wb[k])] {
-                if w != 0.0 {
-                    near.extend(slots_at[p as usize].iter().filter(|&&s| s != k));
+        self.point_words.clear();
+        self.point_words_offsets.clear();
+        self.point_words_offsets.push(0);
+        for slots in &at {
+            let start = self.point_words.len();
+            for &k in slots {
+                let (word, bit) = ((k / 64) as u32, 1u64 << (k % 64));
+                match self.point_words[start..].last_mut() {
+                    Some(last) if last.word == word => last.bits |= bit,
+                    _ => self.point_words.push(WordBits { bits: bit, word }),
                 }
             }
-            near.sort_unstable();
-            near.dedup();
-            let mine = region(k);
-            let first = self.queue_words.len();
-            let mut group = |pick: &dyn Fn(usize) -> bool| {
-                let start = self.queue_words.len();
-                for &s in near.iter().filter(|&&s| pick(s)) {
-                    let (word, bit) = ((s / 64) as u32, 1u64 << (s % 64));
-                    if self.queue_words[start..].last() == Some(&word) {
-                        *self.queue_bits.last_mut().unwrap() |= bit;
-                    } else {
-                        self.queue_words.push(word);
-                        self.queue_bits.push(bit);
-                    }
-                }
-                u16::try_from(self.queue_words.len() - start).expect("under 65,536 words")
-            };
-            let after = group(&|s| region(s) == mine && s > k);
-            let before = group(&|s| region(s) == mine && s < k);
-            let elsewhere = group(&|s| region(s) != mine);
-            self.queue_of[k] = Queue {
-                first: first as u32,
-                after,
-                before,
-                elsewhere,
-            };
+            self.point_words_offsets.push(self.point_words.len() as u32);
+        }
+        // per slot and end, where its region and its own word sit in the end's list
+        let region_of = |w: u32| {
+            let r = self.regions.iter().find(|r| r.contains(&(w as usize)));
+            r.expect("a constrained slot is in a region")
+        };
+        self.cuts_of = vec![[Cuts::default(); 2]; self.a.len()];
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
+            let word = (k / 64) as u32;
+            let region = region_of(word);
+            for (end, p) in [self.a[k], self.b[k]].into_iter().enumerate() {
+                let p = p as usize;
+                let list = &self.point_words[self.point_words_offsets[p] as usize
+                    ..self.point_words_offsets[p + 1] as usize];
+                let index = |w: usize| {
+                    let i = list.partition_point(|e| (e.word as usize) < w);
+                    u16::try_from(i).expect("under 65,536 words at a point")
+                };
+                let own = index(word as usize);
+                debug_assert_eq!(list[own as usize].word, word);
+                self.cuts_of[k][end] = Cuts {
+                    own_first: index(region.start),
+                    own,
+                    own_end: index(region.end),
+                };
+            }
         }
     }
 
@@ -750,10 +760,13 @@ impl Provot {
     /// threads and in turn on one, with the same result; then the band, whose fixes may queue
     /// springs of the halves again. The queues are bitsets over the slots, scanned in order, so a
     /// round costs a pass over its region's words plus what it fixes; and when every queue is
-    /// empty, every spring was checked after its ends last moved. What a fix queues depends only
-    /// on its slot (the springs at its moving ends, and on which side of it in the order, or in
-    /// which region, they lie), so it is precomputed per slot as whole words and bits
-    /// (`Queue`): a fix ORs a dozen words instead of placing two dozen springs one by one.
+    /// empty, every spring was checked after its ends last moved. Each point lists the words of
+    /// its springs with their bits, in order, and each slot where its own word and its region
+    /// sit in its ends' lists (`Cuts`): which side of k, or which region, a word's springs lie
+    /// on depends only on the slot, so a fix ORs whole words (about ten per end) into the right
+    /// queues instead of placing a dozen springs per end one by one. (A list per slot, both
+    /// ends merged, was ~10 % faster on pinned2 but took 2.5 × the memory: ~150 bytes a slot,
+    /// 60 MB at 256².)
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
         let words = self.this_round.len();
         self.next_round.clear();
@@ -767,8 +780,8 @@ impl Provot {
             checks: &self.checks,
             aims: &self.aims,
             over_relax: self.params.over_relax,
-            queue_words: &self.queue_words,
-            queue_bits: &self.queue_bits,
+            offsets: &self.point_words_offsets,
+            words: &self.point_words,
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
         // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
@@ -967,8 +980,8 @@ struct Slots<'a> {
     checks: &'a [SlotCheck],
     aims: &'a [SlotAim],
     over_relax: f64,
-    queue_words: &'a [u32],
-    queue_bits: &'a [u64],
+    offsets: &'a [u32],
+    words: &'a [WordBits],
 }
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
@@ -1096,35 +1109,51 @@ impl<'a, 's> Sweep<'a, 's> {
         // d.length() as the plain pass computes it: the square root of the same dot product
         let l = l2.sqrt();
         let c = d * (sl.over_relax * (l - aim.target) / l);
-        let (wa, wb) = (aim.wa as f64, aim.wb as f64);
-        if wa != 0.0 {
-            pos.add(a, c * wa);
-        }
-        if wb != 0.0 {
-            pos.add(b, c * -wb);
-        }
-        let q = aim.queue;
-        let after = q.first as usize..q.first as usize + q.after as usize;
-        let before = after.end..after.end + q.before as usize;
-        let elsewhere = before.end..before.end + q.elsewhere as usize;
-        let (ahead, behind) = if FORWARD {
-            (after, before)
+        let (base, words) = (self.base, self.this.len());
+        // k's word, and within it the bits after and before k's
+        let (own_word, bit) = (k / 64 - base, k % 64);
+        let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
+        let (own_ahead, own_behind) = if FORWARD {
+            (after_k, before_k)
         } else {
-            (before, after)
+            (before_k, after_k)
         };
-        let (words, bits) = (sl.queue_words, sl.queue_bits);
-        let base = self.base;
-        for i in ahead {
-            self.this[words[i] as usize - base] |= bits[i];
+        let mut queued = 0;
+        for (p, w, cuts) in [(a, aim.wa, aim.cuts[0]), (b, -aim.wb, aim.cuts[1])] {
+            let w = w as f64;
+            if w == 0.0 {
+                continue;
+            }
+            pos.add(p, c * w);
+            let list = &sl.words[sl.offsets[p] as usize..sl.offsets[p + 1] as usize];
+            let (first, own, end) = (
+                cuts.own_first as usize,
+                cuts.own as usize,
+                cuts.own_end as usize,
+            );
+            let (lower, upper) = (&list[first..own], &list[own + 1..end]);
+            let (ahead, behind) = if FORWARD {
+                (upper, lower)
+            } else {
+                (lower, upper)
+            };
+            for e in ahead {
+                self.this[e.word as usize - base] |= e.bits;
+            }
+            for e in behind {
+                self.next[e.word as usize - base] |= e.bits;
+                queued |= e.bits;
+            }
+            let mine = list[own].bits;
+            debug_assert!(own_word < words);
+            self.this[own_word] |= mine & own_ahead;
+            self.next[own_word] |= mine & own_behind;
+            queued |= mine & own_behind;
+            for e in list[..first].iter().chain(&list[end..]) {
+                self.out[e.word as usize - self.out_base] |= e.bits;
+            }
         }
-        let queued = !behind.is_empty();
-        for i in behind {
-            self.next[words[i] as usize - base] |= bits[i];
-        }
-        for i in elsewhere {
-            self.out[words[i] as usize - self.out_base] |= bits[i];
-        }
-        queued as u64
+        queued
     }
 }
 
@@ -1441,17 +1470,17 @@ mod tests {
         assert!(!p.regions[2].is_empty(), "a band");
         let region = |k: usize| p.regions.iter().position(|r| r.contains(&(k / 64)));
         let live = |k: usize| p.spring[k] != u32::MAX;
-        let slots = |words: std::ops::Range<usize>| -> Vec<usize> {
-            let mut out: Vec<usize> = words
-                .flat_map(|i| {
-                    let (w, bits) = (p.queue_words[i] as usize, p.queue_bits[i]);
+        // the slots of some entries of a point's word list, masked
+        let slots = |entries: &[WordBits], mask: u64| -> Vec<usize> {
+            entries
+                .iter()
+                .flat_map(|e| {
+                    let (w, bits) = (e.word as usize, e.bits & mask);
                     (0..64)
                         .filter(move |b| bits >> b & 1 == 1)
                         .map(move |b| w * 64 + b)
                 })
-                .collect();
-            out.sort_unstable();
-            out
+                .collect()
         };
         // every point's constrained springs, as the plain pass walked them
         let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
@@ -1463,37 +1492,57 @@ mod tests {
         for k in (0..p.a.len()).filter(|&k| live(k)) {
             // what the plain pass would queue: every spring at a moving end but k itself
             let mut want: Vec<usize> = Vec::new();
-            for (end, w) in [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])] {
-                if w != 0.0 {
-                    want.extend(at[end as usize].iter().filter(|&&s| s != k));
+            let mut got: Vec<usize> = Vec::new();
+            let ends = [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])];
+            for (end, &(point, w)) in ends.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
                 }
+                let point = point as usize;
+                want.extend(at[point].iter().filter(|&&s| s != k));
+                let o = p.point_words_offsets[point] as usize
+                    ..p.point_words_offsets[point + 1] as usize;
+                let list = &p.point_words[o];
+                let cuts = p.cuts_of[k][end];
+                let (first, own, last) = (
+                    cuts.own_first as usize,
+                    cuts.own as usize,
+                    cuts.own_end as usize,
+                );
+                let bit = k % 64;
+                let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
+                let own = &list[own..own + 1];
+                assert_eq!(own[0].word as usize, k / 64, "slot {k}");
+                let after = [
+                    slots(own, after_k),
+                    slots(&list[cuts.own as usize + 1..last], !0),
+                ];
+                let before = [
+                    slots(&list[first..cuts.own as usize], !0),
+                    slots(own, before_k),
+                ];
+                let elsewhere = [slots(&list[..first], !0), slots(&list[last..], !0)];
+                let (after, before, elsewhere) =
+                    (after.concat(), before.concat(), elsewhere.concat());
+                assert!(
+                    after.iter().all(|&s| s > k && region(s) == region(k)),
+                    "slot {k}"
+                );
+                assert!(
+                    before.iter().all(|&s| s < k && region(s) == region(k)),
+                    "slot {k}"
+                );
+                assert!(
+                    elsewhere.iter().all(|&s| region(s) != region(k)),
+                    "slot {k}"
+                );
+                with_elsewhere += !elsewhere.is_empty() as usize;
+                got.extend([after, before, elsewhere].concat());
             }
-            want.sort_unstable();
-            want.dedup();
-            let q = p.queue_of[k];
-            let first = q.first as usize;
-            let after = slots(first..first + q.after as usize);
-            let b0 = first + q.after as usize;
-            let before = slots(b0..b0 + q.before as usize);
-            let e0 = b0 + q.before as usize;
-            let elsewhere = slots(e0..e0 + q.elsewhere as usize);
-            assert!(
-                after.iter().all(|&s| s > k && region(s) == region(k)),
-                "slot {k}"
-            );
-            assert!(
-                before.iter().all(|&s| s < k && region(s) == region(k)),
-                "slot {k}"
-            );
-            assert!(
-                elsewhere.iter().all(|&s| region(s) != region(k)),
-                "slot {k}"
-            );
-            let mut got: Vec<usize> = [after, before, elsewhere].concat();
-            got.sort_unstable();
+            (want.sort_unstable(), got.sort_unstable());
+            (want.dedup(), got.dedup());
             assert_eq!(got, want, "slot {k}");
             pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
-            with_elsewhere += (q.elsewhere > 0) as usize;
         }
         assert!(pinned_ends > 0 && with_elsewhere > 0);
     }
