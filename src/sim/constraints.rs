@@ -163,6 +163,8 @@ pub struct Provot {
     /// attachments of point p: slots p·ATTACHMENTS.., pin slot (u32::MAX when none) and radius
     lra_pin: Vec<u32>,
     lra_dist: Vec<f64>,
+    /// attachment slots that some point uses (the nearest pins of a point fill slots in order)
+    slots_used: usize,
     /// attachment slot s of every point, slot-major (index s·n + p): radius (∞ when none) and
     /// the pin's position, gathered again only when a pin moved
     slot_radius: Vec<f64>,
@@ -174,9 +176,18 @@ pub struct Provot {
     flags: Vec<u8>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,
-    /// per point, its constrained springs (CSR, slots of the sweep order)
-    point_springs_offsets: Vec<u32>,
-    point_springs: Vec<u32>,
+    /// per slot, what a round's check reads, packed so one cache line serves a check (padded
+    /// with empty slots to whole words)
+    checks: Vec<SlotCheck>,
+    /// per slot, what a fix reads besides
+    aims: Vec<SlotAim>,
+    /// per slot, where its ends' words split (`SlotAim::cuts`; kept apart as the limit rebuilds
+    /// `aims`)
+    cuts_of: Vec<[Cuts; 2]>,
+    /// per point, the words of the sweep order holding its constrained springs, ascending, with
+    /// those springs' bits (CSR): a fix queues a word at a time
+    point_words_offsets: Vec<u32>,
+    point_words: Vec<WordBits>,
     /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
@@ -184,6 +195,46 @@ pub struct Provot {
     band_from_left: Vec<u64>,
     band_from_right: Vec<u64>,
     fixes: u64,
+}
+
+/// A slot as the rounds check it: its ends and ((1 + limit + tolerance) · rest)².
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(16))]
+struct SlotCheck {
+    a: u32,
+    b: u32,
+    tol2: f64,
+}
+
+/// A slot as a fix moves it: where it aims, the share of the correction each end takes (0, ½ or
+/// 1, exact in f32, so 32 bytes hold a slot) and where its ends' word lists split.
+#[derive(Clone, Copy, Debug, Default)]
+struct SlotAim {
+    target: f64,
+    wa: f32,
+    wb: f32,
+    cuts: [Cuts; 2],
+}
+
+const _: () = assert!(std::mem::size_of::<SlotAim>() == 32);
+
+/// Where slot k's word sits in the word list of one of its ends (`point_words`, from that
+/// point's first entry): entries `own_first..own` are the words of k's region before k's word,
+/// `own` is k's word itself (every end lists its own springs), `own + 1..own_end` the region's
+/// words after it; entries before `own_first` and from `own_end` on are other regions' words.
+/// What a fix queues from each entry thus depends only on its slot, and costs one OR.
+#[derive(Clone, Copy, Debug, Default)]
+struct Cuts {
+    own_first: u16,
+    own: u16,
+    own_end: u16,
+}
+
+/// Some of a point's springs: the bits of word `word` of the sweep order that are its slots.
+#[derive(Clone, Copy, Debug, Default)]
+struct WordBits {
+    bits: u64,
+    word: u32,
 }
 
 /// What the cached springs and attachments were built from; a change rebuilds them.
@@ -219,7 +270,7 @@ impl CacheKey {
             nx: cloth.nx,
             ny: cloth.ny,
             springs: s.len(),
-            alive: s.alive.iter().filter(|&&a| a).count(),
+            alive: kernels::count_true(&s.alive),
             pins,
             pin_hash,
             rest_probe: [probe(s.rest.first()), probe(s.rest.last())],
@@ -364,6 +415,29 @@ impl Provot {
                 })
                 .collect();
             self.target = self.rest.iter().map(|r| aim * r).collect();
+            // the rounds' packed copies (empty slots up to a whole word: never over the bound)
+            let words = self.a.len().div_ceil(64);
+            self.checks = (0..words * 64)
+                .map(|k| match k < self.a.len() {
+                    true => SlotCheck {
+                        a: self.a[k],
+                        b: self.b[k],
+                        tol2: self.tol2[k],
+                    },
+                    false => SlotCheck {
+                        tol2: f64::INFINITY,
+                        ..SlotCheck::default()
+                    },
+                })
+                .collect();
+            self.aims = (0..self.a.len())
+                .map(|k| SlotAim {
+                    target: self.target[k],
+                    wa: self.wa[k] as f32,
+                    wb: self.wb[k] as f32,
+                    cuts: self.cuts_of[k],
+                })
+                .collect();
             let n = cloth.point_count();
             self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
             for p in 0..n {
@@ -445,24 +519,54 @@ impl Provot {
             );
         }
         self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
+        // per point, the words of its constrained slots, ascending, merged (CSR)
         let n = cloth.point_count();
-        let mut offsets = vec![0u32; n + 1];
-        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
-            offsets[self.a[k] as usize + 1] += 1;
-            offsets[self.b[k] as usize + 1] += 1;
-        }
-        for p in 0..n {
-            offsets[p + 1] += offsets[p];
-        }
-        let mut fill = offsets.clone();
-        self.point_springs = vec![0; offsets[n] as usize];
+        let mut at = vec![Vec::new(); n];
         for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             for p in [self.a[k], self.b[k]] {
-                self.point_springs[fill[p as usize] as usize] = k as u32;
-                fill[p as usize] += 1;
+                at[p as usize].push(k);
             }
         }
-        self.point_springs_offsets = offsets;
+        self.point_words.clear();
+        self.point_words_offsets.clear();
+        self.point_words_offsets.push(0);
+        for slots in &at {
+            let start = self.point_words.len();
+            for &k in slots {
+                let (word, bit) = ((k / 64) as u32, 1u64 << (k % 64));
+                match self.point_words[start..].last_mut() {
+                    Some(last) if last.word == word => last.bits |= bit,
+                    _ => self.point_words.push(WordBits { bits: bit, word }),
+                }
+            }
+            self.point_words_offsets.push(self.point_words.len() as u32);
+        }
+        // per slot and end, where its region and its own word sit in the end's list
+        let region_of = |w: u32| {
+            let r = self.regions.iter().find(|r| r.contains(&(w as usize)));
+            r.expect("a constrained slot is in a region")
+        };
+        self.cuts_of = vec![[Cuts::default(); 2]; self.a.len()];
+        for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
+            let word = (k / 64) as u32;
+            let region = region_of(word);
+            for (end, p) in [self.a[k], self.b[k]].into_iter().enumerate() {
+                let p = p as usize;
+                let list = &self.point_words[self.point_words_offsets[p] as usize
+                    ..self.point_words_offsets[p + 1] as usize];
+                let index = |w: usize| {
+                    let i = list.partition_point(|e| (e.word as usize) < w);
+                    u16::try_from(i).expect("under 65,536 words at a point")
+                };
+                let own = index(word as usize);
+                debug_assert_eq!(list[own as usize].word, word);
+                self.cuts_of[k][end] = Cuts {
+                    own_first: index(region.start),
+                    own,
+                    own_end: index(region.end),
+                };
+            }
+        }
     }
 
     fn build_attachments(&mut self, cloth: &Cloth) {
@@ -483,6 +587,8 @@ impl Provot {
                 self.lra_dist[p * ATTACHMENTS + slot] = d;
             }
         }
+        // pinned2 has two pins, so two of the four slots are empty for every point
+        self.slots_used = nearest.iter().map(Vec::len).max().unwrap_or(0);
         // the pins' positions are gathered into the slots at the next pass
         self.pin_pos.clear();
     }
@@ -544,12 +650,12 @@ impl Provot {
         let (y0, y1) = y.split_at_mut(half);
         let (z0, z1) = z.split_at_mut(half);
         let (p0, p1) = pos.split_at_mut(half);
-        let (q, radius) = (&self.slot_pin, &self.slot_radius);
+        let (q, radius, slots) = (&self.slot_pin, &self.slot_radius, self.slots_used);
         let prepare = |start: usize, pos: &mut [DVec3], xyz: [&mut [f64]; 3]| {
             let [x, y, z] = xyz;
             kernels::split(pos, [&mut *x, &mut *y, &mut *z]);
             if attach {
-                attach_points(start, [&mut *x, &mut *y, &mut *z], q, radius, n);
+                attach_points(start, [&mut *x, &mut *y, &mut *z], q, (radius, slots), n);
                 kernels::merge(pos, [x, y, z]);
             }
         };
@@ -654,7 +760,13 @@ impl Provot {
     /// threads and in turn on one, with the same result; then the band, whose fixes may queue
     /// springs of the halves again. The queues are bitsets over the slots, scanned in order, so a
     /// round costs a pass over its region's words plus what it fixes; and when every queue is
-    /// empty, every spring was checked after its ends last moved.
+    /// empty, every spring was checked after its ends last moved. Each point lists the words of
+    /// its springs with their bits, in order, and each slot where its own word and its region
+    /// sit in its ends' lists (`Cuts`): which side of k, or which region, a word's springs lie
+    /// on depends only on the slot, so a fix ORs whole words (about ten per end) into the right
+    /// queues instead of placing a dozen springs per end one by one. (A list per slot, both
+    /// ends merged, was ~10 % faster on pinned2 but took 2.5 × the memory: ~150 bytes a slot,
+    /// 60 MB at 256².)
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
         let words = self.this_round.len();
         self.next_round.clear();
@@ -665,15 +777,11 @@ impl Provot {
             pend.resize(band.len(), 0);
         }
         let slots = Slots {
-            a: &self.a,
-            b: &self.b,
-            wa: &self.wa,
-            wb: &self.wb,
-            tol2: &self.tol2,
-            target: &self.target,
+            checks: &self.checks,
+            aims: &self.aims,
             over_relax: self.params.over_relax,
-            offsets: &self.point_springs_offsets,
-            springs: &self.point_springs,
+            offsets: &self.point_words_offsets,
+            words: &self.point_words,
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
         // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
@@ -807,11 +915,19 @@ impl Provot {
 /// One Jacobi pass of the long-range attachments over the points `start..` that `xyz` (x/y/z
 /// copies) holds, of `n` in all: each free point moves itself onto each of its attachment spheres
 /// it is outside of, nearest pin first (slot s of point p at s·n + p in `q` and `radius`).
-fn attach_points(start: usize, xyz: [&mut [f64]; 3], q: &[Vec<f64>; 3], radius: &[f64], n: usize) {
+/// Only the first `slots` slots are visited: the others have no pin for any point (an infinite
+/// radius everywhere, which never moves a point).
+fn attach_points(
+    start: usize,
+    xyz: [&mut [f64]; 3],
+    q: &[Vec<f64>; 3],
+    (radius, slots): (&[f64], usize),
+    n: usize,
+) {
     let [x, y, z] = xyz;
     let len = x.len();
     let [qx, qy, qz] = q;
-    for s in 0..ATTACHMENTS {
+    for s in 0..slots {
         let slot = s * n + start..s * n + start + len;
         kernels::attach_slot(
             [&mut *x, &mut *y, &mut *z],
@@ -861,15 +977,11 @@ impl Points {
 /// The sweep order's slot arrays, borrowed apart from the queues so the rounds keep them in
 /// registers instead of reloading them through `self` after every fix.
 struct Slots<'a> {
-    a: &'a [u32],
-    b: &'a [u32],
-    wa: &'a [f64],
-    wb: &'a [f64],
-    tol2: &'a [f64],
-    target: &'a [f64],
+    checks: &'a [SlotCheck],
+    aims: &'a [SlotAim],
     over_relax: f64,
     offsets: &'a [u32],
-    springs: &'a [u32],
+    words: &'a [WordBits],
 }
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
@@ -909,9 +1021,14 @@ impl<'a, 's> Sweep<'a, 's> {
     /// Rounds, alternately forward and backward, until one queues nothing for the next (true)
     /// or `budget` rounds ran with more queued (false). Returns the rounds run.
     fn converge(&mut self, pos: Points, budget: u32) -> (u32, bool) {
+        // only the first queue needs a scan: a round empties `this`, and `next` holds something
+        // exactly when the round says it queued something
+        if self.this.iter().all(|&w| w == 0) {
+            return (0, true);
+        }
         let mut rounds = 0;
         let mut forward = true;
-        while self.this.iter().any(|&w| w != 0) {
+        loop {
             if rounds >= budget {
                 return (rounds, false);
             }
@@ -922,76 +1039,118 @@ impl<'a, 's> Sweep<'a, 's> {
             };
             rounds += 1;
             if !queued {
-                break;
+                return (rounds, true);
             }
             forward = !forward;
             // the next round's queue becomes this one's (which the last round emptied)
             std::mem::swap(&mut self.this, &mut self.next);
         }
-        (rounds, true)
     }
 
     /// Checks and fixes the slots queued in `this`, in order (ascending when FORWARD), emptying
     /// it; returns whether anything was queued for the next round.
     fn round<const FORWARD: bool>(&mut self, pos: Points) -> bool {
         let words = self.this.len();
-        let mut queued = 0u64;
+        let (mut queued, mut checks) = (0u64, 0u64);
         for step in 0..words {
             let w = if FORWARD { step } else { words - 1 - step };
-            // re-read the word after every fix: a fix may queue springs further on in it
-            while self.this[w] != 0 {
-                let bits = self.this[w];
+            // the word's bits stay in a register; a fix queues into the (emptied) word in memory
+            let mut bits = self.this[w];
+            if bits == 0 {
+                continue;
+            }
+            self.this[w] = 0;
+            let first = (self.base + w) * 64;
+            let slots: &[SlotCheck; 64] = self.slots.checks[first..first + 64]
+                .try_into()
+                .expect("checks padded to whole words");
+            while bits != 0 {
                 let bit = if FORWARD {
                     bits.trailing_zeros()
                 } else {
                     63 - bits.leading_zeros()
                 };
-                self.this[w] = bits & !(1u64 << bit);
-                let k = (self.base + w) * 64 + bit as usize;
-                self.checks += 1;
-                let (a, b) = (self.slots.a[k] as usize, self.slots.b[k] as usize);
-                if pos.get(b).distance_squared(pos.get(a)) > self.slots.tol2[k] {
-                    queued |= self.fix::<FORWARD>(pos, k);
+                bits &= !(1u64 << bit);
+                checks += 1;
+                let slot = slots[bit as usize];
+                let (a, b) = (slot.a as usize, slot.b as usize);
+                let d = pos.get(b) - pos.get(a);
+                let l2 = d.length_squared();
+                if l2 > slot.tol2 {
+                    // d by components, so it stays in registers
+                    let (k, d) = (first + bit as usize, (d.x, d.y, d.z));
+                    queued |= self.fix::<FORWARD>(pos, k, (a, b), d, l2);
+                    // a fix may queue springs further on in this word
+                    bits |= std::mem::take(&mut self.this[w]);
                 }
             }
         }
+        self.checks += checks;
         queued != 0
     }
 
-    /// Shortens slot `k`, which is beyond the bound, towards `target` (over-relaxed), and queues
-    /// the springs at the points it moved: ahead of `k` in this round's order into this round,
-    /// behind it into the next (nonzero return: something was), another region's into `out`.
+    /// Shortens slot `k` (ends `a`, `b`, `d` = pos[b] − pos[a] with |d|² = `l2`), which is beyond
+    /// the bound, towards its target (over-relaxed), and queues the springs at the points it
+    /// moved: ahead of `k` in this round's order into this round, behind it into the next
+    /// (nonzero return: something was), another region's into `out`.
     #[inline(never)]
-    fn fix<const FORWARD: bool>(&mut self, pos: Points, k: usize) -> u64 {
+    fn fix<const FORWARD: bool>(
+        &mut self,
+        pos: Points,
+        k: usize,
+        (a, b): (usize, usize),
+        (dx, dy, dz): (f64, f64, f64),
+        l2: f64,
+    ) -> u64 {
+        let d = DVec3::new(dx, dy, dz);
         self.fixes += 1;
         let sl = self.slots;
-        let (a, b) = (sl.a[k] as usize, sl.b[k] as usize);
-        let d = pos.get(b) - pos.get(a);
-        let l = d.length();
-        let c = d * (sl.over_relax * (l - sl.target[k]) / l);
+        let aim = sl.aims[k];
+        // d.length() as the plain pass computes it: the square root of the same dot product
+        let l = l2.sqrt();
+        let c = d * (sl.over_relax * (l - aim.target) / l);
         let (base, words) = (self.base, self.this.len());
+        // k's word, and within it the bits after and before k's
+        let (own_word, bit) = (k / 64 - base, k % 64);
+        let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
+        let (own_ahead, own_behind) = if FORWARD {
+            (after_k, before_k)
+        } else {
+            (before_k, after_k)
+        };
         let mut queued = 0;
-        for (p, w) in [(a, sl.wa[k]), (b, -sl.wb[k])] {
+        for (p, w, cuts) in [(a, aim.wa, aim.cuts[0]), (b, -aim.wb, aim.cuts[1])] {
+            let w = w as f64;
             if w == 0.0 {
                 continue;
             }
             pos.add(p, c * w);
-            let range = sl.offsets[p] as usize..sl.offsets[p + 1] as usize;
-            for &s in &sl.springs[range] {
-                let s = s as usize;
-                let bit = 1u64 << (s % 64);
-                let w = (s / 64).wrapping_sub(base);
-                if w >= words {
-                    self.out[s / 64 - self.out_base] |= bit;
-                    continue;
-                }
-                let ahead = if FORWARD { s > k } else { s < k };
-                // without branches: the point's springs fall either side of k unpredictably
-                let ahead_mask = (ahead as u64).wrapping_neg();
-                let behind_mask = ((!ahead && s != k) as u64).wrapping_neg();
-                self.this[w] |= bit & ahead_mask;
-                self.next[w] |= bit & behind_mask;
-                queued |= bit & behind_mask;
+            let list = &sl.words[sl.offsets[p] as usize..sl.offsets[p + 1] as usize];
+            let (first, own, end) = (
+                cuts.own_first as usize,
+                cuts.own as usize,
+                cuts.own_end as usize,
+            );
+            let (lower, upper) = (&list[first..own], &list[own + 1..end]);
+            let (ahead, behind) = if FORWARD {
+                (upper, lower)
+            } else {
+                (lower, upper)
+            };
+            for e in ahead {
+                self.this[e.word as usize - base] |= e.bits;
+            }
+            for e in behind {
+                self.next[e.word as usize - base] |= e.bits;
+                queued |= e.bits;
+            }
+            let mine = list[own].bits;
+            debug_assert!(own_word < words);
+            self.this[own_word] |= mine & own_ahead;
+            self.next[own_word] |= mine & own_behind;
+            queued |= mine & own_behind;
+            for e in list[..first].iter().chain(&list[end..]) {
+                self.out[e.word as usize - self.out_base] |= e.bits;
             }
         }
         queued
@@ -1298,6 +1457,94 @@ mod tests {
         assert!(r.converged && r.sweeps >= 3, "{r:?}");
         assert_eq!(c.pos, reference);
         assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
+    }
+
+    #[test]
+    fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_region() {
+        // a split grid (halves and band) with pins on the top edge and in the middle, so some
+        // slots have a pinned end that a fix does not move
+        let mut c = cloth(80, 60, vec![[0, 59], [79, 59], [40, 30], [39, 30]]);
+        c.springs.alive[17] = false;
+        let mut p = Provot::default();
+        p.refresh(&c, LIMIT);
+        assert!(!p.regions[2].is_empty(), "a band");
+        let region = |k: usize| p.regions.iter().position(|r| r.contains(&(k / 64)));
+        let live = |k: usize| p.spring[k] != u32::MAX;
+        // the slots of some entries of a point's word list, masked
+        let slots = |entries: &[WordBits], mask: u64| -> Vec<usize> {
+            entries
+                .iter()
+                .flat_map(|e| {
+                    let (w, bits) = (e.word as usize, e.bits & mask);
+                    (0..64)
+                        .filter(move |b| bits >> b & 1 == 1)
+                        .map(move |b| w * 64 + b)
+                })
+                .collect()
+        };
+        // every point's constrained springs, as the plain pass walked them
+        let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
+        for s in (0..p.a.len()).filter(|&s| live(s)) {
+            at[p.a[s] as usize].push(s);
+            at[p.b[s] as usize].push(s);
+        }
+        let (mut pinned_ends, mut with_elsewhere) = (0, 0);
+        for k in (0..p.a.len()).filter(|&k| live(k)) {
+            // what the plain pass would queue: every spring at a moving end but k itself
+            let mut want: Vec<usize> = Vec::new();
+            let mut got: Vec<usize> = Vec::new();
+            let ends = [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])];
+            for (end, &(point, w)) in ends.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
+                }
+                let point = point as usize;
+                want.extend(at[point].iter().filter(|&&s| s != k));
+                let o = p.point_words_offsets[point] as usize
+                    ..p.point_words_offsets[point + 1] as usize;
+                let list = &p.point_words[o];
+                let cuts = p.cuts_of[k][end];
+                let (first, own, last) = (
+                    cuts.own_first as usize,
+                    cuts.own as usize,
+                    cuts.own_end as usize,
+                );
+                let bit = k % 64;
+                let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
+                let own = &list[own..own + 1];
+                assert_eq!(own[0].word as usize, k / 64, "slot {k}");
+                let after = [
+                    slots(own, after_k),
+                    slots(&list[cuts.own as usize + 1..last], !0),
+                ];
+                let before = [
+                    slots(&list[first..cuts.own as usize], !0),
+                    slots(own, before_k),
+                ];
+                let elsewhere = [slots(&list[..first], !0), slots(&list[last..], !0)];
+                let (after, before, elsewhere) =
+                    (after.concat(), before.concat(), elsewhere.concat());
+                assert!(
+                    after.iter().all(|&s| s > k && region(s) == region(k)),
+                    "slot {k}"
+                );
+                assert!(
+                    before.iter().all(|&s| s < k && region(s) == region(k)),
+                    "slot {k}"
+                );
+                assert!(
+                    elsewhere.iter().all(|&s| region(s) != region(k)),
+                    "slot {k}"
+                );
+                with_elsewhere += !elsewhere.is_empty() as usize;
+                got.extend([after, before, elsewhere].concat());
+            }
+            (want.sort_unstable(), got.sort_unstable());
+            (want.dedup(), got.dedup());
+            assert_eq!(got, want, "slot {k}");
+            pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
+        }
+        assert!(pinned_ends > 0 && with_elsewhere > 0);
     }
 
     #[test]
