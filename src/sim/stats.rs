@@ -335,8 +335,9 @@ struct Slots<'a> {
     k: f64,
 }
 
-/// [`family_sums`]'s running sums, slot t in lane t % LANES: k·stretch², the largest strain as
-/// (stretch, rest), live springs.
+/// Running spring sums, spring t in lane t % LANES: k·stretch², the largest strain as (stretch,
+/// rest) (comparing cross products instead of dividing keeps a spring at one square root), live
+/// springs.
 struct Lanes {
     e: [f64; LANES],
     num: [f64; LANES],
@@ -348,6 +349,34 @@ struct Lanes {
 const BLOCK: usize = 256;
 
 impl Lanes {
+    const START: Lanes = Lanes {
+        e: [0.0; LANES],
+        num: [0.0; LANES],
+        den: [1.0; LANES],
+        active: [0.0; LANES],
+    };
+
+    /// Adds one spring of stiffness `k` in lane `l`, branch-free (a broken spring counts 0) so
+    /// the loops around it vectorise.
+    #[inline(always)]
+    fn push(&mut self, l: usize, k: f64, stretch: f64, rest: f64, live: bool) {
+        self.e[l] += if live { k * stretch * stretch } else { 0.0 };
+        let larger = live & (rest > 0.0) & (stretch * self.den[l] > self.num[l] * rest);
+        self.num[l] = if larger { stretch } else { self.num[l] };
+        self.den[l] = if larger { rest } else { self.den[l] };
+        self.active[l] += if live { 1.0 } else { 0.0 };
+    }
+
+    /// The lanes combined in lane order.
+    fn total(self) -> SpringSums {
+        let lane = |l: usize| SpringSums {
+            k_stretch2: self.e[l],
+            max_strain: (self.num[l], self.den[l]),
+            active: self.active[l] as usize,
+        };
+        (1..LANES).fold(lane(0), |sum, l| sum.then(lane(l)))
+    }
+
     /// Adds the `len` ≤ [`BLOCK`] slots from `c` on.
     #[inline(always)]
     fn add(&mut self, s: &Slots, c: usize, len: usize) {
@@ -368,12 +397,7 @@ impl Lanes {
                 let t = base + l;
                 let (dx, dy, dz, r) = (d[0][t], d[1][t], d[2][t], rest[t]);
                 let stretch = (dx * dx + dy * dy + dz * dz).sqrt() - r;
-                let on = live[t] != 0.0;
-                self.e[l] += if on { s.k * stretch * stretch } else { 0.0 };
-                let larger = on & (r > 0.0) & (stretch * self.den[l] > self.num[l] * r);
-                self.num[l] = if larger { stretch } else { self.num[l] };
-                self.den[l] = if larger { r } else { self.den[l] };
-                self.active[l] += live[t];
+                self.push(l, s.k, stretch, r, live[t] != 0.0);
             }
         }
     }
@@ -401,12 +425,7 @@ widest_simd! {
         let last = alive.len() - 1;
         let m = a.len();
         // blocks of BLOCK slots, so the lane loop has a fixed length and becomes vector code
-        let mut lanes = Lanes {
-            e: [0.0; LANES],
-            num: [0.0; LANES],
-            den: [1.0; LANES],
-            active: [0.0; LANES],
-        };
+        let mut lanes = Lanes::START;
         let full = m - m % BLOCK;
         let slots = Slots { a, b, springs, rest, alive, last, k };
         for c in (0..full).step_by(BLOCK) {
@@ -415,13 +434,7 @@ widest_simd! {
         if full < m {
             lanes.add(&slots, full, m - full);
         }
-        let Lanes { e, num: strain_num, den: strain_den, active } = lanes;
-        let lane = |l: usize| SpringSums {
-            k_stretch2: e[l],
-            max_strain: (strain_num[l], strain_den[l]),
-            active: active[l] as usize,
-        };
-        (1..LANES).fold(lane(0), |sum, l| sum.then(lane(l)))
+        lanes.total()
     }
 }
 
@@ -435,35 +448,17 @@ widest_simd! {
         alive: &[bool],
         k_of: [f64; 3],
     ) -> SpringSums {
-        let mut e = [0.0; LANES];
-        // the strain as (stretch, rest): comparing cross products instead of dividing keeps the
-        // loop at one square root a spring
-        let (mut strain_num, mut strain_den) = ([0.0f64; LANES], [1.0f64; LANES]);
-        let mut active = [0usize; LANES];
+        let mut lanes = Lanes::START;
         let n = a.len();
         assert!(b.len() == n && rest.len() == n && kind.len() == n && alive.len() == n);
         for c in (0..n).step_by(LANES) {
             for l in 0..LANES.min(n - c) {
-                // branch-free (a broken spring counts 0), so the loop vectorises
                 let k = c + l;
-                let live = alive[k];
-                let d = pos[b[k] as usize] - pos[a[k] as usize];
-                let stretch = d.length() - rest[k];
-                let energy = k_of[kind[k] as usize] * stretch * stretch;
-                e[l] += if live { energy } else { 0.0 };
-                let counts = live && rest[k] > 0.0;
-                let larger = counts && stretch * strain_den[l] > strain_num[l] * rest[k];
-                strain_num[l] = if larger { stretch } else { strain_num[l] };
-                strain_den[l] = if larger { rest[k] } else { strain_den[l] };
-                active[l] += live as usize;
+                let stretch = pos[b[k] as usize].distance(pos[a[k] as usize]) - rest[k];
+                lanes.push(l, k_of[kind[k] as usize], stretch, rest[k], alive[k]);
             }
         }
-        let lane = |l: usize| SpringSums {
-            k_stretch2: e[l],
-            max_strain: (strain_num[l], strain_den[l]),
-            active: active[l],
-        };
-        (1..LANES).fold(lane(0), |sum, l| sum.then(lane(l)))
+        lanes.total()
     }
 }
 
