@@ -577,9 +577,11 @@ struct Targets<'a> {
 
 /// Hooke (+ damping) forces of one family's springs over a block, added to their ends' sums,
 /// and kept in `force` when `keep` (or on any path that needs it), with the widest vector unit
-/// the CPU has. On AVX-512 products are fused into the sums they feed; elsewhere they are plain
-/// multiplies and adds (so the last bits differ between CPU kinds). Either way each spring's
-/// force, and each sum's order of additions (every point: its `a` slot's force, then minus its `b` slot's), is a fixed
+/// the CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root
+/// estimate refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square
+/// root and a division, and products are fused into the sums they feed; elsewhere it is 1 / √ and
+/// plain multiplies. Either way each spring's force, and each sum's
+/// order of additions (every point: its `a` slot's force, then minus its `b` slot's), is a fixed
 /// function of the inputs on a given CPU, so the bits never depend on the number of threads.
 fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
     let m = e.rest.len();
@@ -659,12 +661,14 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 }
 
 /// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
-/// sums right away. The loop is bound by floating-point throughput, so it spends as few vector
-/// operations as it can: multiply-adds are fused (the damping dot product and term, both ends'
-/// sums), and l and 1 / l come from `vsqrtpd` and `vdivpd`, which run in the divider beside the
-/// other operations, instead of `vrsqrt14pd` and two Newton steps (nine operations more):
-/// about 30 vector operations per eight springs instead of 46 (measured in docs/speed.md,
-/// "Session 4"). Both l and 1 / l are then correctly rounded, as on the other paths.
+/// sums right away, with the inverse length y of l² from `vrsqrt14pd` (relative error < 2⁻¹⁴)
+/// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
+/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums):
+/// the loop is bound by floating-point throughput, and fusing takes 8 of its 46 vector
+/// operations per eight springs out (5 for the families whose forces are kept). Measured against
+/// `vsqrtpd` + `vdivpd` (correctly rounded, the portable path's bits when unfused): CPU time per
+/// step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here against 31.5
+/// / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with neither.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
@@ -679,7 +683,11 @@ unsafe fn spring_row_avx512(
 ) {
     use std::arch::x86_64::*;
     let m = e.rest.len();
-    let (zero, one) = (_mm512_setzero_pd(), _mm512_set1_pd(1.0));
+    let (zero, half, three_halves) = (
+        _mm512_setzero_pd(),
+        _mm512_set1_pd(0.5),
+        _mm512_set1_pd(1.5),
+    );
     let (k, kd) = (_mm512_set1_pd(e.k), _mm512_set1_pd(e.kd));
     // raw pointers: the a and b ranges of one array overlap when the rows are short
     let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
@@ -698,16 +706,22 @@ unsafe fn spring_row_avx512(
         let dx = _mm512_sub_pd(ld(e.b[0]), ld(e.a[0]));
         let dy = _mm512_sub_pd(ld(e.b[1]), ld(e.a[1]));
         let dz = _mm512_sub_pd(ld(e.b[2]), ld(e.a[2]));
-        // l² unfused and l correctly rounded, as the rest lengths were (`DVec3::distance`), so a
-        // cloth at rest measures its springs at exactly their rest lengths (tests/sim_physics: a
-        // weightless cloth stays exactly at rest)
+        // l² unfused, rounded as the rest lengths' were (`DVec3::distance`): fused, a weightless
+        // cloth at rest picked up 5e-30 J (tests/sim_physics wants exactly none)
         let l2 = _mm512_add_pd(
             _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
             _mm512_mul_pd(dz, dz),
         );
+        let h = _mm512_mul_pd(half, l2);
+        let mut y = _mm512_rsqrt14_pd(l2);
+        for _ in 0..2 {
+            // y (3/2 − (h y) y)
+            let step = _mm512_fnmadd_pd(_mm512_mul_pd(h, y), y, three_halves);
+            y = _mm512_mul_pd(y, step);
+        }
         let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(l2, zero);
-        let l = _mm512_sqrt_pd(l2);
-        let inv_l = _mm512_maskz_div_pd(positive, one, l);
+        let inv_l = _mm512_maskz_mov_pd(positive, y);
+        let l = _mm512_mul_pd(l2, inv_l);
         let live = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(ld(e.live), zero);
         let scale = _mm512_maskz_mov_pd(live, inv_l);
         let mut f = _mm512_mul_pd(k, _mm512_sub_pd(l, ld(e.rest)));
@@ -967,6 +981,75 @@ mod tests {
             });
             let [stencil, generic] = both_ways(&cloth, &scene, &wind, 1);
             assert_close(&stencil, &generic, &format!("{n}×{m}"));
+        }
+    }
+
+    #[test]
+    fn the_vector_spring_loop_agrees_with_the_portable_one() {
+        // one family's block: 37 slots (a masked tail), random ends and velocities, random rest
+        // lengths, every fifth spring dead, damping of the order of the spring force; once with
+        // the `b` ends summed in place (27 points before the `a` ends, as in the kernel, so the
+        // two ranges overlap), once with the forces kept (the rows' own families)
+        let m = 37;
+        let mut rng = crate::sim::build::SplitMix64(3);
+        let mut v = |n: usize, lo: f64, hi: f64| -> Vec<f64> {
+            (0..n).map(|_| rng.uniform(lo, hi)).collect()
+        };
+        let a: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
+        let b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
+        let rest = v(m, 0.5, 2.0);
+        let live: Vec<f64> = (0..m).map(|t| if t % 5 == 3 { 0.0 } else { 1.0 }).collect();
+        let start: [Vec<f64>; 3] = std::array::from_fn(|_| v(m + 40, -3.0, 3.0));
+        let ends = Ends {
+            a: std::array::from_fn(|c| &a[c][..]),
+            b: std::array::from_fn(|c| &b[c][..]),
+            rest: &rest,
+            live: &live,
+            k: 40.0,
+            kd: 25.0,
+        };
+        for damped in [true, false] {
+            for b_at in [Some(3), None] {
+                let run = |portable: bool| {
+                    let mut sum = start.clone();
+                    let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
+                    let targets = Targets {
+                        sum: &mut sum,
+                        a: 30,
+                        b: b_at,
+                    };
+                    let out = force.each_mut().map(|f| &mut f[..]);
+                    if portable {
+                        spring_row_portable(&ends, damped, targets, out);
+                    } else {
+                        spring_row(&ends, damped, targets, out, b_at.is_none());
+                    }
+                    (sum, force)
+                };
+                let ((sum, force), (sum_p, force_p)) = (run(false), run(true));
+                // the AVX-512 path's inverse square root and fused products round differently;
+                // anything beyond a few ulps is a wrong term, a wrong slot or a wrong order
+                let close = |x: &[f64], y: &[f64], what: &str| {
+                    for (t, (x, y)) in x.iter().zip(y).enumerate() {
+                        let tol = 1e-13 * x.abs().max(y.abs()).max(1.0);
+                        assert!((x - y).abs() <= tol, "{what} {t}: {x} vs {y}");
+                    }
+                };
+                for c in 0..3 {
+                    let what = format!("sums, damped {damped}, b {b_at:?}, axis {c}");
+                    close(&sum[c], &sum_p[c], &what);
+                    if b_at.is_none() {
+                        close(&force[c], &force_p[c], "kept forces");
+                    }
+                }
+                // untouched outside the a and b ranges
+                let touched = |p: usize| {
+                    (30..30 + m).contains(&p) || b_at.is_some_and(|b| (b..b + m).contains(&p))
+                };
+                for p in (0..m + 40).filter(|&p| !touched(p)) {
+                    assert_eq!(sum[0][p].to_bits(), start[0][p].to_bits(), "point {p}");
+                }
+            }
         }
     }
 
