@@ -580,9 +580,9 @@ struct Targets<'a> {
 /// the CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root
 /// estimate refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square
 /// root and a division, and products are fused into the sums they feed; elsewhere it is 1 / √ and
-/// plain multiplies. Either way each spring's force, and each sum's
-/// order of additions (every point: its `a` slot's force, then minus its `b` slot's), is a fixed
-/// function of the inputs on a given CPU, so the bits never depend on the number of threads.
+/// plain multiplies. Either way each spring's force, and each sum's order of additions (every
+/// point: its `a` slot's force, then minus its `b` slot's), is a fixed function of the inputs on
+/// a given CPU, so the bits never depend on the number of threads.
 fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
     let m = e.rest.len();
     let sum_len = t.sum.iter().map(Vec::len).min().unwrap_or(0);
@@ -663,9 +663,9 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
 /// sums right away, with the inverse length y of l² from `vrsqrt14pd` (relative error < 2⁻¹⁴)
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
-/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums):
-/// the loop is bound by floating-point throughput, and fusing takes 8 of its 46 vector
-/// operations per eight springs out (5 for the families whose forces are kept). Measured against
+/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums),
+/// which takes 8 of its 46 vector operations per eight springs out (5 for the families whose
+/// forces are kept). Measured against
 /// `vsqrtpd` + `vdivpd` (correctly rounded, the portable path's bits when unfused): CPU time per
 /// step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here against 31.5
 /// / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with neither.
