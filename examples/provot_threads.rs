@@ -31,11 +31,7 @@ fn main() {
     }
     let mut results = Vec::new();
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let (times, report, out) = pool.install(|| {
+        let (times, report, out) = clothlab::sim::par::with_threads(threads, || {
             let mut pass = Provot::default();
             let mut times = Vec::new();
             let (mut report, mut out) = (Default::default(), input.clone());
@@ -47,7 +43,8 @@ fn main() {
                 out = cloth;
             }
             (times, report, out)
-        });
+        })
+        .unwrap();
         let mut sorted = times.clone();
         sorted.sort_by(f64::total_cmp);
         println!(

@@ -37,11 +37,7 @@ fn warm_steps_allocate_nothing() {
         "alloc.toml",
     )
     .unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    clothlab::sim::par::with_threads(1, || {
         for method in [
             Integrator::ImplicitEuler,
             Integrator::Xpbd,
@@ -75,5 +71,6 @@ fn warm_steps_allocate_nothing() {
             );
             assert!(run.cloth.pos.iter().all(|p| p.is_finite()));
         }
-    });
+    })
+    .unwrap();
 }

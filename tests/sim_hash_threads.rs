@@ -71,15 +71,12 @@ fn hash_pairs_equal_brute_force_on_a_crumpled_cloth() {
 
 /// Runs `lab` for `steps` in a pool of `threads` threads; returns positions and the stats.
 fn run_on(threads: usize, lab: &Lab, steps: u64) -> (Vec<DVec3>, clothlab::sim::Stats) {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
-    pool.install(|| {
+    clothlab::sim::par::with_threads(threads, || {
         let mut run = Run::new(lab);
         run.run_for(steps, |_, _| std::ops::ControlFlow::Continue(()));
         (run.cloth.pos.clone(), run.stats.clone())
     })
+    .unwrap()
 }
 
 #[test]

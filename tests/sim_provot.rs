@@ -16,11 +16,7 @@ fn shipped(name: &str) -> Lab {
 
 /// `f` on a pool of `threads` threads.
 fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap()
-        .install(f)
+    clothlab::sim::par::with_threads(threads, f).unwrap()
 }
 
 #[test]

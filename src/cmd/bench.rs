@@ -120,11 +120,7 @@ pub fn default_steps(springs: usize) -> u64 {
 /// Times `lab` on `threads` threads: a warm-up of a quarter of `steps` (at least 5), then
 /// `repeats` runs of `steps` steps ([`default_steps`] when None), continuing one simulation.
 pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -> BenchRow {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .expect("a rayon pool");
-    pool.install(|| {
+    crate::sim::par::with_threads(threads, || {
         let mut run = Run::new(lab);
         let steps = steps.unwrap_or_else(|| default_steps(run.cloth.springs.len()));
         for _ in 0..(steps / 4).max(5) {
@@ -171,6 +167,7 @@ pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) ->
             diverged: run.stats.diverged.is_some(),
         }
     })
+    .expect("a rayon pool")
 }
 
 fn step(run: &mut Run) {

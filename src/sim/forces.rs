@@ -360,15 +360,12 @@ mod tests {
         wind_triangle_forces(&cloth, &alive, wind_at(0.3, 500.0), &mut wind);
         let mut per_spring = vec![DVec3::ZERO; cloth.springs.len()];
         let (mut buffered, mut fused) = (vec![DVec3::ZERO; n * n], vec![DVec3::ZERO; n * n]);
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
+        crate::sim::par::with_threads(threads, || {
             spring_forces(&cloth, &scene, &mut per_spring);
             gather(&cloth, &scene, &per_spring, Some(&wind), &mut buffered);
             total_forces(&cloth, &scene, Some(&wind), &mut fused);
-        });
+        })
+        .unwrap();
         assert!(buffered.iter().any(|f| f.length() > 1.0));
         for p in 0..n * n {
             assert_eq!(

@@ -11,6 +11,16 @@ pub const PAR_MIN_LEN: usize = 4096;
 /// Elements per rayon task.
 const CHUNK: usize = 1024;
 
+/// Runs `f` on a rayon pool of exactly `threads` threads (at least one): what `--threads` means,
+/// and how the 1-vs-2-thread tests pin a thread count.
+pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, String> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .build()
+        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+    Ok(pool.install(f))
+}
+
 /// Whether a loop over `len` elements should use rayon.
 pub fn worth_it(len: usize) -> bool {
     len >= PAR_MIN_LEN && rayon::current_num_threads() > 1

@@ -554,15 +554,12 @@ mod tests {
                 "the sums are split"
             );
             let on = |threads: usize| {
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap();
-                pool.install(|| {
+                crate::sim::par::with_threads(threads, || {
                     let mut stats = Stats::default();
                     measure(&cloth, &scene, &mut stats);
                     stats
                 })
+                .unwrap()
             };
             let (one, two) = (on(1), on(2));
             for (a, b) in [

@@ -920,11 +920,7 @@ mod tests {
     }
 
     fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap()
-            .install(f)
+        crate::sim::par::with_threads(threads, f).unwrap()
     }
 
     /// Total forces through the stencil kernel and through the generic pass (stencil removed).

@@ -213,11 +213,5 @@ pub fn errors(
     (end, max)
 }
 
-/// Runs `f` on a rayon pool of exactly `threads` threads, so costs are comparable.
-pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Result<T, String> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads.max(1))
-        .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
-    Ok(pool.install(f))
-}
+/// Studies run on a pool of exactly the threads asked for, so costs are comparable.
+pub use crate::sim::par::with_threads;

@@ -894,11 +894,7 @@ mod tests {
         let mut hash = SpatialHash::new();
         hash.build(&pos, cell);
         let on = |threads| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .unwrap()
-                .install(|| reported(&hash, radius, 1))
+            crate::sim::par::with_threads(threads, || reported(&hash, radius, 1)).unwrap()
         };
         let (one, two) = (on(1), on(2));
         assert!(one.len() > 1000, "{} pairs", one.len());
