@@ -11,43 +11,58 @@ pub mod sphere;
 
 pub use spatial_hash::SpatialHash;
 
+use glam::DVec3;
+
 use crate::sim::{par, Cloth, Collider};
 
 /// Collides every free point with every collider, in the scene's order.
+///
+/// One pass over the points per collider, each with its own monomorphic loop (a point still meets
+/// the colliders in the scene's order, and points are independent, so this is the same as every
+/// point meeting all colliders in turn).
 pub fn collide_all(cloth: &mut Cloth, colliders: &[Collider]) {
-    let (pinned, prev) = (&cloth.pinned, &cloth.prev);
-    let pos = &mut cloth.pos;
-    par::fill_in_place(pos, |k, x| {
-        if pinned[k] {
-            return;
+    for c in colliders {
+        match *c {
+            Collider::Sphere {
+                origin,
+                radius,
+                friction,
+            } => each_free_point(cloth, |x, last| {
+                sphere::collide(x, last, origin, radius, friction)
+            }),
+            Collider::Plane {
+                point,
+                normal,
+                friction,
+            } => each_free_point(cloth, |x, last| {
+                plane::collide(x, last, point, normal, friction)
+            }),
+            Collider::Box {
+                center,
+                half_extents,
+                rotation,
+                friction,
+            } => each_free_point(cloth, |x, last| {
+                oriented_box::collide(x, last, center, half_extents, rotation, friction)
+            }),
         }
-        let last = prev[k];
-        for c in colliders {
-            match *c {
-                Collider::Sphere {
-                    origin,
-                    radius,
-                    friction,
-                } => sphere::collide(x, last, origin, radius, friction),
-                Collider::Plane {
-                    point,
-                    normal,
-                    friction,
-                } => plane::collide(x, last, point, normal, friction),
-                Collider::Box {
-                    center,
-                    half_extents,
-                    rotation,
-                    friction,
-                } => oriented_box::collide(x, last, center, half_extents, rotation, friction),
-            }
+    }
+}
+
+/// `respond(position, pre-step position)` for every point that is not pinned.
+#[inline(always)]
+fn each_free_point(cloth: &mut Cloth, respond: impl Fn(&mut DVec3, DVec3) + Sync) {
+    let (pinned, prev) = (&cloth.pinned, &cloth.prev);
+    par::fill_in_place(&mut cloth.pos, |k, x| {
+        if !pinned[k] {
+            respond(x, prev[k]);
         }
     });
 }
 
 /// How deep `p` is inside `collider` (0 when outside or on the surface), metres. Tests and checks
 /// use it to state "no point inside".
-pub fn penetration(collider: &Collider, p: glam::DVec3) -> f64 {
+pub fn penetration(collider: &Collider, p: DVec3) -> f64 {
     match *collider {
         Collider::Sphere { origin, radius, .. } => (radius - p.distance(origin)).max(0.0),
         Collider::Plane { point, normal, .. } => (-(p - point).dot(normal)).max(0.0),

@@ -21,11 +21,11 @@ pub struct Push {
 /// candidates, so a few hundred points already outweigh a rayon join.
 pub const PAR_MIN_POINTS: usize = 256;
 
-/// Hash cell side for a thickness: twice the reach (2·thickness), so a cell's neighbours all lie
-/// in the 3 × 3 × 3 cells around it and a 50 × 50 cloth has about 3.5 points a cell, which share
-/// the cell's candidate runs. Measured on labs/self_collision.toml (pair search, one thread, a
-/// loaded machine): one reach was 1.5 × slower on the flat cloth; 1.5 reach the same on the flat
-/// cloth and about 10 % faster on the pile, within the noise of that run.
+/// Hash cell side for a thickness: twice the reach (2·thickness), so a point's neighbours lie at
+/// most one cell further on each axis, on the side of the cell it is near, and a 50 × 50 cloth
+/// has about 3.5 points a cell, which share the cell's row lookups. Measured on
+/// labs/self_collision.toml (2 s, one thread, alternating runs): 1.5 reach took 131–135 µs a step
+/// in self-collision against 116–128 for 2 reach (session 3: one reach 1.5 × slower still).
 pub fn cell_size(thickness: f64) -> f64 {
     4.0 * thickness
 }

@@ -5,16 +5,16 @@
 //! candidates of a query are tested contiguously. When the points' bounding box holds few enough
 //! cells (a cloth, a surface, always does unless it has blown up), the cells are a dense grid over
 //! that box: neighbouring cells are found by index arithmetic, and the cells of one x-row are
-//! adjacent in the sorted order, so a 3 × 3 × 3 block of cells is 9 contiguous runs. Otherwise (a
+//! adjacent in the sorted order, so a block of cells is a few contiguous runs. Otherwise (a
 //! huge or non-finite box) cells go to hash buckets, and a query visits the buckets of the cells
 //! covering its bounding box, each once even when two cells share a bucket. Either way every point
 //! within the radius lies in the visited cells and exact distances are tested, so the pairs are
 //! those of a brute-force O(n²) search; the course checked only the point's own cell and missed
 //! pairs that straddle a cell boundary.
 //!
-//! [`SpatialHash::for_each_pair`], the search self-collision uses, finds each pair once: the
-//! points of a cell test the later points of their cell and of the cells after it in the block
-//! around it (listed once per cell as contiguous runs; tested 8 at a time with AVX-512).
+//! [`SpatialHash::for_each_pair`], the search self-collision uses, finds each pair once: a point
+//! tests the later points (in the sorted order) of the cells its own ball overlaps, one contiguous
+//! run per row of cells, 8 at a time with AVX-512.
 
 use std::sync::Mutex;
 
@@ -62,8 +62,9 @@ struct Grid {
     origin: DVec3,
     inv_cell: f64,
     dims: [usize; 3],
-    /// the box's largest side: bounds |p − origin|, and so the rounding of the cell mapping
-    extent: f64,
+    /// (|origin| + the box's largest side) · 1e-12: bounds `query_reach`'s widening beyond the
+    /// radius anywhere in the box, and far exceeds the rounding of the cell mapping there
+    margin: f64,
 }
 
 impl Grid {
@@ -101,25 +102,24 @@ impl Grid {
         self.index([x as usize, y as usize, z as usize])
     }
 
+    /// How far past a point's cell, in cells, a pair closer than `radius` can reach on each
+    /// axis: `query_reach` at the box's largest |coordinate|, plus as much again for the rounding
+    /// of the point's offset in its cell and of the candidate's mapping (both a few ulps, far
+    /// under `margin`).
+    fn reach_in_cells(&self, radius: f64) -> f64 {
+        (radius * (1.0 + 1e-12) + 2.0 * self.margin) * self.inv_cell
+    }
+
     #[inline(always)]
     fn index(&self, c: [usize; 3]) -> usize {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
     }
 
-    /// Whether every pair closer than `radius` lies in cells at most one apart on each axis: the
-    /// computed distance bounds the true one to within a few ulps, and each cell coordinate is
-    /// within 3 ulps of |p − origin| (≤ extent) of its exact value, so the exact coordinates
-    /// differ by less than one cell when radius (1 + 1e-9) + extent · 1e-15 < cell.
-    fn neighbours_within_one_cell(&self, radius: f64) -> bool {
-        radius * (1.0 + 1e-9) + self.extent * 1e-15 < 1.0 / self.inv_cell
-    }
 }
 
 /// One task's working memory in [`SpatialHash::for_each_pair`].
 #[derive(Clone, Debug, Default)]
 struct Task {
-    /// a cell's candidate runs of sorted positions, `lo..hi`
-    runs: Vec<(usize, usize)>,
     pairs: Vec<NearPair>,
 }
 
@@ -301,12 +301,14 @@ impl SpatialHash {
             return false;
         };
         let (mut lo, mut hi) = (first, first);
-        let mut finite = true;
+        // p · 0 is 0 for a finite p and NaN otherwise: one sum instead of a branch per point
+        let mut zero = DVec3::ZERO;
         for &p in pos {
             lo = lo.min(p);
             hi = hi.max(p);
-            finite &= p.is_finite();
+            zero += p * 0.0;
         }
+        let finite = zero == DVec3::ZERO;
         let inv_cell = 1.0 / cell;
         let extent = (hi - lo) * inv_cell;
         let limit = (DENSE_CELLS_PER_POINT * pos.len() + DENSE_MIN_CELLS) as f64;
@@ -325,19 +327,20 @@ impl SpatialHash {
             origin: lo,
             inv_cell,
             dims,
-            extent: (hi - lo).max_element(),
+            margin: (lo.abs().max_element() + (hi - lo).max_element()) * 1e-12,
         };
         self.layout = Layout::Dense;
         self.grid = grid;
         let cells = dims[0] * dims[1] * dims[2];
         self.starts.clear();
         self.starts.resize(cells + 1, 0);
-        self.cell_of_point.clear();
+        // every slot is written below: only the length needs setting
+        self.cell_of_point.resize(pos.len(), 0);
         // the cells and their counts in one pass
-        for &p in pos {
-            let c = grid.cell_of_inside(p);
-            self.cell_of_point.push(c as u32);
-            self.starts[c] += 1;
+        for (c, &p) in self.cell_of_point.iter_mut().zip(pos) {
+            let cell = grid.cell_of_inside(p);
+            *c = cell as u32;
+            self.starts[cell] += 1;
         }
         self.sort_by_cell(pos, cells);
         true
@@ -378,15 +381,20 @@ impl SpatialHash {
         }
         // fill each cell from its back so it ends up in ascending point order, and starts[c]
         // moves down to the start of cell c
-        for i in (0..n).rev() {
-            let c = self.cell_of_point[i];
-            self.starts[c as usize] -= 1;
-            let k = self.starts[c as usize] as usize;
-            self.sorted[k] = i as u32;
-            let p = pos[i];
-            self.xs[k] = p.x;
-            self.ys[k] = p.y;
-            self.zs[k] = p.z;
+        let (sorted, xs, ys, zs) = (
+            &mut self.sorted[..n],
+            &mut self.xs[..n],
+            &mut self.ys[..n],
+            &mut self.zs[..n],
+        );
+        for (i, (&c, &p)) in self.cell_of_point[..n].iter().zip(pos).enumerate().rev() {
+            let start = &mut self.starts[c as usize];
+            *start -= 1;
+            let k = *start as usize;
+            sorted[k] = i as u32;
+            xs[k] = p.x;
+            ys[k] = p.y;
+            zs[k] = p.z;
         }
     }
 
@@ -534,19 +542,18 @@ impl SpatialHash {
             tasks.resize_with(count, Task::default);
         }
         if !parallel {
-            let Task { runs, .. } = &mut tasks[0];
-            self.pairs_from(0, n, radius, runs, &mut f);
+            self.pairs_from(0, n, radius, &mut f);
             return;
         }
         tasks[..count]
             .par_iter_mut()
             .enumerate()
             .for_each(|(t, task)| {
-                let Task { runs, pairs } = task;
+                let Task { pairs } = task;
                 pairs.clear();
                 let k0 = t * PAIR_CHUNK;
                 let k1 = (k0 + PAIR_CHUNK).min(n);
-                self.pairs_from(k0, k1, radius, runs, &mut |p| pairs.push(*p));
+                self.pairs_from(k0, k1, radius, &mut |p| pairs.push(*p));
             });
         for task in &tasks[..count] {
             task.pairs.iter().for_each(&mut f);
@@ -559,7 +566,6 @@ impl SpatialHash {
         k0: usize,
         k1: usize,
         radius: f64,
-        runs: &mut Vec<(usize, usize)>,
         f: &mut impl FnMut(&NearPair),
     ) {
         match self.layout {
@@ -567,9 +573,9 @@ impl SpatialHash {
                 #[cfg(target_arch = "x86_64")]
                 if has_avx512() {
                     // SAFETY: the CPU has AVX-512F (checked above)
-                    return unsafe { self.dense_pairs_avx512(k0, k1, radius, runs, f) };
+                    return unsafe { self.dense_pairs_avx512(k0, k1, radius, f) };
                 }
-                self.dense_pairs::<false>(k0, k1, radius, runs, f)
+                self.dense_pairs::<false>(k0, k1, radius, f)
             }
             Layout::Hashed => {
                 // buckets follow no spatial order: each pair is reported from its lower index
@@ -599,17 +605,23 @@ impl SpatialHash {
         k0: usize,
         k1: usize,
         radius: f64,
-        runs: &mut Vec<(usize, usize)>,
         f: &mut impl FnMut(&NearPair),
     ) {
-        self.dense_pairs::<true>(k0, k1, radius, runs, f)
+        self.dense_pairs::<true>(k0, k1, radius, f)
     }
 
-    /// The dense grid's pair search, cell by cell: a cell's block (the cells its points' queries
-    /// cover) is listed once as runs of sorted positions, its own row's run first (from the
-    /// cell's first point to the end of the block in that row), then the later rows'; each point
-    /// scans its own row from just past itself and the later rows whole, so it meets the later
-    /// points of its cell, the later cells of its row and the later rows, never an earlier point.
+    /// The dense grid's pair search. Each point tests the sorted positions after its own in the
+    /// cells its ball can reach, one run per row of cells; rows before its own lie wholly before
+    /// it in the sorted order, so it meets the later points of its cell, the later cells of its
+    /// row and the later rows, never an earlier point, and each pair comes from its earlier end.
+    ///
+    /// Where cells are wider than the reach (self-collision's are twice it), the ball reaches at
+    /// most one cell further on each axis, and only on the side the point is near: the rows and
+    /// their cell boundaries are looked up once per cell, and each point picks 1 or 2 cells per
+    /// axis by comparing its offset in the cell with the reach (1–5 runs, about a third of the
+    /// candidates of the cell's 3 × 3 × 3 block). Finer grids take each point's range of cells
+    /// ([`dense_pairs_by_point`](Self::dense_pairs_by_point)). Either way the hits come rows
+    /// ascending, each ascending: the order depends on the positions alone.
     ///
     /// `AVX512` picks the AVX-512 scan: only where the CPU has AVX-512F.
     #[inline(always)]
@@ -618,97 +630,130 @@ impl SpatialHash {
         k0: usize,
         k1: usize,
         radius: f64,
-        runs: &mut Vec<(usize, usize)>,
         f: &mut impl FnMut(&NearPair),
     ) {
         let g = &self.grid;
+        let reach = g.reach_in_cells(radius);
+        if !(reach < 1.0) {
+            return self.dense_pairs_by_point::<AVX512>(k0, k1, radius, f);
+        }
         let [nx, ny, nz] = g.dims;
         let r2 = radius * radius;
-        let within_one = g.neighbours_within_one_cell(radius);
+        let reach = DVec3::splat(reach);
         let mut k = k0;
         while k < k1 {
-            let c = self.cell_of_point[self.sorted[k] as usize] as usize;
-            let (first, end) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-            // the cell's coordinates from its first point: the mapping the build used (and no
-            // integer divisions)
-            let own = g.coords(self.sorted_point(first));
-            debug_assert_eq!(g.index(own), c);
-            let (lo, hi) = if within_one {
-                (
-                    own.map(|v| v.saturating_sub(1)),
-                    [
-                        (own[0] + 1).min(nx - 1),
-                        (own[1] + 1).min(ny - 1),
-                        (own[2] + 1).min(nz - 1),
-                    ],
-                )
-            } else {
-                // cells narrower than that: the union of the cell's points' query ranges
-                let (mut lo, mut hi) = (own, own);
-                for q in first..end {
-                    let x = self.sorted_point(q);
-                    let m = query_reach(x, radius);
-                    let (a, b) = (g.coords(x - DVec3::splat(m)), g.coords(x + DVec3::splat(m)));
-                    for ax in 0..3 {
-                        lo[ax] = lo[ax].min(a[ax]);
-                        hi[ax] = hi[ax].max(b[ax]);
-                    }
-                }
-                (lo, hi)
-            };
-            runs.clear();
-            let own_row = own[2] * ny + own[1];
-            runs.push((first, self.starts[own_row * nx + hi[0] + 1] as usize));
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    let row = z * ny + y;
-                    let (a, b) = (
-                        self.starts[row * nx + lo[0]] as usize,
-                        self.starts[row * nx + hi[0] + 1] as usize,
-                    );
-                    if row > own_row && a < b {
-                        runs.push((a, b));
-                    }
+            let cell = self.cell_of_point[self.sorted[k] as usize] as usize;
+            let own = g.coords(self.sorted_point(self.starts[cell] as usize));
+            let own_f = DVec3::new(own[0] as f64, own[1] as f64, own[2] as f64);
+            // the rows of the cell's block from its own on, ascending (dz, dy = (0, 0), (0, 1),
+            // (1, −1), (1, 0), (1, 1)), each as the sorted positions where its cells own.x − 1,
+            // own.x, own.x + 1 and own.x + 2 begin (clamped to the row; none for a row off the
+            // grid)
+            let mut rows = [[0usize; 4]; 5];
+            // bit i: row i is on the grid
+            let mut present = 0u32;
+            for (i, (dz, dy)) in [(0, 0), (0, 1), (1, -1), (1, 0), (1, 1)].into_iter().enumerate() {
+                let (z, y) = (own[2] + dz, own[1].wrapping_add_signed(dy));
+                if z < nz && y < ny {
+                    let base = (z * ny + y) * nx;
+                    let x = own[0];
+                    rows[i] = [x.saturating_sub(1), x, x + 1, (x + 2).min(nx)]
+                        .map(|c| self.starts[base + c] as usize);
+                    present |= 1 << i;
                 }
             }
-            let stop = end.min(k1);
+            let stop = (self.starts[cell + 1] as usize).min(k1);
             for q in k..stop {
                 let xi = self.sorted_point(q);
-                let a = self.sorted[q];
-                for (r, &(lo, hi)) in runs.iter().enumerate() {
-                    // the own row's run from just past the point
-                    let lo = if r == 0 { q + 1 } else { lo };
-                    let c = Coords {
-                        xs: &self.xs[..hi],
-                        ys: &self.ys[..hi],
-                        zs: &self.zs[..hi],
-                    };
-                    // 64 candidates at a time, in order
-                    for seg in (lo..hi).step_by(64) {
-                        #[cfg(target_arch = "x86_64")]
-                        let mut bits = if AVX512 {
-                            // SAFETY: AVX512 is set only where the CPU has AVX-512F
-                            unsafe { scan64_avx512(c, seg, hi, xi, r2) }
-                        } else {
-                            scan64_portable(c, seg, hi, xi, r2)
-                        };
-                        #[cfg(not(target_arch = "x86_64"))]
-                        let mut bits = scan64_portable(c, seg, hi, xi, r2);
-                        while bits != 0 {
-                            let h = seg + bits.trailing_zeros() as usize;
-                            bits &= bits - 1;
-                            let d = xi - self.sorted_point(h);
-                            f(&NearPair {
-                                a,
-                                b: self.sorted[h],
-                                d,
-                                d2: d.length_squared(),
-                            });
-                        }
-                    }
+                // the cell mapping of `try_dense`, so the offset is in [0, 1) on each axis
+                let offset = (xi - g.origin) * g.inv_cell - own_f;
+                let near_lo = offset.cmplt(reach).bitmask();
+                let near_hi = (DVec3::ONE - offset).cmple(reach).bitmask();
+                let (x0, x1) = (1 - (near_lo & 1) as usize, 2 + (near_hi & 1) as usize);
+                // bits as `rows`' (x, y, z = bits 0, 1, 2 of the masks)
+                let (lo_y, hi_y, hi_z) = ((near_lo >> 1) & 1, (near_hi >> 1) & 1, near_hi >> 2);
+                let wanted =
+                    1 | hi_y << 1 | (hi_z & lo_y) << 2 | hi_z << 3 | (hi_z & hi_y) << 4;
+                self.scan_run::<AVX512>(q, q + 1, rows[0][x1], r2, f);
+                let mut todo = (wanted & present) >> 1;
+                while todo != 0 {
+                    let i = 1 + todo.trailing_zeros() as usize;
+                    todo &= todo - 1;
+                    self.scan_run::<AVX512>(q, rows[i][x0], rows[i][x1], r2, f);
                 }
             }
             k = stop;
+        }
+    }
+
+    /// [`dense_pairs`](Self::dense_pairs) on any grid: each point's range of cells from the
+    /// cells of x ± its query reach.
+    #[inline(always)]
+    fn dense_pairs_by_point<const AVX512: bool>(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        let g = &self.grid;
+        let [nx, ny, _] = g.dims;
+        let r2 = radius * radius;
+        for q in k0..k1 {
+            let xi = self.sorted_point(q);
+            let m = query_reach(xi, radius);
+            let (lo, hi) = (g.coords(xi - DVec3::splat(m)), g.coords(xi + DVec3::splat(m)));
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    let row = (z * ny + y) * nx;
+                    let first = (self.starts[row + lo[0]] as usize).max(q + 1);
+                    let end = self.starts[row + hi[0] + 1] as usize;
+                    self.scan_run::<AVX512>(q, first, end, r2, f);
+                }
+            }
+        }
+    }
+
+    /// Reports the pairs of the point at sorted position `q` with the candidates `first..end`
+    /// closer than `r2.sqrt()`, in order, 64 candidates at a time.
+    #[inline(always)]
+    fn scan_run<const AVX512: bool>(
+        &self,
+        q: usize,
+        first: usize,
+        end: usize,
+        r2: f64,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        let c = Coords {
+            xs: &self.xs,
+            ys: &self.ys,
+            zs: &self.zs,
+        };
+        let xi = self.sorted_point(q);
+        let mut seg = first;
+        while seg < end {
+            #[cfg(target_arch = "x86_64")]
+            let mut bits = if AVX512 {
+                // SAFETY: AVX512 is set only where the CPU has AVX-512F
+                unsafe { scan64_avx512(c, seg, end, xi, r2) }
+            } else {
+                scan64_portable(c, seg, end, xi, r2)
+            };
+            #[cfg(not(target_arch = "x86_64"))]
+            let mut bits = scan64_portable(c, seg, end, xi, r2);
+            while bits != 0 {
+                let h = seg + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let d = xi - self.sorted_point(h);
+                f(&NearPair {
+                    a: self.sorted[q],
+                    b: self.sorted[h],
+                    d,
+                    d2: d.length_squared(),
+                });
+            }
+            seg += 64;
         }
     }
 
@@ -884,6 +929,31 @@ mod tests {
         hash.build(&[DVec3::ONE], 0.1);
         assert_eq!(hash.layout(), Layout::Dense);
         assert!(hash.pairs(&[DVec3::ONE], 0.05).is_empty());
+    }
+
+    #[test]
+    fn cell_lookup_and_point_ranges_report_the_same_pairs_in_the_same_order() {
+        // cells twice the radius (self-collision's), just over it (both neighbours on most axes)
+        // and 1.5 radii; points on a plane (a flat cloth) and in a volume (a pile)
+        let mut flat = points(2000, 0.5, 5);
+        for p in &mut flat {
+            p.z = 0.25;
+        }
+        for pos in [flat, points(2000, 0.4, 6)] {
+            for (radius, scale) in [(0.03, 2.0), (0.03, 1.0 + 1e-6), (0.02, 1.5)] {
+                let mut hash = SpatialHash::new();
+                hash.build(&pos, radius * scale);
+                assert_eq!(hash.layout(), Layout::Dense);
+                assert!(hash.grid.reach_in_cells(radius) < 1.0);
+                let by_cell = reported(&hash, radius, usize::MAX);
+                let mut by_point = Vec::new();
+                hash.dense_pairs_by_point::<false>(0, pos.len(), radius, &mut |p| {
+                    by_point.push(*p)
+                });
+                assert!(by_cell.len() > 100, "{} pairs", by_cell.len());
+                assert_eq!(by_cell, by_point, "radius {radius}, cell {scale} radii");
+            }
+        }
     }
 
     #[test]
