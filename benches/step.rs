@@ -9,7 +9,7 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, Criterion};
 
 use clothlab::cmd::bench::rescaled;
-use clothlab::sim::collide::{self_collision, SpatialHash};
+use clothlab::sim::collide::{self_collision, NearList, SpatialHash};
 use clothlab::sim::forces;
 use clothlab::sim::run::Run;
 
@@ -69,14 +69,30 @@ fn self_collision_lab(c: &mut Criterion) {
     let thickness = run.scene.self_collision.expect("self-collision on");
     let mut g = c.benchmark_group("self_collision");
     let mut hash = SpatialHash::new();
-    let cell = self_collision::cell_size(thickness);
+    let reach = 2.0 * thickness;
+    let cell = self_collision::cell_size(reach);
     g.bench_function("hash_build", |b| {
         b.iter(|| hash.build(&run.cloth.pos, cell))
     });
     hash.build(&run.cloth.pos, cell);
-    let mut pushes = Vec::new();
+    g.bench_function("hash_pairs", |b| {
+        b.iter(|| {
+            let mut pairs = 0;
+            hash.for_each_pair(reach, self_collision::PAR_MIN_POINTS, |_| pairs += 1);
+            pairs
+        })
+    });
+    let mut near = NearList::new();
+    g.bench_function("near_list_build", |b| {
+        b.iter(|| {
+            // a list made for another reach is always remade
+            near.refresh(&run.cloth.pos, reach * 1.5, self_collision::cell_size, 256);
+            near.refresh(&run.cloth.pos, reach, self_collision::cell_size, 256)
+        })
+    });
+    let mut pushes = self_collision::Pushes::default();
     g.bench_function("compute_pushes", |b| {
-        b.iter(|| self_collision::compute_pushes(&run.cloth, &hash, thickness, &mut pushes))
+        b.iter(|| self_collision::compute_pushes(&run.cloth, &near, &mut pushes))
     });
     g.bench_function("step", |b| {
         b.iter(|| run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats))

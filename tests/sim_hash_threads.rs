@@ -3,7 +3,7 @@
 
 use clothlab::lab::{Lab, Orientation, PlaneSpec, SphereSpec};
 use clothlab::sim::collide::spatial_hash::{brute_force_pairs, Layout};
-use clothlab::sim::collide::SpatialHash;
+use clothlab::sim::collide::{self_collision, NearList, SpatialHash};
 use clothlab::sim::run::{simulate, Duration, Run};
 use glam::DVec3;
 use proptest::prelude::*;
@@ -67,6 +67,34 @@ fn hash_pairs_equal_brute_force_on_a_crumpled_cloth() {
         assert!(!pairs.is_empty());
         assert_eq!(pairs, brute_force_pairs(&run.cloth.pos, reach));
     }
+}
+
+#[test]
+fn the_verlet_list_keeps_finding_the_brute_force_pairs_through_a_fall() {
+    // a cloth falling onto the floor and folding: the list is kept while it falls and rests, and
+    // remade as it folds; at every step it must hold exactly the brute-force pairs. (Wider than
+    // self-collision's reach: its pushes leave few pairs closer than that at the end of a step.)
+    let lab = crumpled_lab(24);
+    let mut run = Run::new(&lab);
+    let reach = 3.0 * run.scene.self_collision.unwrap();
+    let mut near = NearList::new();
+    let (mut builds, mut with_pairs) = (0, 0);
+    for step in 0..1800 {
+        run.run_for(1, |_, _| std::ops::ControlFlow::Continue(()));
+        builds += near.refresh(&run.cloth.pos, reach, self_collision::cell_size, 64) as u32;
+        let mut got = Vec::new();
+        near.for_each_pair(&run.cloth.pos, |p| got.push((p.a.min(p.b), p.a.max(p.b))));
+        got.sort_unstable();
+        let expect = brute_force_pairs(&run.cloth.pos, reach);
+        with_pairs += !expect.is_empty() as u32;
+        assert_eq!(got, expect, "step {step}");
+    }
+    assert!(
+        with_pairs > 100,
+        "the cloth touched itself on {with_pairs} steps (peak {})",
+        run.stats.self_collision_pairs_peak
+    );
+    assert!(builds > 1 && builds < 600, "{builds} builds in 1800 steps");
 }
 
 /// Runs `lab` for `steps` in a pool of `threads` threads; returns positions and the stats.

@@ -9,7 +9,7 @@ use std::time::Instant;
 use glam::DVec3;
 
 use crate::sim::build::{mark_alive_triangles, triangle_count};
-use crate::sim::collide::{self, self_collision, SpatialHash};
+use crate::sim::collide::{self, self_collision, NearList};
 use crate::sim::stats::{self, EnergyBudget};
 use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};
 
@@ -24,8 +24,9 @@ pub struct Stepper {
     integrated: Vec<DVec3>,
     /// the Provot pass: its tunables, cached springs and long-range attachments
     pub provot: constraints::Provot,
-    hash: SpatialHash,
-    pushes: Vec<self_collision::Push>,
+    /// self-collision's pairs (a Verlet list over the spatial hash)
+    near: NearList,
+    pushes: self_collision::Pushes,
     /// the integrators' own buffers and tunables (`integrate::Scratch`)
     pub method: integrate::Scratch,
 }
@@ -91,11 +92,9 @@ impl Stepper {
 
         // 3. self-collision
         if let Some(thickness) = scene.self_collision {
-            self.hash
-                .build(&cloth.pos, self_collision::cell_size(thickness));
+            self_collision::find_pairs(cloth, &mut self.near, thickness);
             stats.stage.hash += lap(&mut t);
-            let pairs =
-                self_collision::compute_pushes(cloth, &self.hash, thickness, &mut self.pushes);
+            let pairs = self_collision::compute_pushes(cloth, &self.near, &mut self.pushes);
             self_collision::apply_pushes(cloth, &self.pushes, scene.steps_per_frame);
             stats.self_collision_pairs = pairs;
             stats.self_collision_pairs_peak = stats.self_collision_pairs_peak.max(pairs);

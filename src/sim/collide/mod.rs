@@ -3,12 +3,14 @@
 //! Every solid-object response moves a point that ended inside back to the surface and blends its
 //! motion against its pre-step position (`cloth.prev`) by (1 − friction), the course's model.
 
+pub mod near_list;
 pub mod oriented_box;
 pub mod plane;
 pub mod self_collision;
 pub mod spatial_hash;
 pub mod sphere;
 
+pub use near_list::NearList;
 pub use spatial_hash::SpatialHash;
 
 use glam::DVec3;
@@ -53,6 +55,16 @@ pub fn collide_all(cloth: &mut Cloth, colliders: &[Collider]) {
 #[inline(always)]
 fn each_free_point(cloth: &mut Cloth, respond: impl Fn(&mut DVec3, DVec3) + Sync) {
     let (pinned, prev) = (&cloth.pinned, &cloth.prev);
+    if !par::worth_it(cloth.pos.len()) {
+        // its own loop, so `respond` is inlined into it (through `fill_in_place` it was a call
+        // per point)
+        for ((x, &last), &pinned) in cloth.pos.iter_mut().zip(prev).zip(pinned) {
+            if !pinned {
+                respond(x, last);
+            }
+        }
+        return;
+    }
     par::fill_in_place(&mut cloth.pos, |k, x| {
         if !pinned[k] {
             respond(x, prev[k]);

@@ -4,8 +4,8 @@
 
 use glam::DVec3;
 
-use crate::sim::collide::SpatialHash;
-use crate::sim::{par, Cloth};
+use crate::sim::collide::NearList;
+use crate::sim::Cloth;
 
 /// One point's summed pushes.
 #[derive(Clone, Copy, Debug, Default)]
@@ -21,57 +21,82 @@ pub struct Push {
 /// candidates, so a few hundred points already outweigh a rayon join.
 pub const PAR_MIN_POINTS: usize = 256;
 
-/// Hash cell side for a thickness: twice the reach (2·thickness), so a point's neighbours lie at
-/// most one cell further on each axis, on the side of the cell it is near, and a 50 × 50 cloth
-/// has about 3.5 points a cell, which share the cell's row lookups. Measured on
-/// labs/self_collision.toml (2 s, one thread, alternating runs): 1.5 reach took 131–135 µs a step
-/// in self-collision against 116–128 for 2 reach (session 3: one reach 1.5 × slower still).
-pub fn cell_size(thickness: f64) -> f64 {
-    4.0 * thickness
+/// Hash cell side for a search radius: twice the radius, so a point's neighbours lie at most one
+/// cell further on each axis, on the side of the cell it is near, and a 50 × 50 cloth has a few
+/// points a cell, which share the cell's row lookups. Measured on labs/self_collision.toml (2 s,
+/// one thread, alternating runs, before the Verlet list): 1.5 radii took 131–135 µs a step in
+/// self-collision against 116–128 for 2 (session 3: one radius 1.5 × slower still).
+pub fn cell_size(radius: f64) -> f64 {
+    2.0 * radius
 }
 
-/// Computes the pushes of every point (hash already built over `cloth.pos`) and returns the number
-/// of pairs closer than 2·thickness.
+/// Finds the pairs closer than 2·thickness: refreshes `near` from `cloth.pos` (the hash's work,
+/// when the list must be remade; returns whether it was).
+pub fn find_pairs(cloth: &Cloth, near: &mut NearList, thickness: f64) -> bool {
+    near.refresh(&cloth.pos, 2.0 * thickness, cell_size, PAR_MIN_POINTS)
+}
+
+/// Every point's summed pushes, and which points have any: a pile touches itself at a few
+/// hundred points of thousands, so only those are applied and cleared.
+#[derive(Clone, Debug, Default)]
+pub struct Pushes {
+    /// per point (all zero but for `touched`)
+    pub per_point: Vec<Push>,
+    /// the points with a pair, in the order of their first pair
+    pub touched: Vec<u32>,
+}
+
+/// Computes the pushes of every point (`near` refreshed over `cloth.pos` by [`find_pairs`]) and
+/// returns the number of pairs closer than 2·thickness.
 ///
 /// Each pair is found once and pushes both ends (the push on one end is exactly the negative of
-/// the other's: the same distance, `d` negated); a point's pushes are summed in the order the hash
-/// reports its pairs, which depends on the positions alone, never on the threads.
-pub fn compute_pushes(
-    cloth: &Cloth,
-    hash: &SpatialHash,
-    thickness: f64,
-    pushes: &mut Vec<Push>,
-) -> usize {
-    let reach = 2.0 * thickness;
-    pushes.clear();
-    pushes.resize(cloth.point_count(), Push::default());
+/// the other's: the same distance, `d` negated); a point's pushes are summed in the order of the
+/// list, which depends on the positions alone (now and when the list was made), never on the
+/// threads.
+pub fn compute_pushes(cloth: &Cloth, near: &NearList, pushes: &mut Pushes) -> usize {
+    let Pushes { per_point, touched } = pushes;
+    let n = cloth.point_count();
+    if per_point.len() == n {
+        for &t in touched.iter() {
+            per_point[t as usize] = Push::default();
+        }
+    } else {
+        per_point.clear();
+        per_point.resize(n, Push::default());
+    }
+    touched.clear();
+    let reach = near.reach();
     let mut pairs = 0;
-    hash.for_each_pair(reach, PAR_MIN_POINTS, |p| {
+    near.for_each_pair(&cloth.pos, |p| {
         pairs += 1;
+        for end in [p.a, p.b] {
+            let e = &mut per_point[end as usize];
+            if e.near == 0 {
+                touched.push(end);
+            }
+            e.near += 1;
+        }
         let (a, b) = (p.a as usize, p.b as usize);
-        pushes[a].near += 1;
-        pushes[b].near += 1;
         // coincident points give no direction
         if p.d2 > 0.0 {
             let dist = p.d2.sqrt();
             let v = p.d * ((reach - dist) / dist);
-            pushes[a].sum += v;
-            pushes[a].pushes += 1;
-            pushes[b].sum -= v;
-            pushes[b].pushes += 1;
+            per_point[a].sum += v;
+            per_point[a].pushes += 1;
+            per_point[b].sum -= v;
+            per_point[b].pushes += 1;
         }
     });
     pairs
 }
 
 /// Moves each free point by its average push / steps_per_frame.
-pub fn apply_pushes(cloth: &mut Cloth, pushes: &[Push], steps_per_frame: u32) {
-    let pinned = &cloth.pinned;
+pub fn apply_pushes(cloth: &mut Cloth, pushes: &Pushes, steps_per_frame: u32) {
     let scale = 1.0 / steps_per_frame as f64;
-    par::fill_in_place(&mut cloth.pos, |i, x| {
-        let p = pushes[i];
-        if !pinned[i] && p.pushes > 0 {
-            *x += p.sum * (scale / p.pushes as f64);
+    for &t in &pushes.touched {
+        let (t, p) = (t as usize, pushes.per_point[t as usize]);
+        if !cloth.pinned[t] && p.pushes > 0 {
+            cloth.pos[t] += p.sum * (scale / p.pushes as f64);
         }
-    });
+    }
 }

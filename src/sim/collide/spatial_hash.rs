@@ -114,7 +114,6 @@ impl Grid {
     fn index(&self, c: [usize; 3]) -> usize {
         (c[2] * self.dims[1] + c[1]) * self.dims[0] + c[0]
     }
-
 }
 
 /// One task's working memory in [`SpatialHash::for_each_pair`].
@@ -561,13 +560,7 @@ impl SpatialHash {
     }
 
     /// The pairs whose earlier end (in the sorted order) is at a sorted position in `k0..k1`.
-    fn pairs_from(
-        &self,
-        k0: usize,
-        k1: usize,
-        radius: f64,
-        f: &mut impl FnMut(&NearPair),
-    ) {
+    fn pairs_from(&self, k0: usize, k1: usize, radius: f64, f: &mut impl FnMut(&NearPair)) {
         match self.layout {
             Layout::Dense => {
                 #[cfg(target_arch = "x86_64")]
@@ -652,7 +645,10 @@ impl SpatialHash {
             let mut rows = [[0usize; 4]; 5];
             // bit i: row i is on the grid
             let mut present = 0u32;
-            for (i, (dz, dy)) in [(0, 0), (0, 1), (1, -1), (1, 0), (1, 1)].into_iter().enumerate() {
+            for (i, (dz, dy)) in [(0, 0), (0, 1), (1, -1), (1, 0), (1, 1)]
+                .into_iter()
+                .enumerate()
+            {
                 let (z, y) = (own[2] + dz, own[1].wrapping_add_signed(dy));
                 if z < nz && y < ny {
                     let base = (z * ny + y) * nx;
@@ -672,8 +668,7 @@ impl SpatialHash {
                 let (x0, x1) = (1 - (near_lo & 1) as usize, 2 + (near_hi & 1) as usize);
                 // bits as `rows`' (x, y, z = bits 0, 1, 2 of the masks)
                 let (lo_y, hi_y, hi_z) = ((near_lo >> 1) & 1, (near_hi >> 1) & 1, near_hi >> 2);
-                let wanted =
-                    1 | hi_y << 1 | (hi_z & lo_y) << 2 | hi_z << 3 | (hi_z & hi_y) << 4;
+                let wanted = 1 | hi_y << 1 | (hi_z & lo_y) << 2 | hi_z << 3 | (hi_z & hi_y) << 4;
                 self.scan_run::<AVX512>(q, q + 1, rows[0][x1], r2, f);
                 let mut todo = (wanted & present) >> 1;
                 while todo != 0 {
@@ -702,7 +697,10 @@ impl SpatialHash {
         for q in k0..k1 {
             let xi = self.sorted_point(q);
             let m = query_reach(xi, radius);
-            let (lo, hi) = (g.coords(xi - DVec3::splat(m)), g.coords(xi + DVec3::splat(m)));
+            let (lo, hi) = (
+                g.coords(xi - DVec3::splat(m)),
+                g.coords(xi + DVec3::splat(m)),
+            );
             for z in lo[2]..=hi[2] {
                 for y in lo[1]..=hi[1] {
                     let row = (z * ny + y) * nx;

@@ -1,0 +1,245 @@
+//! A Verlet list (the molecular-dynamics neighbour list) over the spatial hash: the pairs closer
+//! than reach + skin, found by the hash, are kept while no point has moved skin / 2 since they
+//! were found; a step then tests only those, and finds exactly the pairs closer than the reach.
+//!
+//! Two points closer than the reach now were closer than reach + skin when the list was made,
+//! since neither has moved skin / 2 apart from a motion they share (the triangle inequality); so
+//! every pair is on the list, and its exact distance decides. Any change of positions counts,
+//! whatever made it (a step, a collision, an edit between steps, a reset), because the test
+//! compares the positions themselves with those the list was made from. A cloth falling as a
+//! whole, resting or folding slowly keeps its list for tens of steps.
+
+use glam::DVec3;
+
+use crate::sim::collide::spatial_hash::NearPair;
+use crate::sim::collide::SpatialHash;
+
+/// The skin as a fraction of the reach. Measured on labs/self_collision.toml (2 s, one thread,
+/// alternating runs, docs/speed.md): see [`NearList`].
+pub const SKIN: f64 = 0.5;
+
+/// The pairs closer than a reach, from a list remade only when points have moved far enough.
+#[derive(Clone, Debug, Default)]
+pub struct NearList {
+    hash: SpatialHash,
+    /// the reach the list was made for (0 when there is none)
+    reach: f64,
+    /// the largest displacement since `anchor` the list tolerates, squared
+    tolerance2: f64,
+    /// the positions the list was made from
+    anchor: Vec<DVec3>,
+    /// every pair closer than reach + skin at `anchor`, in the hash's order
+    candidates: Vec<(u32, u32)>,
+    /// times the list was made
+    pub builds: u64,
+}
+
+impl NearList {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Makes sure the list holds every pair of `pos` closer than `reach` (remaking it from the
+    /// hash, with cells of `cell_size(reach + skin)`, when some point has moved too far or the
+    /// reach or the points changed); returns whether it was remade. `par_min` as in
+    /// [`SpatialHash::for_each_pair`].
+    pub fn refresh(
+        &mut self,
+        pos: &[DVec3],
+        reach: f64,
+        cell_size: fn(f64) -> f64,
+        par_min: usize,
+    ) -> bool {
+        if reach == self.reach && pos.len() == self.anchor.len() && self.still_holds(pos) {
+            return false;
+        }
+        let skin = SKIN * reach;
+        let wide = reach + skin;
+        self.hash.build(pos, cell_size(wide));
+        self.candidates.clear();
+        let candidates = &mut self.candidates;
+        self.hash
+            .for_each_pair(wide, par_min, |p| candidates.push((p.a, p.b)));
+        self.anchor.clear();
+        self.anchor.extend_from_slice(pos);
+        // Rounding: a displacement just under the tolerance, a distance just under the reach and
+        // the list's own distance test each carry a few ulps of the coordinates; the tolerance
+        // gives up 1e-6 of the skin and 1e-12 of the largest coordinate, far more than that.
+        // Coordinates so large that nothing is left (or not finite) leave no tolerance: the list
+        // is remade every step, which is the hash's own search.
+        let largest = pos.iter().fold(0.0f64, |m, p| m.max(p.abs().max_element()));
+        let tolerance = 0.5 * skin * (1.0 - 1e-6) - largest * 1e-12;
+        self.tolerance2 = if tolerance > 0.0 {
+            tolerance * tolerance
+        } else {
+            -1.0
+        };
+        self.reach = reach;
+        self.builds += 1;
+        true
+    }
+
+    /// Whether no point has moved more than the tolerance since the list was made, apart from
+    /// a motion all points share (false on NaN, and always when there is no tolerance).
+    ///
+    /// A pair's distance changes by at most |Δa − Δb| ≤ |Δa − c| + |Δb − c| for any c, so what
+    /// counts is each displacement Δ from a common c: with c the centre of the displacements'
+    /// bounding box, half its diagonal bounds them all. A cloth falling or sliding as a whole
+    /// keeps its list.
+    fn still_holds(&self, pos: &[DVec3]) -> bool {
+        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        // Δ · 0 is 0 for a finite Δ and NaN otherwise (`min` and `max` pass a NaN over)
+        let mut zero = DVec3::ZERO;
+        for (p, a) in pos.iter().zip(&self.anchor) {
+            let moved = *p - *a;
+            lo = lo.min(moved);
+            hi = hi.max(moved);
+            zero += moved * 0.0;
+        }
+        zero == DVec3::ZERO && 0.25 * (hi - lo).length_squared() < self.tolerance2
+    }
+
+    /// Calls `f` once for every pair of `pos` closer than the reach of the last
+    /// [`refresh`](Self::refresh) (which must have been given these positions), with
+    /// `d = pos[a] − pos[b]`, in the order of the list: the hash's order when it was made.
+    pub fn for_each_pair(&self, pos: &[DVec3], mut f: impl FnMut(&NearPair)) {
+        debug_assert_eq!(pos.len(), self.anchor.len(), "refresh first");
+        let r2 = self.reach * self.reach;
+        for &(a, b) in &self.candidates {
+            let d = pos[a as usize] - pos[b as usize];
+            let d2 = d.length_squared();
+            if d2 < r2 {
+                f(&NearPair { a, b, d, d2 });
+            }
+        }
+    }
+
+    /// The reach of the last [`refresh`](Self::refresh).
+    pub fn reach(&self) -> f64 {
+        self.reach
+    }
+
+    /// Pairs on the list (closer than reach + skin when it was made).
+    pub fn candidates(&self) -> usize {
+        self.candidates.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::build::SplitMix64;
+    use crate::sim::collide::spatial_hash::brute_force_pairs;
+
+    /// The pairs the list reports, as (lower, higher) index, sorted.
+    fn listed(near: &NearList, pos: &[DVec3]) -> Vec<(u32, u32)> {
+        let mut out = Vec::new();
+        near.for_each_pair(pos, |p| {
+            assert_eq!(p.d, pos[p.a as usize] - pos[p.b as usize]);
+            assert_eq!(p.d2, p.d.length_squared());
+            out.push((p.a.min(p.b), p.a.max(p.b)));
+        });
+        out.sort_unstable();
+        out
+    }
+
+    #[test]
+    fn the_list_finds_the_brute_force_pairs_as_points_wander() {
+        let mut rng = SplitMix64(7);
+        let reach = 0.05;
+        let mut pos: Vec<DVec3> = (0..400)
+            .map(|_| {
+                DVec3::new(
+                    rng.uniform(0.0, 0.5),
+                    rng.uniform(0.0, 0.5),
+                    rng.uniform(0.0, 0.1),
+                )
+            })
+            .collect();
+        let mut near = NearList::new();
+        let steps = 300u64;
+        for step in 0..steps {
+            // small random steps, all points drifting together, now and then one point thrown
+            // across the box
+            let drift = DVec3::new(0.003, -0.002, 0.001);
+            for p in &mut pos {
+                *p +=
+                    drift + DVec3::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), 0.0) * 4e-4;
+            }
+            if step % 97 == 50 {
+                pos[step as usize % 400] += DVec3::new(0.3, 0.1, 0.0);
+            }
+            near.refresh(&pos, reach, |r| 2.0 * r, 64);
+            let expect = brute_force_pairs(&pos, reach);
+            assert_eq!(listed(&near, &pos), expect, "step {step}");
+        }
+        assert!(near.candidates() > 0);
+        // kept for many steps at a time (the drift alone never remakes it), remade after jumps
+        assert!(
+            near.builds >= 3 && near.builds < steps / 5,
+            "{} builds",
+            near.builds
+        );
+    }
+
+    #[test]
+    fn a_new_reach_or_new_points_remake_the_list() {
+        let pos: Vec<DVec3> = (0..50)
+            .map(|i| DVec3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        let mut near = NearList::new();
+        assert!(near.refresh(&pos, 0.015, |r| 2.0 * r, usize::MAX));
+        assert!(!near.refresh(&pos, 0.015, |r| 2.0 * r, usize::MAX));
+        assert_eq!(listed(&near, &pos).len(), 49);
+        // a wider reach: the second neighbours too
+        assert!(near.refresh(&pos, 0.025, |r| 2.0 * r, usize::MAX));
+        assert_eq!(listed(&near, &pos), brute_force_pairs(&pos, 0.025));
+        // fewer points
+        assert!(near.refresh(&pos[..10], 0.025, |r| 2.0 * r, usize::MAX));
+        assert_eq!(
+            listed(&near, &pos[..10]),
+            brute_force_pairs(&pos[..10], 0.025)
+        );
+        // a point gone non-finite: remade, every step
+        let mut bad = pos.clone();
+        bad[3].y = f64::NAN;
+        assert!(near.refresh(&bad, 0.025, |r| 2.0 * r, usize::MAX));
+        assert!(near.refresh(&bad, 0.025, |r| 2.0 * r, usize::MAX));
+        assert_eq!(listed(&near, &bad), brute_force_pairs(&bad, 0.025));
+    }
+
+    #[test]
+    fn a_shared_motion_keeps_the_list_and_a_relative_one_remakes_it() {
+        let pos: Vec<DVec3> = (0..100)
+            .map(|i| DVec3::new((i % 10) as f64 * 0.01, (i / 10) as f64 * 0.01, 0.0))
+            .collect();
+        let mut near = NearList::new();
+        let reach = 0.012;
+        near.refresh(&pos, reach, |r| 2.0 * r, usize::MAX);
+        // the whole sheet moved a metre: the same pairs, no new list
+        let moved: Vec<DVec3> = pos
+            .iter()
+            .map(|p| *p + DVec3::new(1.0, -2.0, 0.5))
+            .collect();
+        assert!(!near.refresh(&moved, reach, |r| 2.0 * r, usize::MAX));
+        assert_eq!(listed(&near, &moved), brute_force_pairs(&moved, reach));
+        // one point moved half a skin against the rest: each is within a quarter skin of the
+        // displacements' centre, so the list still holds
+        let mut nudged = moved.clone();
+        nudged[0].y += 0.5 * SKIN * reach;
+        assert!(!near.refresh(&nudged, reach, |r| 2.0 * r, usize::MAX));
+        assert_eq!(listed(&near, &nudged), brute_force_pairs(&nudged, reach));
+        // more than a skin: a new list, with the pairs it now makes
+        let mut squeezed = moved.clone();
+        squeezed[0].y += 1.2 * SKIN * reach;
+        assert!(near.refresh(&squeezed, reach, |r| 2.0 * r, usize::MAX));
+        assert_eq!(
+            listed(&near, &squeezed),
+            brute_force_pairs(&squeezed, reach)
+        );
+        assert_ne!(
+            brute_force_pairs(&squeezed, reach),
+            brute_force_pairs(&moved, reach)
+        );
+    }
+}
