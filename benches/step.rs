@@ -78,7 +78,7 @@ fn self_collision_lab(c: &mut Criterion) {
     g.bench_function("hash_pairs", |b| {
         b.iter(|| {
             let mut pairs = 0;
-            hash.for_each_pair(reach, self_collision::PAR_MIN_POINTS, |_| pairs += 1);
+            hash.for_each_pair(reach, usize::MAX, |_| pairs += 1);
             pairs
         })
     });
@@ -86,8 +86,13 @@ fn self_collision_lab(c: &mut Criterion) {
     g.bench_function("near_list_build", |b| {
         b.iter(|| {
             // a list made for another reach is always remade
-            near.refresh(&run.cloth.pos, reach * 1.5, self_collision::cell_size, 256);
-            near.refresh(&run.cloth.pos, reach, self_collision::cell_size, 256)
+            near.refresh(
+                &run.cloth.pos,
+                reach * 1.5,
+                self_collision::cell_size,
+                usize::MAX,
+            );
+            near.refresh(&run.cloth.pos, reach, self_collision::cell_size, usize::MAX)
         })
     });
     let mut pushes = self_collision::Pushes::default();

@@ -17,10 +17,6 @@ pub struct Push {
     pub near: u32,
 }
 
-/// From this many points the pair search runs on all threads: each point tests a dozen or so
-/// candidates, so a few hundred points already outweigh a rayon join.
-pub const PAR_MIN_POINTS: usize = 256;
-
 /// Hash cell side for a search radius: twice the radius, so a point's neighbours lie at most one
 /// cell further on each axis, on the side of the cell it is near, and a 50 × 50 cloth has a few
 /// points a cell, which share the cell's row lookups. Measured on labs/self_collision.toml (2 s,
@@ -32,8 +28,13 @@ pub fn cell_size(radius: f64) -> f64 {
 
 /// Finds the pairs closer than 2·thickness: refreshes `near` from `cloth.pos` (the hash's work,
 /// when the list must be remade; returns whether it was).
+///
+/// The hash searches on the calling thread: its parallel search buffers every pair it finds
+/// (40 bytes each) before the list keeps 8, and a dense list is large. Measured: a 256 × 256
+/// cloth of labs/self_collision.toml peaked at 360 MB resident with the parallel search, 149 MB
+/// without (200 MB before the list); on 50 × 50, two threads, 7,900 against 7,600–8,400 steps/s.
 pub fn find_pairs(cloth: &Cloth, near: &mut NearList, thickness: f64) -> bool {
-    near.refresh(&cloth.pos, 2.0 * thickness, cell_size, PAR_MIN_POINTS)
+    near.refresh(&cloth.pos, 2.0 * thickness, cell_size, usize::MAX)
 }
 
 /// Every point's summed pushes, and which points have any: a pile touches itself at a few
