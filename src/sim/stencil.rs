@@ -456,7 +456,7 @@ widest_simd! {
 
 /// Fills the window for the block `w.jb .. je`: the two rows below it slid down from the
 /// previous block `prev` (their partial sums included), or loaded fresh; the block's rows
-/// loaded, and their sums started at the weight.
+/// loaded, and their sums started at the weight (by the first family, when there is one).
 #[inline(always)]
 fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut TaskBuffers) {
     let nx = w.nx;
@@ -499,9 +499,12 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
             &mut wv[at],
         );
     }
-    let block = w.at(w.jb)..w.at(je);
-    for (c, s) in buf.sum.iter_mut().enumerate() {
-        s[block.clone()].fill(k.model.weight[c]);
+    // the first family starts the block's sums at the weight itself (`Targets::start`)
+    if !k.st.present[0] {
+        let block = w.at(w.jb)..w.at(je);
+        for (c, s) in buf.sum.iter_mut().enumerate() {
+            s[block.clone()].fill(k.model.weight[c]);
+        }
     }
 }
 
@@ -528,32 +531,18 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     };
     let damped = k.model.kd != 0.0;
     let force = force.each_mut().map(|c| &mut c[..m]);
-    if dy == 0 {
-        // the b end of slot t is point t − dx of the same row: subtract once the whole block's
-        // forces are in (a fused update would reload each vector just stored, shifted by dx)
-        spring_row(
-            &ends,
-            damped,
-            Targets {
-                sum,
-                a: ia,
-                b: None,
-            },
-            force,
-            true,
-        );
-        let dx = dx as usize;
-        for (s, f) in sum.iter_mut().zip(&buf.force) {
-            sub(&mut s[ia..ia + m - dx], &f[dx..m]);
-        }
-    } else {
-        let targets = Targets {
-            sum,
-            a: ia,
-            b: Some(ib),
-        };
-        spring_row(&ends, damped, targets, force, false);
-    }
+    let targets = Targets {
+        sum,
+        a: ia,
+        // the b end of slot t is point t − dx of the same row, or a point of a row below
+        b: if dy == 0 {
+            BEnds::SameRow(dx as usize)
+        } else {
+            BEnds::Row(ib)
+        },
+        start: (f == 0).then_some(k.model.weight),
+    };
+    spring_row(&ends, damped, targets, force);
 }
 
 /// One family's springs along a row: both ends' positions and velocities (x, y, z, u, v, w),
@@ -568,25 +557,43 @@ struct Ends<'a> {
 }
 
 /// Where one family's spring forces over a block go: slot t's force is added to `sum[a + t]`
-/// (its `a` end) and, with `b`, subtracted from `sum[b + t]` (its `b` end).
+/// (its `a` end) and subtracted from its `b` end's sum.
 struct Targets<'a> {
     sum: &'a mut [Vec<f64>; 3],
     a: usize,
-    b: Option<usize>,
+    b: BEnds,
+    /// the `a` range's sums start here, not at what they hold (the block's first family: the
+    /// weight, which saves filling the sums first)
+    start: Option<DVec3>,
+}
+
+/// Where the `b` ends' sums of a family's slots are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum BEnds {
+    /// slot t's at `sum[b + t]`: in rows below (when rows are short, within eight slots of the
+    /// `a` range)
+    Row(usize),
+    /// slot t's at `sum[a + t − dx]`: the `a` range's own row, dx slots back (horizontal
+    /// families; the slots with no spring there, the first dx of each row, carry a zero force)
+    SameRow(usize),
 }
 
 /// Hooke (+ damping) forces of one family's springs over a block, added to their ends' sums,
-/// and kept in `force` when `keep` (or on any path that needs it), with the widest vector unit
-/// the CPU has. On AVX-512 the inverse length comes from the hardware reciprocal square root
+/// with the widest vector unit the CPU has (`force` is scratch for the paths that keep the forces
+/// between passes). On AVX-512 the inverse length comes from the hardware reciprocal square root
 /// estimate refined by two Newton steps (a few ulps, like 1 / √ rounded twice) instead of a square
 /// root and a division, and products are fused into the sums they feed; elsewhere it is 1 / √ and
 /// plain multiplies. Either way each spring's force, and each sum's order of additions (every
 /// point: its `a` slot's force, then minus its `b` slot's), is a fixed function of the inputs on
 /// a given CPU, so the bits never depend on the number of threads.
-fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: bool) {
+fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
     let m = e.rest.len();
     let sum_len = t.sum.iter().map(Vec::len).min().unwrap_or(0);
-    let mut ok = e.live.len() == m && t.a + m <= sum_len && t.b.is_none_or(|b| b + m <= sum_len);
+    let b_ok = match t.b {
+        BEnds::Row(b) => b + m <= sum_len,
+        BEnds::SameRow(dx) => dx <= m,
+    };
+    let mut ok = e.live.len() == m && t.a + m <= sum_len && b_ok;
     for s in e.a.into_iter().chain(e.b) {
         ok &= s.len() == m;
     }
@@ -599,7 +606,7 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3], keep: 
         if std::arch::is_x86_feature_detected!("avx512f") {
             // SAFETY: the CPU has AVX-512F (checked above); every slice and target range is m
             // long (asserted)
-            return unsafe { spring_row_avx512(e, damped, t, force, keep) };
+            return unsafe { spring_row_avx512(e, damped, t) };
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked above)
@@ -652,10 +659,15 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
     // every point gets one a-end and one b-end force per family, so two passes give the fused
     // loop's order: its a slot's force, then minus its b slot's
     let f = [&*fx, &*fy, &*fz];
-    for (s, f) in targets.sum.iter_mut().zip(f) {
-        add(&mut s[targets.a..targets.a + m], f);
-        if let Some(b) = targets.b {
-            sub(&mut s[b..b + m], f);
+    let a = targets.a;
+    for (c, (s, f)) in targets.sum.iter_mut().zip(f).enumerate() {
+        if let Some(w) = targets.start {
+            s[a..a + m].fill(w[c]);
+        }
+        add(&mut s[a..a + m], f);
+        match targets.b {
+            BEnds::Row(b) => sub(&mut s[b..b + m], f),
+            BEnds::SameRow(dx) => sub(&mut s[a..a + m - dx], &f[dx..]),
         }
     }
 }
@@ -663,24 +675,26 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
 /// sums right away, with the inverse length y of l² from `vrsqrt14pd` (relative error < 2⁻¹⁴)
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
-/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums),
-/// which takes 8 of its 46 vector operations per eight springs out (5 for the families whose
-/// forces are kept). Measured against
-/// `vsqrtpd` + `vdivpd` (correctly rounded, the portable path's bits when unfused): CPU time per
-/// step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here against 31.5
-/// / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with neither.
+/// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums
+/// in other rows), which takes 8 of its 46 vector operations per eight springs out. Measured
+/// against `vsqrtpd` + `vdivpd` (correctly rounded, the portable path's bits when unfused): CPU
+/// time per step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here
+/// against 31.5 / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with
+/// neither.
+///
+/// A horizontal family's `b` ends lie in its own `a` range, dx slots back: each vector of `a`-end
+/// sums is held in registers until the next vector's forces are in, then stored less the forces
+/// of the slots dx further on (`valignq` of the two force vectors), so the sums are written once
+/// and the forces never. With the first family starting the sums at the weight instead of
+/// loading them, this took 10–11 % off a warp_bench step at 64² and 128² (CPU time, median of 8
+/// alternating runs: 99.2 → 89.3 µs and 529 → 473 µs), with the same bits: the same two roundings
+/// per point, in the same order.
 ///
 /// # Safety
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn spring_row_avx512(
-    e: &Ends,
-    damped: bool,
-    targets: Targets,
-    force: [&mut [f64]; 3],
-    keep: bool,
-) {
+unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
     use std::arch::x86_64::*;
     let m = e.rest.len();
     let (zero, half, three_halves) = (
@@ -692,8 +706,22 @@ unsafe fn spring_row_avx512(
     // raw pointers: the a and b ranges of one array overlap when the rows are short
     let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
     let sa = sum.map(|c| c.add(targets.a));
-    let sb = targets.b.map(|b| sum.map(|c| c.add(b)));
-    let fo = force.map(|c| c.as_mut_ptr());
+    let start = targets
+        .start
+        .map(|w| w.to_array().map(|w| _mm512_set1_pd(w)));
+    // SameRow: the a-end sums of the eight slots before `t` (not stored yet) and their forces,
+    // finished once slot t's forces are known: minus the force of the slot dx further on
+    let (mut held, mut held_force, mut held_at) = ([zero; 3], [zero; 3], None);
+    let finish = |held: __m512d, before: __m512d, next: __m512d, dx: usize| -> __m512d {
+        // lanes dx.. of `before`, then lanes ..dx of `next`: the forces of slots q + dx
+        let (b, n) = (_mm512_castpd_si512(before), _mm512_castpd_si512(next));
+        let shifted = match dx {
+            1 => _mm512_alignr_epi64::<1>(n, b),
+            2 => _mm512_alignr_epi64::<2>(n, b),
+            _ => unreachable!("horizontal families reach one or two slots back"),
+        };
+        _mm512_sub_pd(held, _mm512_castsi512_pd(shifted))
+    };
     let mut t = 0;
     while t < m {
         let mask: __mmask8 = if m - t >= 8 {
@@ -738,23 +766,48 @@ unsafe fn spring_row_avx512(
         unsafe {
             for c in 0..3 {
                 let p = sa[c].add(t);
-                let sum_a = _mm512_maskz_loadu_pd(mask, p);
-                if keep {
-                    let fv = _mm512_mul_pd(d[c], s);
-                    _mm512_mask_storeu_pd(p, mask, _mm512_add_pd(sum_a, fv));
-                    _mm512_mask_storeu_pd(fo[c].add(t), mask, fv);
-                } else {
-                    // both ends take the same exact product d·s, each rounded once
-                    _mm512_mask_storeu_pd(p, mask, _mm512_fmadd_pd(d[c], s, sum_a));
-                }
-                if let Some(sb) = sb {
-                    let p = sb[c].add(t);
-                    let sum_b = _mm512_maskz_loadu_pd(mask, p);
-                    _mm512_mask_storeu_pd(p, mask, _mm512_fnmadd_pd(d[c], s, sum_b));
+                let sum_a = match start {
+                    Some(w) => w[c],
+                    None => _mm512_maskz_loadu_pd(mask, p),
+                };
+                match targets.b {
+                    BEnds::Row(b) => {
+                        // both ends take the same exact product d·s, each rounded once
+                        _mm512_mask_storeu_pd(p, mask, _mm512_fmadd_pd(d[c], s, sum_a));
+                        let p = sum[c].add(b + t);
+                        let sum_b = _mm512_maskz_loadu_pd(mask, p);
+                        _mm512_mask_storeu_pd(p, mask, _mm512_fnmadd_pd(d[c], s, sum_b));
+                    }
+                    BEnds::SameRow(dx) => {
+                        // the force rounded once, added here and subtracted dx slots back
+                        let fv = _mm512_mul_pd(d[c], s);
+                        if let Some(before) = held_at {
+                            let done = finish(held[c], held_force[c], fv, dx);
+                            _mm512_storeu_pd(sa[c].add(before), done);
+                        }
+                        held[c] = _mm512_add_pd(sum_a, fv);
+                        held_force[c] = fv;
+                    }
                 }
             }
         }
+        if let BEnds::SameRow(_) = targets.b {
+            held_at = Some(t);
+        }
         t += 8;
+    }
+    if let (BEnds::SameRow(dx), Some(before)) = (targets.b, held_at) {
+        // the last slots: no slot beyond m pulls back on them (the masked lanes' forces are 0)
+        let mask: __mmask8 = if m - before >= 8 {
+            0xff
+        } else {
+            (1u8 << (m - before)) - 1
+        };
+        for c in 0..3 {
+            let done = finish(held[c], held_force[c], zero, dx);
+            // SAFETY: lanes before .. m of the a range
+            unsafe { _mm512_mask_storeu_pd(sa[c].add(before), mask, done) };
+        }
     }
 }
 
@@ -983,9 +1036,10 @@ mod tests {
     #[test]
     fn the_vector_spring_loop_agrees_with_the_portable_one() {
         // one family's block: 37 slots (a masked tail), random ends and velocities, random rest
-        // lengths, every fifth spring dead, damping of the order of the spring force; once with
-        // the `b` ends summed in place (27 points before the `a` ends, as in the kernel, so the
-        // two ranges overlap), once with the forces kept (the rows' own families)
+        // lengths, every fifth spring dead, damping of the order of the spring force; the `b`
+        // ends summed in rows below (27 points before the `a` ends, as in the kernel, so the two
+        // ranges overlap) and in the `a` range's own row one or two slots back, the sums
+        // starting from what they hold or from a given value
         let m = 37;
         let mut rng = crate::sim::build::SplitMix64(3);
         let mut v = |n: usize, lo: f64, hi: f64| -> Vec<f64> {
@@ -1004,46 +1058,48 @@ mod tests {
             k: 40.0,
             kd: 25.0,
         };
+        let weight = DVec3::new(0.25, -9.5, 0.125);
         for damped in [true, false] {
-            for b_at in [Some(3), None] {
-                let run = |portable: bool| {
-                    let mut sum = start.clone();
-                    let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
-                    let targets = Targets {
-                        sum: &mut sum,
-                        a: 30,
-                        b: b_at,
+            for b_ends in [BEnds::Row(3), BEnds::SameRow(1), BEnds::SameRow(2)] {
+                for from in [None, Some(weight)] {
+                    let run = |portable: bool| {
+                        let mut sum = start.clone();
+                        let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
+                        let targets = Targets {
+                            sum: &mut sum,
+                            a: 30,
+                            b: b_ends,
+                            start: from,
+                        };
+                        let out = force.each_mut().map(|f| &mut f[..]);
+                        if portable {
+                            spring_row_portable(&ends, damped, targets, out);
+                        } else {
+                            spring_row(&ends, damped, targets, out);
+                        }
+                        sum
                     };
-                    let out = force.each_mut().map(|f| &mut f[..]);
-                    if portable {
-                        spring_row_portable(&ends, damped, targets, out);
-                    } else {
-                        spring_row(&ends, damped, targets, out, b_at.is_none());
+                    let (sum, sum_p) = (run(false), run(true));
+                    // the AVX-512 path's inverse square root and fused products round
+                    // differently; anything beyond a few ulps is a wrong term, slot or order
+                    for c in 0..3 {
+                        for (t, (x, y)) in sum[c].iter().zip(&sum_p[c]).enumerate() {
+                            let tol = 1e-13 * x.abs().max(y.abs()).max(1.0);
+                            assert!(
+                                (x - y).abs() <= tol,
+                                "damped {damped}, {b_ends:?}, start {from:?}, axis {c}, sum {t}: \
+                                 {x} vs {y}"
+                            );
+                        }
                     }
-                    (sum, force)
-                };
-                let ((sum, force), (sum_p, force_p)) = (run(false), run(true));
-                // the AVX-512 path's inverse square root and fused products round differently;
-                // anything beyond a few ulps is a wrong term, a wrong slot or a wrong order
-                let close = |x: &[f64], y: &[f64], what: &str| {
-                    for (t, (x, y)) in x.iter().zip(y).enumerate() {
-                        let tol = 1e-13 * x.abs().max(y.abs()).max(1.0);
-                        assert!((x - y).abs() <= tol, "{what} {t}: {x} vs {y}");
+                    // untouched outside the a and b ranges
+                    let touched = |p: usize| {
+                        (30..30 + m).contains(&p)
+                            || matches!(b_ends, BEnds::Row(b) if (b..b + m).contains(&p))
+                    };
+                    for p in (0..m + 40).filter(|&p| !touched(p)) {
+                        assert_eq!(sum[0][p].to_bits(), start[0][p].to_bits(), "point {p}");
                     }
-                };
-                for c in 0..3 {
-                    let what = format!("sums, damped {damped}, b {b_at:?}, axis {c}");
-                    close(&sum[c], &sum_p[c], &what);
-                    if b_at.is_none() {
-                        close(&force[c], &force_p[c], "kept forces");
-                    }
-                }
-                // untouched outside the a and b ranges
-                let touched = |p: usize| {
-                    (30..30 + m).contains(&p) || b_at.is_some_and(|b| (b..b + m).contains(&p))
-                };
-                for p in (0..m + 40).filter(|&p| !touched(p)) {
-                    assert_eq!(sum[0][p].to_bits(), start[0][p].to_bits(), "point {p}");
                 }
             }
         }
