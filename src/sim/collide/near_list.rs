@@ -14,8 +14,9 @@ use glam::DVec3;
 use crate::sim::collide::spatial_hash::NearPair;
 use crate::sim::collide::SpatialHash;
 
-/// The skin as a fraction of the reach. Measured on labs/self_collision.toml (2 s, one thread,
-/// alternating runs, docs/speed.md): see [`NearList`].
+/// The skin as a fraction of the reach: a wider one keeps the list longer but lists more pairs.
+/// Measured on labs/self_collision.toml (4 s, one thread, two rounds), finding the pairs and
+/// pushing took 54 / 49 / 62–63 µs a step with 0.25 / 0.5 / 1.0.
 pub const SKIN: f64 = 0.5;
 
 /// The pairs closer than a reach, from a list remade only when points have moved far enough.
