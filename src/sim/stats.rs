@@ -19,7 +19,10 @@ use crate::sim::{Cloth, Scene};
 pub struct StageTimes {
     pub forces: f64,
     pub integrate: f64,
+    /// finding self-collision's pairs: checking the Verlet list, remaking it through the spatial
+    /// hash when points have moved too far
     pub hash: f64,
+    /// testing the listed pairs and applying their pushes
     pub self_collide: f64,
     pub collide: f64,
     pub constraints: f64,

@@ -266,8 +266,10 @@ impl Window {
 /// Buffers the kernel reuses from step to step (kept by the caller, e.g. the `Stepper`).
 #[derive(Default)]
 pub struct Scratch {
-    /// per family, 1 where the slot's spring is alive, 0 elsewhere
-    live: [Vec<f64>; FAMILIES],
+    /// per family, the slot's rest length where its spring is alive and NaN elsewhere: the
+    /// spring loop streams one array a slot for both (a separate live mask was half that
+    /// stream)
+    rest_live: [Vec<f64>; FAMILIES],
     /// `springs.alive` and the stencil `live` was derived from
     alive_seen: Vec<bool>,
     live_of: u64,
@@ -277,18 +279,18 @@ pub struct Scratch {
 }
 
 impl Scratch {
-    /// Refreshes the live masks from `alive` (cheap when nothing tore since the last call).
+    /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
     pub fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
         if self.live_of == st.id && self.alive_seen == alive {
             return;
         }
         for f in 0..FAMILIES {
-            self.live[f].clear();
-            self.live[f].extend(st.spring_of[f].iter().map(|&k| {
+            self.rest_live[f].clear();
+            self.rest_live[f].extend(st.spring_of[f].iter().zip(&st.rest[f]).map(|(&k, &r)| {
                 if k != u32::MAX && alive[k as usize] {
-                    1.0
+                    r
                 } else {
-                    0.0
+                    f64::NAN
                 }
             }));
         }
@@ -335,7 +337,7 @@ pub fn run(
     }
     let ctx = Kernel {
         st,
-        live: &scratch.live,
+        rest_live: &scratch.rest_live,
         model,
         wind_share,
         finish,
@@ -354,7 +356,7 @@ pub fn run(
 /// What every task of one [`run`] shares.
 struct Kernel<'a> {
     st: &'a Stencil,
-    live: &'a [Vec<f64>; FAMILIES],
+    rest_live: &'a [Vec<f64>; FAMILIES],
     model: &'a ForceModel,
     wind_share: Option<&'a [DVec3]>,
     finish: Finish,
@@ -524,8 +526,7 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     let ends = Ends {
         a: std::array::from_fn(|c| &state[c][ia..ia + m]),
         b: std::array::from_fn(|c| &state[c][ib..ib + m]),
-        rest: &k.st.rest[f][j0 * nx..je * nx],
-        live: &k.live[f][j0 * nx..je * nx],
+        rest: &k.rest_live[f][j0 * nx..je * nx],
         k: k.model.k[FAMILY_KIND[f] as usize],
         kd: k.model.kd,
     };
@@ -546,12 +547,11 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
 }
 
 /// One family's springs along a row: both ends' positions and velocities (x, y, z, u, v, w),
-/// rest lengths, live masks.
+/// and the rest lengths, NaN where there is no live spring.
 struct Ends<'a> {
     a: [&'a [f64]; 6],
     b: [&'a [f64]; 6],
     rest: &'a [f64],
-    live: &'a [f64],
     k: f64,
     kd: f64,
 }
@@ -593,7 +593,7 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
         BEnds::Row(b) => b + m <= sum_len,
         BEnds::SameRow(dx) => dx <= m,
     };
-    let mut ok = e.live.len() == m && t.a + m <= sum_len && b_ok;
+    let mut ok = t.a + m <= sum_len && b_ok;
     for s in e.a.into_iter().chain(e.b) {
         ok &= s.len() == m;
     }
@@ -627,7 +627,7 @@ unsafe fn spring_row_avx2(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]
 fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f64]; 3]) {
     let m = e.rest.len();
     let ([xa, ya, za, ua, va, wa], [xb, yb, zb, ub, vb, wb]) = (e.a, e.b);
-    let (rest, live, k, kd) = (&e.rest[..m], &e.live[..m], e.k, e.kd);
+    let (rest, k, kd) = (&e.rest[..m], e.k, e.kd);
     let [fx, fy, fz] = force;
     let (fx, fy, fz) = (&mut fx[..m], &mut fy[..m], &mut fz[..m]);
     let (xa, ya, za, xb, yb, zb) = (&xa[..m], &ya[..m], &za[..m], &xb[..m], &yb[..m], &zb[..m]);
@@ -637,9 +637,13 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
             let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
             let l = (dx * dx + dy * dy + dz * dz).sqrt();
             let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
-            let scale = if live[t] != 0.0 { inv_l } else { 0.0 };
             let dot = dx * (ub[t] - ua[t]) + dy * (vb[t] - va[t]) + dz * (wb[t] - wa[t]);
-            let s = (k * (l - rest[t]) + kd * dot * inv_l) * scale;
+            // a NaN rest length: no live spring in the slot
+            let s = if rest[t].is_nan() {
+                0.0
+            } else {
+                (k * (l - rest[t]) + kd * dot * inv_l) * inv_l
+            };
             fx[t] = dx * s;
             fy[t] = dy * s;
             fz[t] = dz * s;
@@ -649,8 +653,11 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
             let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
             let l = (dx * dx + dy * dy + dz * dz).sqrt();
             let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
-            let scale = if live[t] != 0.0 { inv_l } else { 0.0 };
-            let s = (k * (l - rest[t])) * scale;
+            let s = if rest[t].is_nan() {
+                0.0
+            } else {
+                (k * (l - rest[t])) * inv_l
+            };
             fx[t] = dx * s;
             fy[t] = dy * s;
             fz[t] = dz * s;
@@ -689,6 +696,11 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// loading them, this took 10–11 % off a warp_bench step at 64² and 128² (CPU time, median of 8
 /// alternating runs: 99.2 → 89.3 µs and 529 → 473 µs), with the same bits: the same two roundings
 /// per point, in the same order.
+///
+/// A slot with no live spring has a NaN rest length (`Scratch::rest_live`), so liveness comes
+/// from the one array the loop streams anyway: 2–9 % less CPU time per step from 56² to 256² than
+/// with a separate mask of f64s (median of 8 alternating runs; a mask of bytes was 11–14 % faster
+/// at 128² but 11–15 % slower at 64²).
 ///
 /// # Safety
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
@@ -750,9 +762,10 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
         let positive = _mm512_cmp_pd_mask::<_CMP_GT_OQ>(l2, zero);
         let inv_l = _mm512_maskz_mov_pd(positive, y);
         let l = _mm512_mul_pd(l2, inv_l);
-        let live = _mm512_cmp_pd_mask::<_CMP_NEQ_UQ>(ld(e.live), zero);
-        let scale = _mm512_maskz_mov_pd(live, inv_l);
-        let mut f = _mm512_mul_pd(k, _mm512_sub_pd(l, ld(e.rest)));
+        // a NaN rest length: no live spring in the slot
+        let rest = ld(e.rest);
+        let live = _mm512_cmp_pd_mask::<_CMP_ORD_Q>(rest, rest);
+        let mut f = _mm512_mul_pd(k, _mm512_sub_pd(l, rest));
         if damped {
             let du = _mm512_sub_pd(ld(e.b[3]), ld(e.a[3]));
             let dv = _mm512_sub_pd(ld(e.b[4]), ld(e.a[4]));
@@ -760,7 +773,8 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
             let dot = _mm512_fmadd_pd(dz, dw, _mm512_fmadd_pd(dy, dv, _mm512_mul_pd(dx, du)));
             f = _mm512_fmadd_pd(_mm512_mul_pd(kd, dot), inv_l, f);
         }
-        let s = _mm512_mul_pd(f, scale);
+        // dead slots' lanes (NaN there) zeroed
+        let s = _mm512_maskz_mul_pd(live, f, inv_l);
         let d = [dx, dy, dz];
         // SAFETY: as the loads
         unsafe {
@@ -1047,14 +1061,17 @@ mod tests {
         };
         let a: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
         let b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
-        let rest = v(m, 0.5, 2.0);
-        let live: Vec<f64> = (0..m).map(|t| if t % 5 == 3 { 0.0 } else { 1.0 }).collect();
+        // dead springs' rest lengths are NaN
+        let rest: Vec<f64> = v(m, 0.5, 2.0)
+            .into_iter()
+            .enumerate()
+            .map(|(t, r)| if t % 5 == 3 { f64::NAN } else { r })
+            .collect();
         let start: [Vec<f64>; 3] = std::array::from_fn(|_| v(m + 40, -3.0, 3.0));
         let ends = Ends {
             a: std::array::from_fn(|c| &a[c][..]),
             b: std::array::from_fn(|c| &b[c][..]),
             rest: &rest,
-            live: &live,
             k: 40.0,
             kd: 25.0,
         };

@@ -12,9 +12,10 @@
 //! those of a brute-force O(n²) search; the course checked only the point's own cell and missed
 //! pairs that straddle a cell boundary.
 //!
-//! [`SpatialHash::for_each_pair`], the search self-collision uses, finds each pair once: a point
-//! tests the later points (in the sorted order) of the cells its own ball overlaps, one contiguous
-//! run per row of cells, 8 at a time with AVX-512.
+//! [`SpatialHash::for_each_pair`], the search self-collision makes its Verlet list with
+//! ([`super::NearList`]), finds each pair once: a point tests the later points (in the sorted
+//! order) of the cells its own ball overlaps, one contiguous run per row of cells, 8 at a time
+//! with AVX-512.
 
 use std::sync::Mutex;
 
