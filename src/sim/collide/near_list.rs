@@ -1,6 +1,7 @@
 //! A Verlet list (the molecular-dynamics neighbour list) over the spatial hash: the pairs closer
-//! than reach + skin, found by the hash, are kept while no point has moved skin / 2 since they
-//! were found; a step then tests only those, and finds exactly the pairs closer than the reach.
+//! than reach + skin, found by the hash, are kept while no point has moved skin / 2 (apart from
+//! a motion all share) since they were found; a step then tests only those, and finds exactly
+//! the pairs closer than the reach.
 //!
 //! Two points closer than the reach now were closer than reach + skin when the list was made,
 //! since neither has moved skin / 2 apart from a motion they share (the triangle inequality); so
@@ -25,7 +26,8 @@ pub struct NearList {
     hash: SpatialHash,
     /// the reach the list was made for (0 when there is none)
     reach: f64,
-    /// the largest displacement since `anchor` the list tolerates, squared
+    /// how far any point may have moved since `anchor`, apart from the motion all points share
+    /// (see `still_holds`), squared; negative when the list must be remade every time
     tolerance2: f64,
     /// the positions the list was made from
     anchor: Vec<DVec3>,
