@@ -1,12 +1,13 @@
 //! Watching the lab file: the parent folder is watched (editors that save by rename end a watch
 //! on the file itself), events are filtered on the file name and debounced into one reload.
 
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::{Duration, Instant};
 
-use notify_debouncer_full::notify::event::{AccessKind, AccessMode, EventKind};
-use notify_debouncer_full::notify::{RecommendedWatcher, RecursiveMode};
-use notify_debouncer_full::{new_debouncer, DebounceEventResult, Debouncer, RecommendedCache};
+use notify::event::{AccessKind, AccessMode, EventKind};
+use notify::{Event, RecommendedWatcher, RecursiveMode, Watcher};
 
 /// What the watcher tells the UI.
 #[derive(Clone, Debug, PartialEq)]
@@ -17,15 +18,20 @@ pub enum WatchEvent {
     Error(String),
 }
 
-/// Keeps the watch alive; dropping it stops watching.
+/// Keeps the watch alive; dropping it stops watching (and ends the debouncing thread, whose
+/// event channel closes with the watcher).
 pub struct LabWatcher {
-    _debouncer: Debouncer<RecommendedWatcher, RecommendedCache>,
+    _watcher: RecommendedWatcher,
 }
 
 impl LabWatcher {
-    /// Watches `file`; after each quiet period of `debounce` following changes to it, calls
-    /// `send` once with the file's text. An empty or missing file (VS Code truncates before it
-    /// writes; a rename-save briefly removes the name) is not reported: the next event will be.
+    /// Watches `file`; once the file has had no change for `debounce` after a change, calls
+    /// `send` once with its text. An empty or missing file (VS Code truncates before it writes; a
+    /// rename-save briefly removes the name) is not reported: the next change will be.
+    ///
+    /// The quiet period restarts at every change, however long the burst: a debouncer that
+    /// expires each event `debounce` after it happened (notify-debouncer-full does) reports a
+    /// burst longer than `debounce` in pieces, with a half-edited file among them.
     pub fn start(
         file: &Path,
         debounce: Duration,
@@ -40,44 +46,68 @@ impl LabWatcher {
             .parent()
             .map(Path::to_path_buf)
             .unwrap_or_else(|| PathBuf::from("."));
-        let target = file.clone();
         // The text last reported (initially what is on disk): a touch or a rewrite with the same
         // bytes is no change.
-        let mut last = std::fs::read_to_string(&file).unwrap_or_default();
-        let mut debouncer =
-            new_debouncer(debounce, None, move |res: DebounceEventResult| match res {
-                Ok(events) => {
-                    // Our own read of the file raises open/close events: only writes count.
-                    let ours = events.iter().any(|ev| {
-                        is_write(&ev.kind) && ev.paths.iter().any(|p| p.file_name() == Some(&name))
-                    });
-                    if !ours {
-                        return;
-                    }
-                    match std::fs::read_to_string(&target) {
-                        Ok(text) if !text.trim().is_empty() && text != last => {
-                            last = text.clone();
-                            send(WatchEvent::Changed(text));
-                        }
-                        _ => {}
-                    }
-                }
-                Err(errors) => {
-                    let msg = errors
-                        .iter()
-                        .map(|e| e.to_string())
-                        .collect::<Vec<_>>()
-                        .join("; ");
-                    send(WatchEvent::Error(format!("watching the lab: {msg}")));
-                }
-            })
-            .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
-        debouncer
+        let last = std::fs::read_to_string(&file).unwrap_or_default();
+
+        let (tx, rx) = mpsc::channel::<notify::Result<Event>>();
+        let mut watcher = notify::recommended_watcher(move |res| {
+            let _ = tx.send(res);
+        })
+        .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
+        watcher
             .watch(&dir, RecursiveMode::NonRecursive)
             .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
-        Ok(LabWatcher {
-            _debouncer: debouncer,
-        })
+        std::thread::Builder::new()
+            .name("lab-watch".into())
+            .spawn(move || settle_and_report(rx, debounce, &file, &name, last, send))
+            .map_err(|e| format!("cannot start the lab watcher: {e}"))?;
+        Ok(LabWatcher { _watcher: watcher })
+    }
+}
+
+/// The debouncing loop: waits for a change to the file, then for `debounce` without one, then
+/// reads the file. Returns when the watcher is dropped.
+fn settle_and_report(
+    rx: mpsc::Receiver<notify::Result<Event>>,
+    debounce: Duration,
+    file: &Path,
+    name: &OsString,
+    mut last: String,
+    send: impl Fn(WatchEvent),
+) {
+    // Whether a raw event may have changed the file; watcher errors are reported as they come.
+    let concerns = |res: &notify::Result<Event>| match res {
+        Ok(ev) => is_write(&ev.kind) && ev.paths.iter().any(|p| p.file_name() == Some(name)),
+        Err(e) => {
+            send(WatchEvent::Error(format!("watching the lab: {e}")));
+            false
+        }
+    };
+    loop {
+        match rx.recv() {
+            Ok(res) if concerns(&res) => {}
+            Ok(_) => continue,
+            Err(_) => return,
+        }
+        let mut quiet_from = Instant::now() + debounce;
+        loop {
+            let wait = quiet_from.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(wait) {
+                Ok(res) if concerns(&res) => quiet_from = Instant::now() + debounce,
+                // Events beside the file (and our own reads of it) do not restart the wait.
+                Ok(_) => {}
+                Err(RecvTimeoutError::Timeout) => break,
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+        }
+        match std::fs::read_to_string(file) {
+            Ok(text) if !text.trim().is_empty() && text != last => {
+                last = text.clone();
+                send(WatchEvent::Changed(text));
+            }
+            _ => {}
+        }
     }
 }
 
