@@ -46,7 +46,7 @@ const STEP: [(isize, usize); FAMILIES] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0
 
 /// Zeros before a window's first row, so the `b` ends of the grid's first slots (up to two
 /// columns off) are read without bounds tests; slots without a spring get a zero force.
-const PAD: usize = 2;
+const PAD: usize = 8;
 
 /// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few tens
 /// of microseconds, the order of waking a sleeping rayon worker. With nothing but forces and
@@ -229,9 +229,52 @@ fn block_rows(nx: usize, ny: usize) -> usize {
 /// velocities (u, v, w), force sums, and one family's forces over the block.
 #[derive(Default)]
 struct TaskBuffers {
-    state: [Vec<f64>; 6],
-    sum: [Vec<f64>; 3],
-    force: [Vec<f64>; 3],
+    state: [Lines; 6],
+    sum: [Lines; 3],
+    force: [Lines; 3],
+}
+
+/// A cache line of f64s.
+#[repr(C, align(64))]
+#[derive(Clone, Copy, Default)]
+struct CacheLine([f64; 8]);
+
+/// f64s starting on a cache line: with [`PAD`] a whole line and rows a multiple of eight points
+/// long, every row of a window starts on one, so no vector load or store of the `a` ends, the
+/// sums or the window's fill straddles two lines.
+#[derive(Default)]
+struct Lines {
+    lines: Vec<CacheLine>,
+    len: usize,
+}
+
+impl Lines {
+    /// `len` values: those kept keep their value, new ones are 0.
+    fn resize(&mut self, len: usize) {
+        if len < self.len {
+            self.len = len;
+        }
+        self.lines.resize(len.div_ceil(8), CacheLine::default());
+        let old = self.len;
+        self.len = len;
+        self[old..].fill(0.0);
+    }
+}
+
+impl std::ops::Deref for Lines {
+    type Target = [f64];
+    fn deref(&self) -> &[f64] {
+        // SAFETY: `lines` holds at least `len` f64s, contiguous (`CacheLine` is `repr(C)` and
+        // exactly eight f64s, so there is no padding between lines)
+        unsafe { std::slice::from_raw_parts(self.lines.as_ptr() as *const f64, self.len) }
+    }
+}
+
+impl std::ops::DerefMut for Lines {
+    fn deref_mut(&mut self) -> &mut [f64] {
+        // SAFETY: as in `deref`, and `&mut self` makes the borrow unique
+        unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr() as *mut f64, self.len) }
+    }
 }
 
 impl TaskBuffers {
@@ -243,7 +286,7 @@ impl TaskBuffers {
             .chain(&mut self.sum)
             .chain(&mut self.force)
         {
-            v.resize(len, 0.0);
+            v.resize(len);
         }
     }
 }
@@ -268,8 +311,8 @@ impl Window {
 pub struct Scratch {
     /// per family, the slot's rest length where its spring is alive and NaN elsewhere: the
     /// spring loop streams one array a slot for both (a separate live mask was half that
-    /// stream)
-    rest_live: [Vec<f64>; FAMILIES],
+    /// stream); on cache lines, as the window is
+    rest_live: [Lines; FAMILIES],
     /// `springs.alive` and the stencil `live` was derived from
     alive_seen: Vec<bool>,
     live_of: u64,
@@ -285,14 +328,15 @@ impl Scratch {
             return;
         }
         for f in 0..FAMILIES {
-            self.rest_live[f].clear();
-            self.rest_live[f].extend(st.spring_of[f].iter().zip(&st.rest[f]).map(|(&k, &r)| {
-                if k != u32::MAX && alive[k as usize] {
+            let live = &mut self.rest_live[f];
+            live.resize(st.rest[f].len());
+            for ((l, &k), &r) in live.iter_mut().zip(&st.spring_of[f]).zip(&st.rest[f]) {
+                *l = if k != u32::MAX && alive[k as usize] {
                     r
                 } else {
                     f64::NAN
-                }
-            }));
+                };
+            }
         }
         self.alive_seen.clear();
         self.alive_seen.extend_from_slice(alive);
@@ -356,7 +400,7 @@ pub fn run(
 /// What every task of one [`run`] shares.
 struct Kernel<'a> {
     st: &'a Stencil,
-    rest_live: &'a [Vec<f64>; FAMILIES],
+    rest_live: &'a [Lines; FAMILIES],
     model: &'a ForceModel,
     wind_share: Option<&'a [DVec3]>,
     finish: Finish,
@@ -533,7 +577,7 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     let damped = k.model.kd != 0.0;
     let force = force.each_mut().map(|c| &mut c[..m]);
     let targets = Targets {
-        sum,
+        sum: sum.each_mut().map(|s| &mut s[..]),
         a: ia,
         // the b end of slot t is point t − dx of the same row, or a point of a row below
         b: if dy == 0 {
@@ -559,7 +603,7 @@ struct Ends<'a> {
 /// Where one family's spring forces over a block go: slot t's force is added to `sum[a + t]`
 /// (its `a` end) and subtracted from its `b` end's sum.
 struct Targets<'a> {
-    sum: &'a mut [Vec<f64>; 3],
+    sum: [&'a mut [f64]; 3],
     a: usize,
     b: BEnds,
     /// the `a` range's sums start here, not at what they hold (the block's first family: the
@@ -588,7 +632,7 @@ enum BEnds {
 /// a given CPU, so the bits never depend on the number of threads.
 fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
     let m = e.rest.len();
-    let sum_len = t.sum.iter().map(Vec::len).min().unwrap_or(0);
+    let sum_len = t.sum.iter().map(|s| s.len()).min().unwrap_or(0);
     let b_ok = match t.b {
         BEnds::Row(b) => b + m <= sum_len,
         BEnds::SameRow(dx) => dx <= m,
@@ -624,7 +668,7 @@ unsafe fn spring_row_avx2(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]
 
 /// The formula of `forces::spring_force`, slot by slot into `force`, then the sums.
 #[inline(always)]
-fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f64]; 3]) {
+fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mut [f64]; 3]) {
     let m = e.rest.len();
     let ([xa, ya, za, ua, va, wa], [xb, yb, zb, ub, vb, wb]) = (e.a, e.b);
     let (rest, k, kd) = (&e.rest[..m], e.k, e.kd);
@@ -706,7 +750,7 @@ fn spring_row_portable(e: &Ends, damped: bool, targets: Targets, force: [&mut [f
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
+unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
     use std::arch::x86_64::*;
     let m = e.rest.len();
     let (zero, half, three_halves) = (
@@ -1083,7 +1127,7 @@ mod tests {
                         let mut sum = start.clone();
                         let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
                         let targets = Targets {
-                            sum: &mut sum,
+                            sum: sum.each_mut().map(|s| &mut s[..]),
                             a: 30,
                             b: b_ends,
                             start: from,
