@@ -750,7 +750,45 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 /// The CPU must have AVX-512F, and every slice `e` and the sums hold must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
-unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
+unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
+    // one loop for each case, so none tests the case in its body
+    macro_rules! each_case {
+        ($damped:literal) => {
+            match (targets.b, targets.start.is_some()) {
+                (BEnds::Row(_), false) => unsafe { spring_loop::<$damped, 0, false>(e, targets) },
+                (BEnds::Row(_), true) => unsafe { spring_loop::<$damped, 0, true>(e, targets) },
+                (BEnds::SameRow(1), false) => unsafe {
+                    spring_loop::<$damped, 1, false>(e, targets)
+                },
+                (BEnds::SameRow(1), true) => unsafe { spring_loop::<$damped, 1, true>(e, targets) },
+                (BEnds::SameRow(2), false) => unsafe {
+                    spring_loop::<$damped, 2, false>(e, targets)
+                },
+                (BEnds::SameRow(2), true) => unsafe { spring_loop::<$damped, 2, true>(e, targets) },
+                (BEnds::SameRow(_), _) => {
+                    unreachable!("horizontal families reach one or two slots back")
+                }
+            }
+        };
+    }
+    if damped {
+        each_case!(true)
+    } else {
+        each_case!(false)
+    }
+}
+
+/// [`spring_row_avx512`] for one case: damped or not, the `b` ends in rows below (`DX` = 0) or
+/// `DX` slots back in the same row, the sums started at the weight (`START`) or not.
+///
+/// # Safety
+/// As [`spring_row_avx512`]; `targets` must be of the case.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
+    e: &Ends,
+    mut targets: Targets,
+) {
     use std::arch::x86_64::*;
     let m = e.rest.len();
     let (zero, half, three_halves) = (
@@ -764,14 +802,20 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
     let sa = sum.map(|c| c.add(targets.a));
     let start = targets
         .start
-        .map(|w| w.to_array().map(|w| _mm512_set1_pd(w)));
+        .unwrap_or(DVec3::ZERO)
+        .to_array()
+        .map(|w| _mm512_set1_pd(w));
+    let b_row = match targets.b {
+        BEnds::Row(b) => b,
+        BEnds::SameRow(_) => 0,
+    };
     // SameRow: the a-end sums of the eight slots before `t` (not stored yet) and their forces,
     // finished once slot t's forces are known: minus the force of the slot dx further on
-    let (mut held, mut held_force, mut held_at) = ([zero; 3], [zero; 3], None);
-    let finish = |held: __m512d, before: __m512d, next: __m512d, dx: usize| -> __m512d {
-        // lanes dx.. of `before`, then lanes ..dx of `next`: the forces of slots q + dx
+    let (mut held, mut held_force) = ([zero; 3], [zero; 3]);
+    let finish = |held: __m512d, before: __m512d, next: __m512d| -> __m512d {
+        // lanes DX.. of `before`, then lanes ..DX of `next`: the forces of slots q + DX
         let (b, n) = (_mm512_castpd_si512(before), _mm512_castpd_si512(next));
-        let shifted = match dx {
+        let shifted = match DX {
             1 => _mm512_alignr_epi64::<1>(n, b),
             2 => _mm512_alignr_epi64::<2>(n, b),
             _ => unreachable!("horizontal families reach one or two slots back"),
@@ -810,7 +854,7 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
         let rest = ld(e.rest);
         let live = _mm512_cmp_pd_mask::<_CMP_ORD_Q>(rest, rest);
         let mut f = _mm512_mul_pd(k, _mm512_sub_pd(l, rest));
-        if damped {
+        if DAMPED {
             let du = _mm512_sub_pd(ld(e.b[3]), ld(e.a[3]));
             let dv = _mm512_sub_pd(ld(e.b[4]), ld(e.a[4]));
             let dw = _mm512_sub_pd(ld(e.b[5]), ld(e.a[5]));
@@ -824,37 +868,33 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
         unsafe {
             for c in 0..3 {
                 let p = sa[c].add(t);
-                let sum_a = match start {
-                    Some(w) => w[c],
-                    None => _mm512_maskz_loadu_pd(mask, p),
+                let sum_a = if START {
+                    start[c]
+                } else {
+                    _mm512_maskz_loadu_pd(mask, p)
                 };
-                match targets.b {
-                    BEnds::Row(b) => {
-                        // both ends take the same exact product d·s, each rounded once
-                        _mm512_mask_storeu_pd(p, mask, _mm512_fmadd_pd(d[c], s, sum_a));
-                        let p = sum[c].add(b + t);
-                        let sum_b = _mm512_maskz_loadu_pd(mask, p);
-                        _mm512_mask_storeu_pd(p, mask, _mm512_fnmadd_pd(d[c], s, sum_b));
+                if DX == 0 {
+                    // both ends take the same exact product d·s, each rounded once
+                    _mm512_mask_storeu_pd(p, mask, _mm512_fmadd_pd(d[c], s, sum_a));
+                    let p = sum[c].add(b_row + t);
+                    let sum_b = _mm512_maskz_loadu_pd(mask, p);
+                    _mm512_mask_storeu_pd(p, mask, _mm512_fnmadd_pd(d[c], s, sum_b));
+                } else {
+                    // the force rounded once, added here and subtracted DX slots back
+                    let fv = _mm512_mul_pd(d[c], s);
+                    if t > 0 {
+                        let done = finish(held[c], held_force[c], fv);
+                        _mm512_storeu_pd(sa[c].add(t - 8), done);
                     }
-                    BEnds::SameRow(dx) => {
-                        // the force rounded once, added here and subtracted dx slots back
-                        let fv = _mm512_mul_pd(d[c], s);
-                        if let Some(before) = held_at {
-                            let done = finish(held[c], held_force[c], fv, dx);
-                            _mm512_storeu_pd(sa[c].add(before), done);
-                        }
-                        held[c] = _mm512_add_pd(sum_a, fv);
-                        held_force[c] = fv;
-                    }
+                    held[c] = _mm512_add_pd(sum_a, fv);
+                    held_force[c] = fv;
                 }
             }
         }
-        if let BEnds::SameRow(_) = targets.b {
-            held_at = Some(t);
-        }
         t += 8;
     }
-    if let (BEnds::SameRow(dx), Some(before)) = (targets.b, held_at) {
+    if DX > 0 && m > 0 {
+        let before = (m - 1) / 8 * 8;
         // the last slots: no slot beyond m pulls back on them (the masked lanes' forces are 0)
         let mask: __mmask8 = if m - before >= 8 {
             0xff
@@ -862,7 +902,7 @@ unsafe fn spring_row_avx512(e: &Ends, damped: bool, mut targets: Targets) {
             (1u8 << (m - before)) - 1
         };
         for c in 0..3 {
-            let done = finish(held[c], held_force[c], zero, dx);
+            let done = finish(held[c], held_force[c], zero);
             // SAFETY: lanes before .. m of the a range
             unsafe { _mm512_mask_storeu_pd(sa[c].add(before), mask, done) };
         }
