@@ -387,13 +387,15 @@ impl Lanes {
         // past `len`: the lane loop below is then contiguous vector work with no branch
         let mut d = [[0.0f64; BLOCK]; 3];
         let (mut rest, mut live) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
+        // two loops: the gather of `alive` would keep the differences from vectorising
+        let (a, b, r) = (&s.a[c..c + len], &s.b[c..c + len], &s.rest[c..c + len]);
         for t in 0..len {
-            let (a, b) = (s.a[c + t], s.b[c + t]);
-            (d[0][t], d[1][t], d[2][t]) = (b.x - a.x, b.y - a.y, b.z - a.z);
-            rest[t] = s.rest[c + t];
-            let spring = s.springs[c + t];
+            (d[0][t], d[1][t], d[2][t]) = (b[t].x - a[t].x, b[t].y - a[t].y, b[t].z - a[t].z);
+            rest[t] = r[t];
+        }
+        for (l, &spring) in live[..len].iter_mut().zip(&s.springs[c..c + len]) {
             let up = spring != u32::MAX && s.alive[(spring as usize).min(s.last)];
-            live[t] = if up { 1.0 } else { 0.0 };
+            *l = if up { 1.0 } else { 0.0 };
         }
         for base in (0..BLOCK).step_by(LANES) {
             for l in 0..LANES {
