@@ -567,17 +567,37 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     let (ia, m) = (w.at(j0), (je - j0) * nx);
     let ib = ia - offset(nx, f);
     let TaskBuffers { state, sum, force } = buf;
+    // listed, not `array::from_fn`: its out-of-line build and copy stalled on store forwarding
+    // (6 % of a 32² run, once per family and block)
+    let [x, y, z, u, v, wv] = &*state;
+    let (a, b) = (ia..ia + m, ib..ib + m);
     let ends = Ends {
-        a: std::array::from_fn(|c| &state[c][ia..ia + m]),
-        b: std::array::from_fn(|c| &state[c][ib..ib + m]),
+        a: [
+            &x[a.clone()],
+            &y[a.clone()],
+            &z[a.clone()],
+            &u[a.clone()],
+            &v[a.clone()],
+            &wv[a],
+        ],
+        b: [
+            &x[b.clone()],
+            &y[b.clone()],
+            &z[b.clone()],
+            &u[b.clone()],
+            &v[b.clone()],
+            &wv[b],
+        ],
         rest: &k.rest_live[f][j0 * nx..je * nx],
         k: k.model.k[FAMILY_KIND[f] as usize],
         kd: k.model.kd,
     };
     let damped = k.model.kd != 0.0;
-    let force = force.each_mut().map(|c| &mut c[..m]);
+    let [fx, fy, fz] = force;
+    let force = [&mut fx[..m], &mut fy[..m], &mut fz[..m]];
+    let [sx, sy, sz] = sum;
     let targets = Targets {
-        sum: sum.each_mut().map(|s| &mut s[..]),
+        sum: [&mut sx[..], &mut sy[..], &mut sz[..]],
         a: ia,
         // the b end of slot t is point t − dx of the same row, or a point of a row below
         b: if dy == 0 {
@@ -638,11 +658,13 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
         BEnds::SameRow(dx) => dx <= m,
     };
     let mut ok = t.a + m <= sum_len && b_ok;
-    for s in e.a.into_iter().chain(e.b) {
-        ok &= s.len() == m;
+    // indexed, not a chained iterator: this runs for every family of every block, and the
+    // chain's state machine cost 6 % of a 32² run
+    for c in 0..6 {
+        ok &= (e.a[c].len() == m) & (e.b[c].len() == m);
     }
-    for s in &force {
-        ok &= s.len() == m;
+    for c in 0..3 {
+        ok &= force[c].len() == m;
     }
     assert!(ok, "spring block slices out of range");
     #[cfg(target_arch = "x86_64")]
