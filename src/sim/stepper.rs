@@ -50,7 +50,8 @@ impl Stepper {
         let started = Instant::now();
 
         // 1. forces
-        let mut t = Instant::now();
+        // one clock read a stage: the step's start is the first stage's, its end the last's
+        let mut t = started;
         self.force.resize(n, DVec3::ZERO);
         let wind = match scene.wind {
             Some(strength) if cloth.nx > 1 && cloth.ny > 1 => {
@@ -151,7 +152,7 @@ impl Stepper {
 
         stats.steps += 1;
         stats.sim_time_s = stats.steps as f64 * scene.dt;
-        stats.wall_time_s += started.elapsed().as_secs_f64();
+        stats.wall_time_s += t.duration_since(started).as_secs_f64();
         if stats
             .steps
             .is_multiple_of(scene.steps_per_frame.max(1) as u64)
