@@ -45,7 +45,8 @@ const FAMILY_KIND: [SpringKind; FAMILIES] = [
 const STEP: [(isize, usize); FAMILIES] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
 
 /// Zeros before a window's first row, so the `b` ends of the grid's first slots (up to two
-/// columns off) are read without bounds tests; slots without a spring get a zero force.
+/// columns off) are read without bounds tests; slots without a spring get a zero force. A whole
+/// cache line, so that the rows after it start on lines too (see [`Lines`]).
 const PAD: usize = 8;
 
 /// Below this many points the kernel runs on the calling thread: a 32 × 32 step takes a few tens
@@ -251,13 +252,10 @@ struct Lines {
 impl Lines {
     /// `len` values: those kept keep their value, new ones are 0.
     fn resize(&mut self, len: usize) {
-        if len < self.len {
-            self.len = len;
-        }
+        let kept = self.len.min(len);
         self.lines.resize(len.div_ceil(8), CacheLine::default());
-        let old = self.len;
         self.len = len;
-        self[old..].fill(0.0);
+        self[kept..].fill(0.0);
     }
 }
 
@@ -773,7 +771,8 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
-    // one loop for each case, so none tests the case in its body
+    // one loop for each case, so none tests the case in its body. SAFETY (every arm): the
+    // caller's promise, and the arm's case is the one `targets` has
     macro_rules! each_case {
         ($damped:literal) => {
             match (targets.b, targets.start.is_some()) {
@@ -1123,6 +1122,26 @@ mod tests {
                 "{what}: point {p}: stencil {a} vs generic {b} (largest force {scale})"
             );
         }
+    }
+
+    #[test]
+    fn lines_start_on_a_cache_line_keep_their_values_and_zero_new_ones() {
+        let mut l = Lines::default();
+        for (len, keep) in [(3usize, 0usize), (20, 3), (7, 7), (64, 7), (1, 1), (100, 1)] {
+            l.resize(len);
+            assert_eq!(l.len(), len);
+            assert_eq!(l.as_ptr() as usize % 64, 0, "len {len}");
+            // what was written before the resize stays; everything past it is zero
+            for (i, &v) in l.iter().enumerate() {
+                let want = if i < keep { i as f64 + 1.0 } else { 0.0 };
+                assert_eq!(v, want, "len {len}, index {i}");
+            }
+            for (i, v) in l.iter_mut().enumerate() {
+                *v = i as f64 + 1.0;
+            }
+        }
+        // a window row at PAD + r·nx starts on a line whenever nx is a multiple of eight
+        assert_eq!(PAD % 8, 0);
     }
 
     #[test]
