@@ -565,27 +565,9 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     let (ia, m) = (w.at(j0), (je - j0) * nx);
     let ib = ia - offset(nx, f);
     let TaskBuffers { state, sum, force } = buf;
-    // listed, not `array::from_fn`: its out-of-line build and copy stalled on store forwarding
-    // (6 % of a 32² run, once per family and block)
-    let [x, y, z, u, v, wv] = &*state;
-    let (a, b) = (ia..ia + m, ib..ib + m);
     let ends = Ends {
-        a: [
-            &x[a.clone()],
-            &y[a.clone()],
-            &z[a.clone()],
-            &u[a.clone()],
-            &v[a.clone()],
-            &wv[a],
-        ],
-        b: [
-            &x[b.clone()],
-            &y[b.clone()],
-            &z[b.clone()],
-            &u[b.clone()],
-            &v[b.clone()],
-            &wv[b],
-        ],
+        a: six(state, ia..ia + m),
+        b: six(state, ib..ib + m),
         rest: &k.rest_live[f][j0 * nx..je * nx],
         k: k.model.k[FAMILY_KIND[f] as usize],
         kd: k.model.kd,
@@ -606,6 +588,22 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
         start: (f == 0).then_some(k.model.weight),
     };
     spring_row(&ends, damped, targets, force);
+}
+
+/// The window's six state arrays over `r`, listed rather than built by `array::from_fn`, whose
+/// out-of-line build and copy stalled on store forwarding (6 % of a 32² run: this runs twice
+/// per family and block).
+#[inline(always)]
+fn six(state: &[Lines; 6], r: std::ops::Range<usize>) -> [&[f64]; 6] {
+    let [x, y, z, u, v, w] = state;
+    [
+        &x[r.clone()],
+        &y[r.clone()],
+        &z[r.clone()],
+        &u[r.clone()],
+        &v[r.clone()],
+        &w[r],
+    ]
 }
 
 /// One family's springs along a row: both ends' positions and velocities (x, y, z, u, v, w),
