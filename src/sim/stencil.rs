@@ -829,7 +829,7 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
         BEnds::SameRow(_) => 0,
     };
     // SameRow: the a-end sums of the eight slots before `t` (not stored yet) and their forces,
-    // finished once slot t's forces are known: minus the force of the slot dx further on
+    // finished once slot t's forces are known: minus the force of the slot DX further on
     let (mut held, mut held_force) = ([zero; 3], [zero; 3]);
     let finish = |held: __m512d, before: __m512d, next: __m512d| -> __m512d {
         // lanes DX.. of `before`, then lanes ..DX of `next`: the forces of slots q + DX
