@@ -120,54 +120,60 @@ pub fn default_steps(springs: usize) -> u64 {
 /// Times `lab` on `threads` threads: a warm-up of a quarter of `steps` (at least 5), then
 /// `repeats` runs of `steps` steps ([`default_steps`] when None), continuing one simulation.
 pub fn measure(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -> BenchRow {
-    crate::sim::par::with_threads(threads, || {
-        let mut run = Run::new(lab);
-        let steps = steps.unwrap_or_else(|| default_steps(run.cloth.springs.len()));
-        for _ in 0..(steps / 4).max(5) {
-            step(&mut run);
-        }
-        let mut rates = Vec::new();
-        let mut stages = Vec::new();
-        let mut sweeps = Vec::new();
-        for _ in 0..repeats.max(1) {
-            let before = run.stats.stage;
-            let mut provot = 0u64;
-            let t = Instant::now();
-            for _ in 0..steps {
-                step(&mut run);
-                provot += run.stats.provot_sweeps as u64;
-            }
-            rates.push(steps as f64 / t.elapsed().as_secs_f64());
-            stages.push(per_step_micros(&before, &run.stats.stage, steps));
-            sweeps.push(provot as f64 / steps as f64);
-        }
-        let mut order: Vec<usize> = (0..rates.len()).collect();
-        order.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
-        let mid = order[order.len() / 2];
-        let springs = run.cloth.springs.len();
-        BenchRow {
-            lab: lab
-                .source
-                .as_ref()
-                .map(|p| p.display().to_string())
-                .unwrap_or_else(|| "(built-in lab)".into()),
-            size: lab.cloth.nx,
-            nx: lab.cloth.nx,
-            ny: lab.cloth.ny,
-            threads,
-            points: run.cloth.point_count(),
-            springs,
-            steps,
-            steps_per_s: rates[mid],
-            ns_per_spring_step: 1e9 / rates[mid] / springs.max(1) as f64,
-            real_time_factor: rates[mid] * run.scene.dt,
-            repeats: rates.clone(),
-            stage_us_per_step: stages[mid].clone(),
-            provot_sweeps_mean: sweeps[mid],
-            diverged: run.stats.diverged.is_some(),
-        }
+    use crate::sim::par::{keep_warm, with_threads};
+    with_threads(threads, || {
+        keep_warm(|| measure_here(lab, threads, steps, repeats))
     })
     .expect("a rayon pool")
+}
+
+/// [`measure`] on the current pool, which has `threads` threads.
+fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -> BenchRow {
+    let mut run = Run::new(lab);
+    let steps = steps.unwrap_or_else(|| default_steps(run.cloth.springs.len()));
+    for _ in 0..(steps / 4).max(5) {
+        step(&mut run);
+    }
+    let mut rates = Vec::new();
+    let mut stages = Vec::new();
+    let mut sweeps = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let before = run.stats.stage;
+        let mut provot = 0u64;
+        let t = Instant::now();
+        for _ in 0..steps {
+            step(&mut run);
+            provot += run.stats.provot_sweeps as u64;
+        }
+        rates.push(steps as f64 / t.elapsed().as_secs_f64());
+        stages.push(per_step_micros(&before, &run.stats.stage, steps));
+        sweeps.push(provot as f64 / steps as f64);
+    }
+    let mut order: Vec<usize> = (0..rates.len()).collect();
+    order.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
+    let mid = order[order.len() / 2];
+    let springs = run.cloth.springs.len();
+    BenchRow {
+        lab: lab
+            .source
+            .as_ref()
+            .map(|p| p.display().to_string())
+            .unwrap_or_else(|| "(built-in lab)".into()),
+        size: lab.cloth.nx,
+        nx: lab.cloth.nx,
+        ny: lab.cloth.ny,
+        threads,
+        points: run.cloth.point_count(),
+        springs,
+        steps,
+        steps_per_s: rates[mid],
+        ns_per_spring_step: 1e9 / rates[mid] / springs.max(1) as f64,
+        real_time_factor: rates[mid] * run.scene.dt,
+        repeats: rates.clone(),
+        stage_us_per_step: stages[mid].clone(),
+        provot_sweeps_mean: sweeps[mid],
+        diverged: run.stats.diverged.is_some(),
+    }
 }
 
 fn step(run: &mut Run) {

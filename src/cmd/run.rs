@@ -56,16 +56,14 @@ pub fn main(args: Args) -> CmdResult {
         (Some(s), None) => Duration::Seconds(s),
         (None, None) => Duration::Seconds(lab.sim.duration),
     };
-    let run = match args.threads {
-        Some(0) => return Err(CmdError("--threads 0: must be at least 1".into())),
-        Some(n) => rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build()
-            .map_err(|e| CmdError(format!("--threads {n}: {e}")))?
-            .install(|| execute(&lab, duration)),
-        None => execute(&lab, duration),
-    };
+    if args.threads == Some(0) {
+        return Err(CmdError("--threads 0: must be at least 1".into()));
+    }
+    // Always on a pool's worker, even by default: from outside a pool every parallel loop is a
+    // hand-off to the pool and back, and `keep_warm` needs a worker to run on.
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let run = crate::sim::par::with_threads(threads, || execute(&lab, duration))
+        .map_err(|e| CmdError(format!("--threads {threads}: {e}")))?;
 
     if let Some(path) = &args.dump_positions {
         let mut csv = String::with_capacity(run.cloth.point_count() * 40);

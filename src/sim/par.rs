@@ -2,6 +2,10 @@
 //! output element computed by exactly one call of the same closure, so results never depend on
 //! the number of threads.
 
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+
 use rayon::prelude::*;
 
 /// Below this many elements a loop runs on the calling thread: at 32 × 32 points rayon's
@@ -19,6 +23,66 @@ pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Re
         .build()
         .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
     Ok(pool.install(f))
+}
+
+/// Workers spinning in a [`keep_warm`] right now (any pool).
+static SPINNING: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Whether this thread is inside [`keep_warm`] (as the caller or as a spinning worker).
+    static WARM: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f` on the calling rayon worker while every other worker of its pool spins, taking any
+/// work `f` offers at once, instead of going to sleep between parallel loops.
+///
+/// Why: a step is a few parallel loops with serial work between them (statistics, the Provot
+/// sweeps, the run loop). Rayon puts an idle worker to sleep after a few tens of microseconds,
+/// and waking it costs a wake-up of its virtual CPU: on this VM 5–230 µs, often longer than the
+/// half of the work it was woken for, and then the caller does both halves itself (measured on
+/// warp_bench 128², two threads: from 0 to a third of the steps' second halves run on the
+/// calling thread, wall time 0.55–1.08 s for the same 2,000 steps). A spinning worker burns its
+/// core for as long as `f` runs, as OpenMP's default wait policy does; so call this around a
+/// batch of steps, not around a session that waits on a user. Which thread computes what is
+/// unchanged, so results are the same bits.
+///
+/// Runs `f` plainly when the caller is not a rayon worker, the pool has one thread, or a
+/// `keep_warm` is already running on this thread.
+pub fn keep_warm<T>(f: impl FnOnce() -> T) -> T {
+    let Some(me) = rayon::current_thread_index() else {
+        return f();
+    };
+    if rayon::current_num_threads() < 2 || WARM.get() {
+        return f();
+    }
+    /// Stops the spinners and clears the caller's flag, also when `f` panics.
+    struct Warm(Arc<AtomicBool>);
+    impl Drop for Warm {
+        fn drop(&mut self) {
+            self.0.store(true, Ordering::Release);
+            WARM.set(false);
+        }
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    let spinners = Arc::clone(&stop);
+    rayon::spawn_broadcast(move |ctx| {
+        // The caller's own copy, and a worker already spinning for someone, do nothing.
+        if ctx.index() == me || WARM.get() {
+            return;
+        }
+        WARM.set(true);
+        SPINNING.fetch_add(1, Ordering::Relaxed);
+        while !spinners.load(Ordering::Acquire) {
+            if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                std::hint::spin_loop();
+            }
+        }
+        SPINNING.fetch_sub(1, Ordering::Relaxed);
+        WARM.set(false);
+    });
+    WARM.set(true);
+    let _warm = Warm(stop);
+    f()
 }
 
 /// Whether a loop over `len` elements should use rayon.
@@ -99,5 +163,50 @@ pub fn fill_in_place<A: Send>(a: &mut [A], f: impl Fn(usize, &mut A) + Sync) {
         for (k, x) in a.iter_mut().enumerate() {
             f(k, x);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::{Duration, Instant};
+
+    /// Waits up to 10 s for `SPINNING` to read `n` (the spinners start and stop asynchronously).
+    fn spinning_becomes(n: usize) -> bool {
+        let until = Instant::now() + Duration::from_secs(10);
+        while Instant::now() < until {
+            if SPINNING.load(Ordering::Relaxed) == n {
+                return true;
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        false
+    }
+
+    // One test for everything that reads SPINNING, so no other test's spinners are counted.
+    #[test]
+    fn keep_warm_spins_the_other_workers_while_it_runs_and_stops_them_after() {
+        // outside a pool and on one thread it only runs f
+        assert_eq!(keep_warm(|| 7), 7);
+        assert_eq!(with_threads(1, || keep_warm(|| 8)).unwrap(), 8);
+        assert_eq!(SPINNING.load(Ordering::Relaxed), 0);
+
+        with_threads(3, || {
+            let (seen, nested) = keep_warm(|| {
+                let seen = spinning_becomes(2);
+                // the spinners take the work it offers, and a nested call runs plainly
+                let sum: u64 = (0..10_000u64).into_par_iter().sum();
+                (seen, keep_warm(|| sum))
+            });
+            assert!(seen, "the two other workers spin while f runs");
+            assert_eq!(nested, 49_995_000);
+            assert!(spinning_becomes(0), "and stop when it returns");
+
+            let panicked = std::panic::catch_unwind(|| keep_warm(|| panic!("in f")));
+            assert!(panicked.is_err());
+            assert!(spinning_becomes(0), "a panic in f stops them too");
+            assert_eq!(keep_warm(|| 9), 9, "and the pool still works");
+        })
+        .unwrap();
     }
 }

@@ -48,23 +48,26 @@ impl Run {
 
     /// Runs `steps` more steps, calling `on_frame` after every frame (steps_per_frame steps, when
     /// the whole-cloth stats are fresh); stops early on divergence or when `on_frame` breaks.
-    /// The stats are fresh on return.
+    /// The stats are fresh on return. The pool's other workers spin meanwhile, ready for the
+    /// step's parallel loops ([`crate::sim::par::keep_warm`]).
     pub fn run_for(
         &mut self,
         steps: u64,
         mut on_frame: impl FnMut(&Cloth, &Stats) -> ControlFlow<()>,
     ) {
         let spf = self.scene.steps_per_frame.max(1) as u64;
-        for _ in 0..steps {
-            self.stepper
-                .step(&mut self.cloth, &self.scene, &mut self.stats);
-            if self.stats.diverged.is_some() {
-                break;
+        crate::sim::par::keep_warm(|| {
+            for _ in 0..steps {
+                self.stepper
+                    .step(&mut self.cloth, &self.scene, &mut self.stats);
+                if self.stats.diverged.is_some() {
+                    break;
+                }
+                if self.stats.steps % spf == 0 && on_frame(&self.cloth, &self.stats).is_break() {
+                    break;
+                }
             }
-            if self.stats.steps % spf == 0 && on_frame(&self.cloth, &self.stats).is_break() {
-                break;
-            }
-        }
+        });
         self.stepper
             .publish(&self.cloth, &self.scene, &mut self.stats);
     }

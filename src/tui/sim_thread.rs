@@ -96,7 +96,14 @@ impl SimHandle {
         let s = shared.clone();
         let join = std::thread::Builder::new()
             .name("clothlab-sim".into())
-            .spawn(move || run(engine, lab, rx, s, on_publish))
+            .spawn(move || {
+                // On a pool of its own, so that each frame's steps run on a worker with the
+                // others kept warm (`par::keep_warm`); on the calling thread if none can start.
+                match rayon::ThreadPoolBuilder::new().build() {
+                    Ok(pool) => pool.install(|| run(engine, lab, rx, s, on_publish)),
+                    Err(_) => run(engine, lab, rx, s, on_publish),
+                }
+            })
             .expect("spawn simulation thread");
         SimHandle {
             tx,
@@ -191,16 +198,18 @@ impl<E: Engine> Run<E> {
     }
 
     fn frame(&mut self) {
-        for _ in 0..self.scene.steps_per_frame.max(1) {
-            self.engine
-                .step(&mut self.cloth, &self.scene, &mut self.stats);
-            self.sim_since_clock += self.scene.dt;
-            if self.stats.diverged.is_some() {
-                // Nothing sensible follows a blow-up: stop and let the user reset.
-                self.running = false;
-                break;
+        crate::sim::par::keep_warm(|| {
+            for _ in 0..self.scene.steps_per_frame.max(1) {
+                self.engine
+                    .step(&mut self.cloth, &self.scene, &mut self.stats);
+                self.sim_since_clock += self.scene.dt;
+                if self.stats.diverged.is_some() {
+                    // Nothing sensible follows a blow-up: stop and let the user reset.
+                    self.running = false;
+                    break;
+                }
             }
-        }
+        });
         self.steps_per_s = self.meter.record(Instant::now(), self.stats.steps);
         self.changed = true;
     }
