@@ -63,7 +63,9 @@ impl Run {
                 if self.stats.diverged.is_some() {
                     break;
                 }
-                if self.stats.steps % spf == 0 && on_frame(&self.cloth, &self.stats).is_break() {
+                if self.stats.steps.is_multiple_of(spf)
+                    && on_frame(&self.cloth, &self.stats).is_break()
+                {
                     break;
                 }
             }
