@@ -39,8 +39,7 @@ enum Command {
     Stability(cmd::stability::Args),
     /// Pick the cheapest method and step meeting an error tolerance
     Tune(cmd::tune::Args),
-    /// Time labs at several grid sizes and thread counts (steps/s, ns per spring-step and how far
-    /// that is above the divider floor, stages)
+    /// Time labs at several grid sizes and thread counts (steps/s, ns per spring-step, stages)
     Bench(cmd::bench::Args),
 }
 

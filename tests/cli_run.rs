@@ -176,16 +176,7 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
     for r in rows {
         assert!(r["lab"].as_str().unwrap().ends_with("warp_bench.toml"));
         assert!(r["steps_per_s"].as_f64().unwrap() > 0.0);
-        let ns = r["ns_per_spring_step"].as_f64().unwrap();
-        assert!(ns > 0.0);
-        // the row's divider floor, and how far above it the row ran
-        let floor = r["floor_ns_per_spring_step"].as_f64().unwrap();
-        assert!(floor > 0.0 && floor.is_finite(), "{floor}");
-        let times = r["times_floor"].as_f64().unwrap();
-        assert!(
-            (times - ns / floor).abs() <= 1e-9 * times,
-            "{times} vs {ns} / {floor}"
-        );
+        assert!(r["ns_per_spring_step"].as_f64().unwrap() > 0.0);
         assert_eq!(r["steps"], 20);
     }
     assert_eq!(rows[2]["points"], 144);

@@ -1,6 +1,5 @@
-//! `clothlab bench`: steps per second of labs at several grid sizes and thread counts, against the
-//! machine's divider floor ([`floor`]), with the time of each stage of the step, as a table or
-//! JSON (docs/speed.md compares it with Warp).
+//! `clothlab bench`: steps per second of labs at several grid sizes and thread counts, with the
+//! time of each stage of the step, as a table or JSON (docs/speed.md compares it with Warp).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -11,8 +10,6 @@ use super::{exit, CmdError, CmdResult};
 use crate::lab::Lab;
 use crate::sim::run::Run;
 use crate::sim::StageTimes;
-
-mod floor;
 
 /// Arguments of `clothlab bench`.
 #[derive(clap::Args, Debug)]
@@ -65,11 +62,6 @@ pub struct BenchRow {
     /// median over repeats
     pub steps_per_s: f64,
     pub ns_per_spring_step: f64,
-    /// the divider floor on this many threads, measured with the row ([`floor`]): one square
-    /// root and one division per spring at full vector width
-    pub floor_ns_per_spring_step: f64,
-    /// ns_per_spring_step / floor_ns_per_spring_step
-    pub times_floor: f64,
     /// simulated seconds per wall second (steps_per_s · dt)
     pub real_time_factor: f64,
     /// every repeat's steps/s, in order
@@ -161,8 +153,6 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
     order.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
     let mid = order[order.len() / 2];
     let springs = run.cloth.springs.len();
-    let ns_per_spring_step = 1e9 / rates[mid] / springs.max(1) as f64;
-    let floor = floor::divider_floor_ns();
     BenchRow {
         lab: lab
             .source
@@ -177,9 +167,7 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
         springs,
         steps,
         steps_per_s: rates[mid],
-        ns_per_spring_step,
-        floor_ns_per_spring_step: floor,
-        times_floor: ns_per_spring_step / floor,
+        ns_per_spring_step: 1e9 / rates[mid] / springs.max(1) as f64,
         real_time_factor: rates[mid] * run.scene.dt,
         repeats: rates.clone(),
         stage_us_per_step: stages[mid].clone(),
@@ -262,13 +250,12 @@ pub fn main(args: Args) -> CmdResult {
 
 fn header() -> String {
     format!(
-        "{:<28} {:>9} {:>3} {:>11} {:>8} {:>7} {:>8} | µs/step: {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7}",
+        "{:<28} {:>9} {:>3} {:>11} {:>8} {:>8} | µs/step: {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7}",
         "lab",
         "grid",
         "thr",
         "steps/s",
         "ns/sp·st",
-        "× floor",
         "× real",
         "forces",
         "integr.",
@@ -287,13 +274,12 @@ fn table_line(r: &BenchRow) -> String {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| r.lab.clone());
     format!(
-        "{:<28} {:>9} {:>3} {:>11.1} {:>8.2} {:>7.1} {:>8.2} |          {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2}{}",
+        "{:<28} {:>9} {:>3} {:>11.1} {:>8.2} {:>8.2} |          {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2}{}",
         name,
         format!("{}×{}", r.nx, r.ny),
         r.threads,
         r.steps_per_s,
         r.ns_per_spring_step,
-        r.times_floor,
         r.real_time_factor,
         s.forces,
         s.integrate,

@@ -10,7 +10,7 @@ pub mod integrate;
 pub mod par;
 pub mod run;
 pub mod scene;
-pub(crate) mod simd;
+mod simd;
 pub mod stats;
 pub mod stencil;
 pub mod stepper;
