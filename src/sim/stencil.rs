@@ -841,13 +841,8 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
         };
         _mm512_sub_pd(held, _mm512_castsi512_pd(shifted))
     };
-    let mut t = 0;
-    while t < m {
-        let mask: __mmask8 = if m - t >= 8 {
-            0xff
-        } else {
-            (1u8 << (m - t)) - 1
-        };
+    // the eight slots from t: d = b − a and the scale s of their forces (force = d · s)
+    let force_at = |t: usize, mask: __mmask8| -> ([__m512d; 3], __m512d) {
         // SAFETY: lanes t .. t + 8 masked to the slices' length m
         let ld = |s: &[f64]| unsafe { _mm512_maskz_loadu_pd(mask, s.as_ptr().add(t)) };
         let dx = _mm512_sub_pd(ld(e.b[0]), ld(e.a[0]));
@@ -881,8 +876,10 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
             f = _mm512_fmadd_pd(_mm512_mul_pd(kd, dot), inv_l, f);
         }
         // dead slots' lanes (NaN there) zeroed
-        let s = _mm512_maskz_mul_pd(live, f, inv_l);
-        let d = [dx, dy, dz];
+        ([dx, dy, dz], _mm512_maskz_mul_pd(live, f, inv_l))
+    };
+    // the eight slots' forces into their ends' sums
+    let mut apply = |t: usize, mask: __mmask8, d: [__m512d; 3], s: __m512d| {
         // SAFETY: as the loads
         unsafe {
             for c in 0..3 {
@@ -910,6 +907,27 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
                 }
             }
         }
+    };
+    let mut t = 0;
+    // two vectors' forces, then their sums in order: the chain from the positions through the
+    // inverse length is long, and one vector at a time the loop waited on it (3.4 ns a spring
+    // on data in L1); two independent chains overlap. The same operations on every lane, and
+    // the sums in the same order, so the same bits.
+    while t + 16 <= m {
+        let (d0, s0) = force_at(t, 0xff);
+        let (d1, s1) = force_at(t + 8, 0xff);
+        apply(t, 0xff, d0, s0);
+        apply(t + 8, 0xff, d1, s1);
+        t += 16;
+    }
+    while t < m {
+        let mask: __mmask8 = if m - t >= 8 {
+            0xff
+        } else {
+            (1u8 << (m - t)) - 1
+        };
+        let (d, s) = force_at(t, mask);
+        apply(t, mask, d, s);
         t += 8;
     }
     if DX > 0 && m > 0 {
