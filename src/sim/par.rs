@@ -25,9 +25,6 @@ pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Re
     Ok(pool.install(f))
 }
 
-/// Workers spinning in a [`keep_warm`] right now (any pool).
-static SPINNING: AtomicUsize = AtomicUsize::new(0);
-
 thread_local! {
     /// Whether this thread is inside [`keep_warm`] (as the caller or as a spinning worker).
     static WARM: Cell<bool> = const { Cell::new(false) };
@@ -49,6 +46,11 @@ thread_local! {
 /// Runs `f` plainly when the caller is not a rayon worker, the pool has one thread, or a
 /// `keep_warm` is already running on this thread.
 pub fn keep_warm<T>(f: impl FnOnce() -> T) -> T {
+    keep_warm_counted(Arc::default(), f)
+}
+
+/// [`keep_warm`], counting in `spinning` the workers spinning for it at the moment.
+fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T {
     let Some(me) = rayon::current_thread_index() else {
         return f();
     };
@@ -71,13 +73,13 @@ pub fn keep_warm<T>(f: impl FnOnce() -> T) -> T {
             return;
         }
         WARM.set(true);
-        SPINNING.fetch_add(1, Ordering::Relaxed);
+        spinning.fetch_add(1, Ordering::Relaxed);
         while !spinners.load(Ordering::Acquire) {
             if rayon::yield_now() != Some(rayon::Yield::Executed) {
                 std::hint::spin_loop();
             }
         }
-        SPINNING.fetch_sub(1, Ordering::Relaxed);
+        spinning.fetch_sub(1, Ordering::Relaxed);
         WARM.set(false);
     });
     WARM.set(true);
@@ -171,11 +173,11 @@ mod tests {
     use super::*;
     use std::time::{Duration, Instant};
 
-    /// Waits up to 10 s for `SPINNING` to read `n` (the spinners start and stop asynchronously).
-    fn spinning_becomes(n: usize) -> bool {
+    /// Waits up to 10 s for `spinning` to read `n` (the spinners start and stop asynchronously).
+    fn becomes(spinning: &AtomicUsize, n: usize) -> bool {
         let until = Instant::now() + Duration::from_secs(10);
         while Instant::now() < until {
-            if SPINNING.load(Ordering::Relaxed) == n {
+            if spinning.load(Ordering::Relaxed) == n {
                 return true;
             }
             std::thread::sleep(Duration::from_millis(1));
@@ -183,29 +185,39 @@ mod tests {
         false
     }
 
-    // One test for everything that reads SPINNING, so no other test's spinners are counted.
     #[test]
     fn keep_warm_spins_the_other_workers_while_it_runs_and_stops_them_after() {
+        // a counter of its own, so other tests' spinners are not counted
+        let spinning = Arc::new(AtomicUsize::new(0));
+        let counter = || Arc::clone(&spinning);
         // outside a pool and on one thread it only runs f
-        assert_eq!(keep_warm(|| 7), 7);
-        assert_eq!(with_threads(1, || keep_warm(|| 8)).unwrap(), 8);
-        assert_eq!(SPINNING.load(Ordering::Relaxed), 0);
+        assert_eq!(keep_warm_counted(counter(), || 7), 7);
+        assert_eq!(
+            with_threads(1, || keep_warm_counted(counter(), || 8)).unwrap(),
+            8
+        );
+        assert_eq!(spinning.load(Ordering::Relaxed), 0);
 
         with_threads(3, || {
-            let (seen, nested) = keep_warm(|| {
-                let seen = spinning_becomes(2);
+            let (seen, nested) = keep_warm_counted(counter(), || {
+                let seen = becomes(&spinning, 2);
                 // the spinners take the work it offers, and a nested call runs plainly
                 let sum: u64 = (0..10_000u64).into_par_iter().sum();
-                (seen, keep_warm(|| sum))
+                (seen, keep_warm_counted(counter(), || sum))
             });
             assert!(seen, "the two other workers spin while f runs");
             assert_eq!(nested, 49_995_000);
-            assert!(spinning_becomes(0), "and stop when it returns");
+            assert!(becomes(&spinning, 0), "and stop when it returns");
 
-            let panicked = std::panic::catch_unwind(|| keep_warm(|| panic!("in f")));
+            let panicked =
+                std::panic::catch_unwind(|| keep_warm_counted(counter(), || panic!("in f")));
             assert!(panicked.is_err());
-            assert!(spinning_becomes(0), "a panic in f stops them too");
-            assert_eq!(keep_warm(|| 9), 9, "and the pool still works");
+            assert!(becomes(&spinning, 0), "a panic in f stops them too");
+            assert_eq!(
+                keep_warm_counted(counter(), || 9),
+                9,
+                "and the pool still works"
+            );
         })
         .unwrap();
     }
