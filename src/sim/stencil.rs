@@ -909,10 +909,11 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
         }
     };
     let mut t = 0;
-    // two vectors' forces, then their sums in order: the chain from the positions through the
-    // inverse length is long, and one vector at a time the loop waited on it (3.4 ns a spring
-    // on data in L1); two independent chains overlap. The same operations on every lane, and
-    // the sums in the same order, so the same bits.
+    // two vectors' forces, then their sums in order, so two independent chains from the
+    // positions through the inverse length are in flight: CPU time per step on one thread
+    // 12 % less at 32², 6 % at 64², 2–3 % at 128² and 256² (docs/speed.md, session 7; four at
+    // a time gained nothing more). The same operations on every lane, and the sums in the same
+    // order, so the same bits.
     while t + 16 <= m {
         let (d0, s0) = force_at(t, 0xff);
         let (d1, s1) = force_at(t + 8, 0xff);
