@@ -62,8 +62,8 @@ pub fn main(args: Args) -> CmdResult {
     // Always on a pool's worker, even by default: from outside a pool every parallel loop is a
     // hand-off to the pool and back, and `keep_warm` needs a worker to run on.
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    let run = crate::sim::par::with_threads(threads, || execute(&lab, duration))
-        .map_err(|e| CmdError(format!("--threads {threads}: {e}")))?;
+    let run =
+        crate::sim::par::with_threads(threads, || execute(&lab, duration)).map_err(CmdError)?;
 
     if let Some(path) = &args.dump_positions {
         let mut csv = String::with_capacity(run.cloth.point_count() * 40);
