@@ -672,16 +672,186 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked above)
-            return unsafe { spring_row_avx2(e, damped, t, force) };
+            return unsafe { spring_row_avx2(e, damped, t) };
         }
     }
     spring_row_portable(e, damped, t, force)
 }
 
+/// [`spring_row_portable`]'s operations four slots at a time (the last ones masked), each
+/// force added to its sums right away instead of stored and summed in two more passes: the same
+/// IEEE operations in the same order for every point, so the same bits as the portable path.
+/// A horizontal family's `b` ends are held in registers as in [`spring_loop`].
+///
+/// # Safety
+/// The CPU must have AVX2, and every slice `e` and the sums hold must be `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn spring_row_avx2(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
-    spring_row_portable(e, damped, t, force)
+unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
+    // SAFETY (every arm): the caller's promise, and the arm's case is the one `targets` has
+    macro_rules! each_case {
+        ($damped:literal) => {
+            match (targets.b, targets.start.is_some()) {
+                (BEnds::Row(_), false) => unsafe { spring_loop_avx2::<$damped, 0, false>(e, targets) },
+                (BEnds::Row(_), true) => unsafe { spring_loop_avx2::<$damped, 0, true>(e, targets) },
+                (BEnds::SameRow(1), false) => unsafe {
+                    spring_loop_avx2::<$damped, 1, false>(e, targets)
+                },
+                (BEnds::SameRow(1), true) => unsafe {
+                    spring_loop_avx2::<$damped, 1, true>(e, targets)
+                },
+                (BEnds::SameRow(2), false) => unsafe {
+                    spring_loop_avx2::<$damped, 2, false>(e, targets)
+                },
+                (BEnds::SameRow(2), true) => unsafe {
+                    spring_loop_avx2::<$damped, 2, true>(e, targets)
+                },
+                (BEnds::SameRow(_), _) => {
+                    unreachable!("horizontal families reach one or two slots back")
+                }
+            }
+        };
+    }
+    if damped {
+        each_case!(true)
+    } else {
+        each_case!(false)
+    }
+}
+
+/// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512.
+///
+/// # Safety
+/// As [`spring_row_avx2`]; `targets` must be of the case.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: bool>(
+    e: &Ends,
+    targets: Targets,
+) {
+    use std::arch::x86_64::*;
+    let m = e.rest.len();
+    let (zero, one) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0));
+    let (k, kd) = (_mm256_set1_pd(e.k), _mm256_set1_pd(e.kd));
+    let mut targets = targets;
+    // raw pointers: the a and b ranges of one array overlap when the rows are short
+    let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
+    let sa = sum.map(|c| c.add(targets.a));
+    let start = targets
+        .start
+        .unwrap_or(DVec3::ZERO)
+        .to_array()
+        .map(|w| _mm256_set1_pd(w));
+    let b_row = match targets.b {
+        BEnds::Row(b) => b,
+        BEnds::SameRow(_) => 0,
+    };
+    // lanes below `left` of the four from t
+    let lanes = _mm256_setr_epi64x(0, 1, 2, 3);
+    let tail = |left: usize| _mm256_cmpgt_epi64(_mm256_set1_epi64x(left as i64), lanes);
+    let (mut held, mut held_force) = ([zero; 3], [zero; 3]);
+    let finish = |held: __m256d, before: __m256d, next: __m256d| -> __m256d {
+        // lanes DX.. of `before`, then lanes ..DX of `next`: the forces of slots q + DX
+        let across = _mm256_permute2f128_pd::<0x21>(before, next);
+        let shifted = match DX {
+            1 => _mm256_shuffle_pd::<0b0101>(before, across),
+            2 => across,
+            _ => unreachable!("horizontal families reach one or two slots back"),
+        };
+        _mm256_sub_pd(held, shifted)
+    };
+    // the four slots from t (lanes off `mask` read as 0): d = b − a and the scale s of their
+    // forces (force = d · s)
+    let force_at = |t: usize, mask: Option<__m256i>| -> ([__m256d; 3], __m256d) {
+        // SAFETY: lanes t .. t + 4, masked to the slices' length m
+        let ld = |s: &[f64]| unsafe {
+            match mask {
+                None => _mm256_loadu_pd(s.as_ptr().add(t)),
+                Some(mask) => _mm256_maskload_pd(s.as_ptr().add(t), mask),
+            }
+        };
+        let dx = _mm256_sub_pd(ld(e.b[0]), ld(e.a[0]));
+        let dy = _mm256_sub_pd(ld(e.b[1]), ld(e.a[1]));
+        let dz = _mm256_sub_pd(ld(e.b[2]), ld(e.a[2]));
+        let l2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+            _mm256_mul_pd(dz, dz),
+        );
+        let l = _mm256_sqrt_pd(l2);
+        let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l, zero);
+        let inv_l = _mm256_and_pd(positive, _mm256_div_pd(one, l));
+        // a NaN rest length: no live spring in the slot
+        let rest = ld(e.rest);
+        let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
+        let mut f = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
+        if DAMPED {
+            let du = _mm256_sub_pd(ld(e.b[3]), ld(e.a[3]));
+            let dv = _mm256_sub_pd(ld(e.b[4]), ld(e.a[4]));
+            let dw = _mm256_sub_pd(ld(e.b[5]), ld(e.a[5]));
+            let dot = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, du), _mm256_mul_pd(dy, dv)),
+                _mm256_mul_pd(dz, dw),
+            );
+            f = _mm256_add_pd(f, _mm256_mul_pd(_mm256_mul_pd(kd, dot), inv_l));
+        }
+        // dead slots' lanes (NaN there) zeroed
+        ([dx, dy, dz], _mm256_and_pd(live, _mm256_mul_pd(f, inv_l)))
+    };
+    // the four slots' forces into their ends' sums
+    let mut apply = |t: usize, mask: Option<__m256i>, d: [__m256d; 3], s: __m256d| {
+        // SAFETY: as the loads
+        unsafe {
+            let load = |p: *const f64| match mask {
+                None => _mm256_loadu_pd(p),
+                Some(mask) => _mm256_maskload_pd(p, mask),
+            };
+            let store = |p: *mut f64, v: __m256d| match mask {
+                None => _mm256_storeu_pd(p, v),
+                Some(mask) => _mm256_maskstore_pd(p, mask, v),
+            };
+            for c in 0..3 {
+                let p = sa[c].add(t);
+                let sum_a = if START { start[c] } else { load(p) };
+                let fv = _mm256_mul_pd(d[c], s);
+                if DX == 0 {
+                    store(p, _mm256_add_pd(sum_a, fv));
+                    let p = sum[c].add(b_row + t);
+                    store(p, _mm256_sub_pd(load(p), fv));
+                } else {
+                    if t > 0 {
+                        let done = finish(held[c], held_force[c], fv);
+                        _mm256_storeu_pd(sa[c].add(t - 4), done);
+                    }
+                    held[c] = _mm256_add_pd(sum_a, fv);
+                    held_force[c] = fv;
+                }
+            }
+        }
+    };
+    let mut t = 0;
+    while t + 8 <= m {
+        let (d0, s0) = force_at(t, None);
+        let (d1, s1) = force_at(t + 4, None);
+        apply(t, None, d0, s0);
+        apply(t + 4, None, d1, s1);
+        t += 8;
+    }
+    while t < m {
+        let mask = (m - t < 4).then(|| tail(m - t));
+        let (d, s) = force_at(t, mask);
+        apply(t, mask, d, s);
+        t += 4;
+    }
+    if DX > 0 && m > 0 {
+        let before = (m - 1) / 4 * 4;
+        // the last slots: no slot beyond m pulls back on them (the masked lanes' forces are 0)
+        let mask = tail(m - before);
+        for c in 0..3 {
+            let done = finish(held[c], held_force[c], zero);
+            // SAFETY: lanes before .. m of the a range
+            unsafe { _mm256_maskstore_pd(sa[c].add(before), mask, done) };
+        }
+    }
 }
 
 /// The formula of `forces::spring_force`, slot by slot into `force`, then the sums.
@@ -1239,6 +1409,18 @@ mod tests {
                         sum
                     };
                     let (sum, sum_p) = (run(false), run(true));
+                    // the AVX2 path does the portable path's operations: the same bits
+                    #[cfg(target_arch = "x86_64")]
+                    if !std::arch::is_x86_feature_detected!("avx512f") {
+                        for c in 0..3 {
+                            let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            assert_eq!(
+                                bits(&sum[c]),
+                                bits(&sum_p[c]),
+                                "damped {damped}, {b_ends:?}, start {from:?}, axis {c}"
+                            );
+                        }
+                    }
                     // the AVX-512 path's inverse square root and fused products round
                     // differently; anything beyond a few ulps is a wrong term, slot or order
                     for c in 0..3 {
