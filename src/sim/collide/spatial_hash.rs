@@ -189,6 +189,15 @@ fn query_reach(xi: DVec3, radius: f64) -> f64 {
     radius + (radius + xi.abs().max_element()) * 1e-12
 }
 
+/// Which candidate scan a pair search is compiled with (a const parameter).
+struct Scan;
+
+impl Scan {
+    const PORTABLE: u8 = 0;
+    const AVX2: u8 = 1;
+    const AVX512: u8 = 2;
+}
+
 /// Candidates' coordinates, one slice per axis (of equal length).
 #[derive(Clone, Copy)]
 struct Coords<'a> {
@@ -257,6 +266,77 @@ unsafe fn scan64_avx512(c: Coords, lo: usize, hi: usize, xi: DVec3, r2: f64) -> 
         q += 8;
     }
     bits
+}
+
+/// [`scan64_portable`] 4 candidates at a time, with the same operations per lane, so the same
+/// hits.
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn scan64_avx2(c: Coords, lo: usize, hi: usize, xi: DVec3, r2: f64) -> u64 {
+    use std::arch::x86_64::*;
+    let hi = hi.min(lo + 64).min(c.xs.len());
+    let (xs, ys, zs) = (&c.xs[..hi], &c.ys[..hi], &c.zs[..hi]);
+    let (vx, vy, vz) = (
+        _mm256_set1_pd(xi.x),
+        _mm256_set1_pd(xi.y),
+        _mm256_set1_pd(xi.z),
+    );
+    let vr2 = _mm256_set1_pd(r2);
+    let lanes = _mm256_setr_epi64x(0, 1, 2, 3);
+    let mut bits = 0u64;
+    let mut q = lo;
+    while q < hi {
+        let left = hi - q;
+        // SAFETY: full loads only with four candidates left; otherwise the masked loads touch
+        // only lanes q..hi, inside the slices
+        let (x, y, z, keep) = unsafe {
+            if left >= 4 {
+                (
+                    _mm256_loadu_pd(xs.as_ptr().add(q)),
+                    _mm256_loadu_pd(ys.as_ptr().add(q)),
+                    _mm256_loadu_pd(zs.as_ptr().add(q)),
+                    0b1111,
+                )
+            } else {
+                let m = _mm256_cmpgt_epi64(_mm256_set1_epi64x(left as i64), lanes);
+                (
+                    _mm256_maskload_pd(xs.as_ptr().add(q), m),
+                    _mm256_maskload_pd(ys.as_ptr().add(q), m),
+                    _mm256_maskload_pd(zs.as_ptr().add(q), m),
+                    (1 << left) - 1,
+                )
+            }
+        };
+        let (dx, dy, dz) = (
+            _mm256_sub_pd(vx, x),
+            _mm256_sub_pd(vy, y),
+            _mm256_sub_pd(vz, z),
+        );
+        let d2 = _mm256_add_pd(
+            _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+            _mm256_mul_pd(dz, dz),
+        );
+        // ordered less-than: false on NaN, as `<` is
+        let m = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, vr2)) as u64 & keep;
+        bits |= m << (q - lo);
+        q += 4;
+    }
+    bits
+}
+
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 fn has_avx512() -> bool {
@@ -569,7 +649,12 @@ impl SpatialHash {
                     // SAFETY: the CPU has AVX-512F (checked above)
                     return unsafe { self.dense_pairs_avx512(k0, k1, radius, f) };
                 }
-                self.dense_pairs::<false>(k0, k1, radius, f)
+                #[cfg(target_arch = "x86_64")]
+                if has_avx2() {
+                    // SAFETY: the CPU has AVX2 (checked above)
+                    return unsafe { self.dense_pairs_avx2(k0, k1, radius, f) };
+                }
+                self.dense_pairs::<{ Scan::PORTABLE }>(k0, k1, radius, f)
             }
             Layout::Hashed => {
                 // buckets follow no spatial order: each pair is reported from its lower index
@@ -601,7 +686,25 @@ impl SpatialHash {
         radius: f64,
         f: &mut impl FnMut(&NearPair),
     ) {
-        self.dense_pairs::<true>(k0, k1, radius, f)
+        self.dense_pairs::<{ Scan::AVX512 }>(k0, k1, radius, f)
+    }
+
+    /// [`dense_pairs`](Self::dense_pairs) with the AVX2 scan, the whole search compiled for
+    /// AVX2: on an AMD EPYC (Zen 3) without AVX-512 the baseline build of the search took most
+    /// of self-collision's list remakes (docs/speed.md, session 8).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn dense_pairs_avx2(
+        &self,
+        k0: usize,
+        k1: usize,
+        radius: f64,
+        f: &mut impl FnMut(&NearPair),
+    ) {
+        self.dense_pairs::<{ Scan::AVX2 }>(k0, k1, radius, f)
     }
 
     /// The dense grid's pair search. Each point tests the sorted positions after its own in the
@@ -617,9 +720,9 @@ impl SpatialHash {
     /// ([`dense_pairs_by_point`](Self::dense_pairs_by_point)). Either way the hits come rows
     /// ascending, each ascending: the order depends on the positions alone.
     ///
-    /// `AVX512` picks the AVX-512 scan: only where the CPU has AVX-512F.
+    /// `SCAN` picks the scan ([`Scan`]): a wide one only where the CPU has it.
     #[inline(always)]
-    fn dense_pairs<const AVX512: bool>(
+    fn dense_pairs<const SCAN: u8>(
         &self,
         k0: usize,
         k1: usize,
@@ -629,7 +732,7 @@ impl SpatialHash {
         let g = &self.grid;
         let reach = g.reach_in_cells(radius);
         if !(reach < 1.0) {
-            return self.dense_pairs_by_point::<AVX512>(k0, k1, radius, f);
+            return self.dense_pairs_by_point::<SCAN>(k0, k1, radius, f);
         }
         let [nx, ny, nz] = g.dims;
         let r2 = radius * radius;
@@ -670,12 +773,12 @@ impl SpatialHash {
                 // bits as `rows`' (x, y, z = bits 0, 1, 2 of the masks)
                 let (lo_y, hi_y, hi_z) = ((near_lo >> 1) & 1, (near_hi >> 1) & 1, near_hi >> 2);
                 let wanted = 1 | hi_y << 1 | (hi_z & lo_y) << 2 | hi_z << 3 | (hi_z & hi_y) << 4;
-                self.scan_run::<AVX512>(q, q + 1, rows[0][x1], r2, f);
+                self.scan_run::<SCAN>(q, q + 1, rows[0][x1], r2, f);
                 let mut todo = (wanted & present) >> 1;
                 while todo != 0 {
                     let i = 1 + todo.trailing_zeros() as usize;
                     todo &= todo - 1;
-                    self.scan_run::<AVX512>(q, rows[i][x0], rows[i][x1], r2, f);
+                    self.scan_run::<SCAN>(q, rows[i][x0], rows[i][x1], r2, f);
                 }
             }
             k = stop;
@@ -685,7 +788,7 @@ impl SpatialHash {
     /// [`dense_pairs`](Self::dense_pairs) on any grid: each point's range of cells from the
     /// cells of x ± its query reach.
     #[inline(always)]
-    fn dense_pairs_by_point<const AVX512: bool>(
+    fn dense_pairs_by_point<const SCAN: u8>(
         &self,
         k0: usize,
         k1: usize,
@@ -707,7 +810,7 @@ impl SpatialHash {
                     let row = (z * ny + y) * nx;
                     let first = (self.starts[row + lo[0]] as usize).max(q + 1);
                     let end = self.starts[row + hi[0] + 1] as usize;
-                    self.scan_run::<AVX512>(q, first, end, r2, f);
+                    self.scan_run::<SCAN>(q, first, end, r2, f);
                 }
             }
         }
@@ -716,7 +819,7 @@ impl SpatialHash {
     /// Reports the pairs of the point at sorted position `q` with the candidates `first..end`
     /// closer than `r2.sqrt()`, in order, 64 candidates at a time.
     #[inline(always)]
-    fn scan_run<const AVX512: bool>(
+    fn scan_run<const SCAN: u8>(
         &self,
         q: usize,
         first: usize,
@@ -733,11 +836,12 @@ impl SpatialHash {
         let mut seg = first;
         while seg < end {
             #[cfg(target_arch = "x86_64")]
-            let mut bits = if AVX512 {
-                // SAFETY: AVX512 is set only where the CPU has AVX-512F
-                unsafe { scan64_avx512(c, seg, end, xi, r2) }
-            } else {
-                scan64_portable(c, seg, end, xi, r2)
+            let mut bits = match SCAN {
+                // SAFETY: Scan::AVX512 is given only where the CPU has AVX-512F
+                Scan::AVX512 => unsafe { scan64_avx512(c, seg, end, xi, r2) },
+                // SAFETY: Scan::AVX2 is given only where the CPU has AVX2
+                Scan::AVX2 => unsafe { scan64_avx2(c, seg, end, xi, r2) },
+                _ => scan64_portable(c, seg, end, xi, r2),
             };
             #[cfg(not(target_arch = "x86_64"))]
             let mut bits = scan64_portable(c, seg, end, xi, r2);
@@ -946,7 +1050,7 @@ mod tests {
                 assert!(hash.grid.reach_in_cells(radius) < 1.0);
                 let by_cell = reported(&hash, radius, usize::MAX);
                 let mut by_point = Vec::new();
-                hash.dense_pairs_by_point::<false>(0, pos.len(), radius, &mut |p| {
+                hash.dense_pairs_by_point::<{ Scan::PORTABLE }>(0, pos.len(), radius, &mut |p| {
                     by_point.push(*p)
                 });
                 assert!(by_cell.len() > 100, "{} pairs", by_cell.len());
@@ -997,6 +1101,12 @@ mod tests {
                     // SAFETY: the CPU has AVX-512F (checked above)
                     let wide = unsafe { scan64_avx512(c, lo, hi, xi, 0.08 * 0.08) };
                     assert_eq!(wide, scalar, "k {k}, lo {lo}, hi {hi}");
+                }
+                #[cfg(target_arch = "x86_64")]
+                if has_avx2() {
+                    // SAFETY: the CPU has AVX2 (checked above)
+                    let wide = unsafe { scan64_avx2(c, lo, hi, xi, 0.08 * 0.08) };
+                    assert_eq!(wide, scalar, "AVX2: k {k}, lo {lo}, hi {hi}");
                 }
             }
         }
