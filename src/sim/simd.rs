@@ -37,14 +37,123 @@ macro_rules! widest_simd {
 
 pub(crate) use widest_simd;
 
+/// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
+/// loops read.
+pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    if !std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        // SAFETY: the CPU has AVX2 (checked above)
+        return unsafe { split_xyz_avx2(src, x, y, z) };
+    }
+    split_xyz_auto(src, x, y, z)
+}
+
 widest_simd! {
-    /// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
-    /// loops read.
-    pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    /// [`split_xyz`] as the compiler vectorises it.
+    fn split_xyz_auto(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
         let n = src.len();
         let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
         for p in 0..n {
             (x[p], y[p], z[p]) = (src[p].x, src[p].y, src[p].z);
+        }
+    }
+}
+
+/// [`split_xyz`] four points (three vectors) at a time, transposed in registers: the compiler's
+/// AVX2 version of the loop spent three times the shuffles (6 % of a warp_bench 128² step on an
+/// AMD EPYC without AVX-512, docs/speed.md session 8).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn split_xyz_avx2(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    use std::arch::x86_64::*;
+    let n = src.len();
+    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
+    // DVec3 is three f64s, no padding: 4 points are 12 contiguous f64s
+    let flat = src.as_ptr() as *const f64;
+    let mut p = 0;
+    while p + 4 <= n {
+        // SAFETY: points p .. p + 4 are in `src`, and lanes p .. p + 4 of x, y, z
+        unsafe {
+            let a0 = _mm256_loadu_pd(flat.add(3 * p)); // x0 y0 z0 x1
+            let a1 = _mm256_loadu_pd(flat.add(3 * p + 4)); // y1 z1 x2 y2
+            let a2 = _mm256_loadu_pd(flat.add(3 * p + 8)); // z2 x3 y3 z3
+            let xy = _mm256_permute2f128_pd::<0x30>(a0, a1); // x0 y0 x2 y2
+            let zx = _mm256_permute2f128_pd::<0x21>(a0, a2); // z0 x1 z2 x3
+            let yz = _mm256_permute2f128_pd::<0x30>(a1, a2); // y1 z1 y3 z3
+            _mm256_storeu_pd(x.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b1010>(xy, zx));
+            _mm256_storeu_pd(y.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b0101>(xy, yz));
+            _mm256_storeu_pd(z.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b1010>(zx, yz));
+        }
+        p += 4;
+    }
+    for q in p..n {
+        (x[q], y[q], z[q]) = (src[q].x, src[q].y, src[q].z);
+    }
+}
+
+/// `out[p] = (x[p], y[p], z[p])` for four points at `out`, from three vectors: the inverse of
+/// [`split_xyz_avx2`]'s transpose.
+///
+/// # Safety
+/// The CPU must have AVX2, and `out` must point to four writable `DVec3`s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn store_xyz4_avx2(
+    out: *mut glam::DVec3,
+    x: std::arch::x86_64::__m256d,
+    y: std::arch::x86_64::__m256d,
+    z: std::arch::x86_64::__m256d,
+) {
+    use std::arch::x86_64::*;
+    let xy_lo = _mm256_unpacklo_pd(x, y); // x0 y0 x2 y2
+    let yz_hi = _mm256_unpackhi_pd(y, z); // y1 z1 y3 z3
+    let zx = _mm256_shuffle_pd::<0b1010>(z, x); // z0 x1 z2 x3
+    let flat = out as *mut f64;
+    // SAFETY: the caller's promise: 12 f64s from `out`
+    unsafe {
+        _mm256_storeu_pd(flat, _mm256_permute2f128_pd::<0x20>(xy_lo, zx)); // x0 y0 z0 x1
+        _mm256_storeu_pd(flat.add(4), _mm256_blend_pd::<0b1100>(yz_hi, xy_lo)); // y1 z1 x2 y2
+        _mm256_storeu_pd(flat.add(8), _mm256_permute2f128_pd::<0x31>(zx, yz_hi));
+        // z2 x3 y3 z3
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use glam::DVec3;
+
+    #[test]
+    fn split_xyz_copies_every_point_tail_included_and_the_avx2_store_inverts_it() {
+        for n in [0, 1, 3, 4, 5, 11, 16] {
+            let src: Vec<DVec3> = (0..n)
+                .map(|p| DVec3::new(p as f64 + 0.25, -(p as f64) - 0.5, 1e3 * p as f64 + 0.125))
+                .collect();
+            let (mut x, mut y, mut z) = (vec![f64::NAN; n + 2], vec![0.0; n + 2], vec![0.0; n]);
+            super::split_xyz(&src, &mut x, &mut y, &mut z);
+            for (p, s) in src.iter().enumerate() {
+                assert_eq!((x[p], y[p], z[p]), (s.x, s.y, s.z), "n {n}, point {p}");
+            }
+            // beyond `src` untouched
+            assert!(x[n].is_nan() && x[n + 1].is_nan());
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") && n >= 4 {
+                use std::arch::x86_64::*;
+                let mut out = vec![DVec3::splat(7.0); 5];
+                // SAFETY: the CPU has AVX2 (checked above); `out` holds 4 points from index 1,
+                // and each slice at least 4 lanes
+                unsafe {
+                    let ld = |s: &[f64]| _mm256_loadu_pd(s.as_ptr());
+                    super::store_xyz4_avx2(out.as_mut_ptr().add(1), ld(&x), ld(&y), ld(&z));
+                }
+                assert_eq!(out[0], DVec3::splat(7.0));
+                assert_eq!(&out[1..], &src[..4], "n {n}");
+            }
         }
     }
 }

@@ -692,8 +692,12 @@ unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
     macro_rules! each_case {
         ($damped:literal) => {
             match (targets.b, targets.start.is_some()) {
-                (BEnds::Row(_), false) => unsafe { spring_loop_avx2::<$damped, 0, false>(e, targets) },
-                (BEnds::Row(_), true) => unsafe { spring_loop_avx2::<$damped, 0, true>(e, targets) },
+                (BEnds::Row(_), false) => unsafe {
+                    spring_loop_avx2::<$damped, 0, false>(e, targets)
+                },
+                (BEnds::Row(_), true) => unsafe {
+                    spring_loop_avx2::<$damped, 0, true>(e, targets)
+                },
                 (BEnds::SameRow(1), false) => unsafe {
                     spring_loop_avx2::<$damped, 1, false>(e, targets)
                 },
@@ -1227,8 +1231,84 @@ widest_simd! {
     }
 }
 
+/// [`symplectic_euler::next`] for each point of finished rows, into `out` and `out_vel`.
+fn symplectic_row(
+    line: &Line,
+    c: symplectic_euler::Coefficients,
+    out: &mut [DVec3],
+    out_vel: &mut [DVec3],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if !std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        // SAFETY: the CPU has AVX2 (checked above)
+        return unsafe { symplectic_row_avx2(line, c, out, out_vel) };
+    }
+    symplectic_row_auto(line, c, out, out_vel)
+}
+
+/// [`symplectic_row`] four points at a time, with `next`'s operations in its order (no FMA: the
+/// same bits), the results transposed into the x, y, z triples in registers
+/// ([`store_xyz4_avx2`]); the compiler's AVX2 version of the loop spent most of its time
+/// shuffling (12 % of a warp_bench 128² step on an AMD EPYC without AVX-512).
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn symplectic_row_avx2(
+    line: &Line,
+    c: symplectic_euler::Coefficients,
+    out: &mut [DVec3],
+    out_vel: &mut [DVec3],
+) {
+    use crate::sim::simd::store_xyz4_avx2;
+    use std::arch::x86_64::*;
+    let m = out.len();
+    line.check(m);
+    assert_eq!(out_vel.len(), m);
+    let (dt_over_m, dt, drag) = (
+        _mm256_set1_pd(c.dt_over_m),
+        _mm256_set1_pd(c.dt),
+        _mm256_set1_pd(c.drag),
+    );
+    let with_drag = c.drag != 0.0;
+    let mut p = 0;
+    while p + 4 <= m {
+        // SAFETY: lanes p .. p + 4 of every slice (all m long, checked above)
+        unsafe {
+            let ld = |s: &[f64]| _mm256_loadu_pd(s.as_ptr().add(p));
+            let pins = std::ptr::read_unaligned(line.pinned.as_ptr().add(p) as *const [u8; 4]);
+            let pinned = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
+                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(i32::from_le_bytes(pins))),
+                _mm256_setzero_si256(),
+            ));
+            let mut x1 = [_mm256_setzero_pd(); 3];
+            let mut v1 = [_mm256_setzero_pd(); 3];
+            for a in 0..3 {
+                let (x, v) = (ld(line.x[a]), ld(line.v[a]));
+                let mut u = _mm256_add_pd(v, _mm256_mul_pd(ld(line.force[a]), dt_over_m));
+                if with_drag {
+                    u = _mm256_sub_pd(u, _mm256_mul_pd(v, drag));
+                }
+                // pinned points keep their position, with zero velocity
+                x1[a] = _mm256_blendv_pd(_mm256_add_pd(x, _mm256_mul_pd(u, dt)), x, pinned);
+                v1[a] = _mm256_andnot_pd(pinned, u);
+            }
+            store_xyz4_avx2(out.as_mut_ptr().add(p), x1[0], x1[1], x1[2]);
+            store_xyz4_avx2(out_vel.as_mut_ptr().add(p), v1[0], v1[1], v1[2]);
+        }
+        p += 4;
+    }
+    for i in p..m {
+        (out[i], out_vel[i]) =
+            symplectic_euler::next(&c, line.pinned[i], line.force(i), line.x(i), line.v(i));
+    }
+}
+
 widest_simd! {
-    fn symplectic_row(
+    fn symplectic_row_auto(
         line: &Line,
         c: symplectic_euler::Coefficients,
         out: &mut [DVec3],
@@ -1413,7 +1493,8 @@ mod tests {
                     #[cfg(target_arch = "x86_64")]
                     if !std::arch::is_x86_feature_detected!("avx512f") {
                         for c in 0..3 {
-                            let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                            let bits =
+                                |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                             assert_eq!(
                                 bits(&sum[c]),
                                 bits(&sum_p[c]),

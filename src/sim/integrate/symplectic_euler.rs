@@ -8,11 +8,11 @@ use crate::sim::{par, Cloth, Scene};
 /// The per-step constants of the update, computed once per step.
 #[derive(Clone, Copy, Debug)]
 pub struct Coefficients {
-    dt: f64,
+    pub(crate) dt: f64,
     /// dt / m
-    dt_over_m: f64,
+    pub(crate) dt_over_m: f64,
     /// c · dt
-    drag: f64,
+    pub(crate) drag: f64,
 }
 
 impl Coefficients {
