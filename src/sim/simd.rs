@@ -73,27 +73,49 @@ unsafe fn split_xyz_avx2(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &
     use std::arch::x86_64::*;
     let n = src.len();
     let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
-    // DVec3 is three f64s, no padding: 4 points are 12 contiguous f64s
-    let flat = src.as_ptr() as *const f64;
     let mut p = 0;
     while p + 4 <= n {
         // SAFETY: points p .. p + 4 are in `src`, and lanes p .. p + 4 of x, y, z
         unsafe {
-            let a0 = _mm256_loadu_pd(flat.add(3 * p)); // x0 y0 z0 x1
-            let a1 = _mm256_loadu_pd(flat.add(3 * p + 4)); // y1 z1 x2 y2
-            let a2 = _mm256_loadu_pd(flat.add(3 * p + 8)); // z2 x3 y3 z3
-            let xy = _mm256_permute2f128_pd::<0x30>(a0, a1); // x0 y0 x2 y2
-            let zx = _mm256_permute2f128_pd::<0x21>(a0, a2); // z0 x1 z2 x3
-            let yz = _mm256_permute2f128_pd::<0x30>(a1, a2); // y1 z1 y3 z3
-            _mm256_storeu_pd(x.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b1010>(xy, zx));
-            _mm256_storeu_pd(y.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b0101>(xy, yz));
-            _mm256_storeu_pd(z.as_mut_ptr().add(p), _mm256_shuffle_pd::<0b1010>(zx, yz));
+            let [vx, vy, vz] = load_xyz4_avx2(src.as_ptr().add(p));
+            _mm256_storeu_pd(x.as_mut_ptr().add(p), vx);
+            _mm256_storeu_pd(y.as_mut_ptr().add(p), vy);
+            _mm256_storeu_pd(z.as_mut_ptr().add(p), vz);
         }
         p += 4;
     }
     for q in p..n {
         (x[q], y[q], z[q]) = (src[q].x, src[q].y, src[q].z);
     }
+}
+
+/// The x, y and z of the four points from `src`, as three vectors.
+///
+/// # Safety
+/// The CPU must have AVX2, and `src` must point to four readable `DVec3`s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+pub(crate) unsafe fn load_xyz4_avx2(src: *const glam::DVec3) -> [std::arch::x86_64::__m256d; 3] {
+    use std::arch::x86_64::*;
+    // DVec3 is three f64s, no padding: 4 points are 12 contiguous f64s
+    let flat = src as *const f64;
+    // SAFETY: the caller's promise
+    let (a0, a1, a2) = unsafe {
+        (
+            _mm256_loadu_pd(flat),        // x0 y0 z0 x1
+            _mm256_loadu_pd(flat.add(4)), // y1 z1 x2 y2
+            _mm256_loadu_pd(flat.add(8)), // z2 x3 y3 z3
+        )
+    };
+    let xy = _mm256_permute2f128_pd::<0x30>(a0, a1); // x0 y0 x2 y2
+    let zx = _mm256_permute2f128_pd::<0x21>(a0, a2); // z0 x1 z2 x3
+    let yz = _mm256_permute2f128_pd::<0x30>(a1, a2); // y1 z1 y3 z3
+    [
+        _mm256_shuffle_pd::<0b1010>(xy, zx),
+        _mm256_shuffle_pd::<0b0101>(xy, yz),
+        _mm256_shuffle_pd::<0b1010>(zx, yz),
+    ]
 }
 
 /// `out[p] = (x[p], y[p], z[p])` for four points at `out`, from three vectors: the inverse of

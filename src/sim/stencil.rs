@@ -1221,9 +1221,74 @@ widest_simd! {
     }
 }
 
+/// [`verlet::next`] for each point of finished rows: `out` holds the previous positions on
+/// entry, the next ones on return.
+fn verlet_row(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
+    #[cfg(target_arch = "x86_64")]
+    if !std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        // SAFETY: the CPU has AVX2 (checked above)
+        return unsafe { verlet_row_avx2(line, c, out) };
+    }
+    verlet_row_auto(line, c, out)
+}
+
+/// [`verlet_row`] four points at a time, with `next`'s operations in its order (the same bits),
+/// as [`symplectic_row_avx2`].
+///
+/// # Safety
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn verlet_row_avx2(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
+    use crate::sim::simd::{load_xyz4_avx2, store_xyz4_avx2};
+    use std::arch::x86_64::*;
+    let m = out.len();
+    line.check(m);
+    let (keep, scale) = (_mm256_set1_pd(c.keep), _mm256_set1_pd(c.scale));
+    let mut p = 0;
+    while p + 4 <= m {
+        // SAFETY: lanes p .. p + 4 of every slice (all m long, checked above)
+        unsafe {
+            let ld = |s: &[f64]| _mm256_loadu_pd(s.as_ptr().add(p));
+            let pinned = pinned4(line.pinned, p);
+            let prev = load_xyz4_avx2(out.as_ptr().add(p));
+            let mut x1 = [_mm256_setzero_pd(); 3];
+            for a in 0..3 {
+                let x = ld(line.x[a]);
+                let moved = _mm256_add_pd(x, _mm256_mul_pd(keep, _mm256_sub_pd(x, prev[a])));
+                let next = _mm256_add_pd(moved, _mm256_mul_pd(ld(line.force[a]), scale));
+                x1[a] = _mm256_blendv_pd(next, x, pinned);
+            }
+            store_xyz4_avx2(out.as_mut_ptr().add(p), x1[0], x1[1], x1[2]);
+        }
+        p += 4;
+    }
+    for (i, x) in out.iter_mut().enumerate().skip(p) {
+        *x = verlet::next(&c, line.pinned[i], line.force(i), line.x(i), *x);
+    }
+}
+
+/// All-ones lanes where `pinned[p .. p + 4]` is set.
+///
+/// # Safety
+/// The CPU must have AVX2, and `pinned` must hold p + 4 flags.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn pinned4(pinned: &[bool], p: usize) -> std::arch::x86_64::__m256d {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's promise; a bool is one byte
+    let bytes = unsafe { std::ptr::read_unaligned(pinned.as_ptr().add(p) as *const [u8; 4]) };
+    _mm256_castsi256_pd(_mm256_cmpgt_epi64(
+        _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(i32::from_le_bytes(bytes))),
+        _mm256_setzero_si256(),
+    ))
+}
+
 widest_simd! {
-    /// `out` holds the previous positions on entry, the next ones on return.
-    fn verlet_row(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
+    fn verlet_row_auto(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
         line.check(out.len());
         for (i, x) in out.iter_mut().enumerate() {
             *x = verlet::next(&c, line.pinned[i], line.force(i), line.x(i), *x);
@@ -1279,11 +1344,7 @@ unsafe fn symplectic_row_avx2(
         // SAFETY: lanes p .. p + 4 of every slice (all m long, checked above)
         unsafe {
             let ld = |s: &[f64]| _mm256_loadu_pd(s.as_ptr().add(p));
-            let pins = std::ptr::read_unaligned(line.pinned.as_ptr().add(p) as *const [u8; 4]);
-            let pinned = _mm256_castsi256_pd(_mm256_cmpgt_epi64(
-                _mm256_cvtepu8_epi64(_mm_cvtsi32_si128(i32::from_le_bytes(pins))),
-                _mm256_setzero_si256(),
-            ));
+            let pinned = pinned4(line.pinned, p);
             let mut x1 = [_mm256_setzero_pd(); 3];
             let mut v1 = [_mm256_setzero_pd(); 3];
             for a in 0..3 {

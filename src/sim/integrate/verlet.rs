@@ -8,9 +8,9 @@ use crate::sim::{par, Cloth, Scene};
 #[derive(Clone, Copy, Debug)]
 pub struct Coefficients {
     /// 1 − d/100
-    keep: f64,
+    pub(crate) keep: f64,
     /// dt² / m
-    scale: f64,
+    pub(crate) scale: f64,
 }
 
 impl Coefficients {
