@@ -164,6 +164,18 @@ mod tests {
             // beyond `src` untouched
             assert!(x[n].is_nan() && x[n + 1].is_nan());
             #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // the AVX2 copy itself, also where the CPU would take the AVX-512 one
+                let (mut x2, mut y2, mut z2) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+                // SAFETY: the CPU has AVX2 (checked above)
+                unsafe { super::split_xyz_avx2(&src, &mut x2, &mut y2, &mut z2) };
+                assert_eq!(
+                    (&x2[..], &y2[..], &z2[..]),
+                    (&x[..n], &y[..n], &z[..]),
+                    "n {n}"
+                );
+            }
+            #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") && n >= 4 {
                 use std::arch::x86_64::*;
                 let mut out = vec![DVec3::splat(7.0); 5];

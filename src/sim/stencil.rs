@@ -1550,7 +1550,28 @@ mod tests {
                         sum
                     };
                     let (sum, sum_p) = (run(false), run(true));
-                    // the AVX2 path does the portable path's operations: the same bits
+                    // the AVX2 path does the portable path's operations: the same bits, also
+                    // where the CPU would take the AVX-512 path
+                    #[cfg(target_arch = "x86_64")]
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        let mut sum_2 = start.clone();
+                        let targets = Targets {
+                            sum: sum_2.each_mut().map(|s| &mut s[..]),
+                            a: 30,
+                            b: b_ends,
+                            start: from,
+                        };
+                        // SAFETY: the CPU has AVX2 (checked above); every slice is m long
+                        unsafe { spring_row_avx2(&ends, damped, targets) };
+                        let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        for c in 0..3 {
+                            assert_eq!(
+                                bits(&sum_2[c]),
+                                bits(&sum_p[c]),
+                                "AVX2: damped {damped}, {b_ends:?}, start {from:?}, axis {c}"
+                            );
+                        }
+                    }
                     #[cfg(target_arch = "x86_64")]
                     if !std::arch::is_x86_feature_detected!("avx512f") {
                         for c in 0..3 {
@@ -1584,6 +1605,66 @@ mod tests {
                         assert_eq!(sum[0][p].to_bits(), start[0][p].to_bits(), "point {p}");
                     }
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_avx2_integration_rows_give_the_bits_of_the_formulas() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // 23 points: five vectors and a tail; every third point pinned
+            let m = 23;
+            let mut rng = crate::sim::build::SplitMix64(5);
+            let mut v =
+                |lo: f64, hi: f64| -> Vec<f64> { (0..m).map(|_| rng.uniform(lo, hi)).collect() };
+            let (force, x, vel) = (
+                [v(-50.0, 50.0), v(-50.0, 50.0), v(-50.0, 50.0)],
+                [v(-1.0, 1.0), v(-1.0, 1.0), v(-1.0, 1.0)],
+                [v(-3.0, 3.0), v(-3.0, 3.0), v(-3.0, 3.0)],
+            );
+            let prev: Vec<DVec3> = (0..m)
+                .map(|p| {
+                    DVec3::new(x[0][p], x[1][p], x[2][p])
+                        - DVec3::new(vel[0][p], vel[1][p], vel[2][p]) * 1e-3
+                })
+                .collect();
+            let pinned: Vec<bool> = (0..m).map(|p| p % 3 == 1).collect();
+            let line = Line {
+                force: std::array::from_fn(|c| &force[c][..]),
+                pinned: &pinned,
+                x: std::array::from_fn(|c| &x[c][..]),
+                v: std::array::from_fn(|c| &vel[c][..]),
+            };
+            let bits = |v: &[DVec3]| {
+                v.iter()
+                    .map(|p| p.to_array().map(f64::to_bits))
+                    .collect::<Vec<_>>()
+            };
+            for drag in [0.0, 0.3] {
+                let mut scene = Scene::from_lab(&Lab::default());
+                scene.point_mass = 0.1;
+                scene.damping_percent = 0.2;
+                let mut c = symplectic_euler::Coefficients::of(&scene);
+                c.drag = drag * scene.dt;
+                let (mut out, mut out_vel) = (vec![DVec3::ZERO; m], vec![DVec3::ZERO; m]);
+                // SAFETY: the CPU has AVX2 (checked above)
+                unsafe { symplectic_row_avx2(&line, c, &mut out, &mut out_vel) };
+                let (mut want, mut want_vel) = (vec![DVec3::ZERO; m], vec![DVec3::ZERO; m]);
+                for p in 0..m {
+                    (want[p], want_vel[p]) =
+                        symplectic_euler::next(&c, pinned[p], line.force(p), line.x(p), line.v(p));
+                }
+                assert_eq!(bits(&out), bits(&want), "symplectic x, drag {drag}");
+                assert_eq!(bits(&out_vel), bits(&want_vel), "symplectic v, drag {drag}");
+                let cv = verlet::Coefficients::of(&scene);
+                let mut out = prev.clone();
+                // SAFETY: as above
+                unsafe { verlet_row_avx2(&line, cv, &mut out) };
+                let want: Vec<DVec3> = (0..m)
+                    .map(|p| verlet::next(&cv, pinned[p], line.force(p), line.x(p), prev[p]))
+                    .collect();
+                assert_eq!(bits(&out), bits(&want), "verlet");
             }
         }
     }
