@@ -37,13 +37,19 @@ macro_rules! widest_simd {
 
 pub(crate) use widest_simd;
 
+/// Whether the widest vector unit is AVX2 (no AVX-512): where the hand-written AVX2 loops run
+/// instead of the compiler's (the AVX-512 builds of the same loops need no hand-written
+/// transposes).
+#[cfg(target_arch = "x86_64")]
+pub(crate) fn widest_is_avx2() -> bool {
+    !std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2")
+}
+
 /// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
 /// loops read.
 pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
-    if !std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
+    if widest_is_avx2() {
         // SAFETY: the CPU has AVX2 (checked above)
         return unsafe { split_xyz_avx2(src, x, y, z) };
     }

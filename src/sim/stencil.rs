@@ -638,6 +638,30 @@ enum BEnds {
     SameRow(usize),
 }
 
+/// `$loop::<DAMPED, DX, START>(e, targets)` for the case `damped` and `targets` are: one loop
+/// for each case, so none tests the case in its body.
+macro_rules! each_case {
+    ($loop:ident, $e:expr, $damped:expr, $targets:expr) => {
+        match ($damped, $targets.b, $targets.start.is_some()) {
+            (true, BEnds::Row(_), false) => $loop::<true, 0, false>($e, $targets),
+            (true, BEnds::Row(_), true) => $loop::<true, 0, true>($e, $targets),
+            (true, BEnds::SameRow(1), false) => $loop::<true, 1, false>($e, $targets),
+            (true, BEnds::SameRow(1), true) => $loop::<true, 1, true>($e, $targets),
+            (true, BEnds::SameRow(2), false) => $loop::<true, 2, false>($e, $targets),
+            (true, BEnds::SameRow(2), true) => $loop::<true, 2, true>($e, $targets),
+            (false, BEnds::Row(_), false) => $loop::<false, 0, false>($e, $targets),
+            (false, BEnds::Row(_), true) => $loop::<false, 0, true>($e, $targets),
+            (false, BEnds::SameRow(1), false) => $loop::<false, 1, false>($e, $targets),
+            (false, BEnds::SameRow(1), true) => $loop::<false, 1, true>($e, $targets),
+            (false, BEnds::SameRow(2), false) => $loop::<false, 2, false>($e, $targets),
+            (false, BEnds::SameRow(2), true) => $loop::<false, 2, true>($e, $targets),
+            (_, BEnds::SameRow(_), _) => {
+                unreachable!("horizontal families reach one or two slots back")
+            }
+        }
+    };
+}
+
 /// Hooke (+ damping) forces of one family's springs over a block, added to their ends' sums,
 /// with the widest vector unit the CPU has (`force` is scratch for the paths that keep the forces
 /// between passes). On AVX-512 the inverse length comes from the hardware reciprocal square root
@@ -688,39 +712,8 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
-    // SAFETY (every arm): the caller's promise, and the arm's case is the one `targets` has
-    macro_rules! each_case {
-        ($damped:literal) => {
-            match (targets.b, targets.start.is_some()) {
-                (BEnds::Row(_), false) => unsafe {
-                    spring_loop_avx2::<$damped, 0, false>(e, targets)
-                },
-                (BEnds::Row(_), true) => unsafe {
-                    spring_loop_avx2::<$damped, 0, true>(e, targets)
-                },
-                (BEnds::SameRow(1), false) => unsafe {
-                    spring_loop_avx2::<$damped, 1, false>(e, targets)
-                },
-                (BEnds::SameRow(1), true) => unsafe {
-                    spring_loop_avx2::<$damped, 1, true>(e, targets)
-                },
-                (BEnds::SameRow(2), false) => unsafe {
-                    spring_loop_avx2::<$damped, 2, false>(e, targets)
-                },
-                (BEnds::SameRow(2), true) => unsafe {
-                    spring_loop_avx2::<$damped, 2, true>(e, targets)
-                },
-                (BEnds::SameRow(_), _) => {
-                    unreachable!("horizontal families reach one or two slots back")
-                }
-            }
-        };
-    }
-    if damped {
-        each_case!(true)
-    } else {
-        each_case!(false)
-    }
+    // SAFETY: the caller's promise, and each_case! calls the loop of the case `targets` has
+    unsafe { each_case!(spring_loop_avx2, e, damped, targets) }
 }
 
 /// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512.
@@ -943,32 +936,8 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f")]
 unsafe fn spring_row_avx512(e: &Ends, damped: bool, targets: Targets) {
-    // one loop for each case, so none tests the case in its body. SAFETY (every arm): the
-    // caller's promise, and the arm's case is the one `targets` has
-    macro_rules! each_case {
-        ($damped:literal) => {
-            match (targets.b, targets.start.is_some()) {
-                (BEnds::Row(_), false) => unsafe { spring_loop::<$damped, 0, false>(e, targets) },
-                (BEnds::Row(_), true) => unsafe { spring_loop::<$damped, 0, true>(e, targets) },
-                (BEnds::SameRow(1), false) => unsafe {
-                    spring_loop::<$damped, 1, false>(e, targets)
-                },
-                (BEnds::SameRow(1), true) => unsafe { spring_loop::<$damped, 1, true>(e, targets) },
-                (BEnds::SameRow(2), false) => unsafe {
-                    spring_loop::<$damped, 2, false>(e, targets)
-                },
-                (BEnds::SameRow(2), true) => unsafe { spring_loop::<$damped, 2, true>(e, targets) },
-                (BEnds::SameRow(_), _) => {
-                    unreachable!("horizontal families reach one or two slots back")
-                }
-            }
-        };
-    }
-    if damped {
-        each_case!(true)
-    } else {
-        each_case!(false)
-    }
+    // SAFETY: the caller's promise, and each_case! calls the loop of the case `targets` has
+    unsafe { each_case!(spring_loop, e, damped, targets) }
 }
 
 /// [`spring_row_avx512`] for one case: damped or not, the `b` ends in rows below (`DX` = 0) or
@@ -1225,9 +1194,7 @@ widest_simd! {
 /// entry, the next ones on return.
 fn verlet_row(line: &Line, c: verlet::Coefficients, out: &mut [DVec3]) {
     #[cfg(target_arch = "x86_64")]
-    if !std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
+    if crate::sim::simd::widest_is_avx2() {
         // SAFETY: the CPU has AVX2 (checked above)
         return unsafe { verlet_row_avx2(line, c, out) };
     }
@@ -1304,9 +1271,7 @@ fn symplectic_row(
     out_vel: &mut [DVec3],
 ) {
     #[cfg(target_arch = "x86_64")]
-    if !std::arch::is_x86_feature_detected!("avx512f")
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
+    if crate::sim::simd::widest_is_avx2() {
         // SAFETY: the CPU has AVX2 (checked above)
         return unsafe { symplectic_row_avx2(line, c, out, out_vel) };
     }
