@@ -5,6 +5,7 @@
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
@@ -25,6 +26,13 @@ pub fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> Re
     Ok(pool.install(f))
 }
 
+/// How long a [`keep_warm`] spinner looks for work in vain before it stops: far longer than any
+/// step's serial part (a 256² step takes ~2 ms), so a step with parallel stages keeps it; a
+/// 50 × 50 CS184 scene, below every parallel threshold, loses it after its first few steps. On
+/// this session's AMD EPYC a spinner beside such a step cost it up to 12 % (docs/speed.md,
+/// session 8), likely through a shared physical core.
+pub const GIVE_UP: Duration = Duration::from_millis(50);
+
 thread_local! {
     /// Whether this thread is inside [`keep_warm`] (as the caller or as a spinning worker).
     static WARM: Cell<bool> = const { Cell::new(false) };
@@ -42,6 +50,9 @@ thread_local! {
 /// core for as long as `f` runs, as OpenMP's default wait policy does; so call this around a
 /// batch of steps, not around a session that waits on a user. Which thread computes what is
 /// unchanged, so results are the same bits.
+///
+/// A worker that has found no pool work for [`GIVE_UP`] stops spinning and sleeps as rayon's
+/// workers do: a step with no parallel stage then runs without a second core busy beside it.
 ///
 /// Runs `f` plainly when the caller is not a rayon worker, the pool has one thread, or a
 /// `keep_warm` is already running on this thread.
@@ -74,9 +85,19 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
         }
         WARM.set(true);
         spinning.fetch_add(1, Ordering::Relaxed);
+        // when the last pool work this spinner ran (or its start)
+        let mut busy = Instant::now();
+        let mut polls = 0u32;
         while !spinners.load(Ordering::Acquire) {
-            if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                std::hint::spin_loop();
+            if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                busy = Instant::now();
+                continue;
+            }
+            std::hint::spin_loop();
+            polls = polls.wrapping_add(1);
+            // the clock every 64 idle polls: cheap next to a poll
+            if polls % 64 == 0 && busy.elapsed() > GIVE_UP {
+                break;
             }
         }
         spinning.fetch_sub(1, Ordering::Relaxed);
@@ -171,7 +192,6 @@ pub fn fill_in_place<A: Send>(a: &mut [A], f: impl Fn(usize, &mut A) + Sync) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::time::{Duration, Instant};
 
     /// Waits up to 10 s for `spinning` to read `n` (the spinners start and stop asynchronously).
     fn becomes(spinning: &AtomicUsize, n: usize) -> bool {
@@ -200,7 +220,12 @@ mod tests {
 
         with_threads(3, || {
             let (seen, nested) = keep_warm_counted(counter(), || {
-                let seen = becomes(&spinning, 2);
+                // offering work all along, so neither spinner gives up while the other starts
+                let until = Instant::now() + Duration::from_secs(10);
+                while spinning.load(Ordering::Relaxed) != 2 && Instant::now() < until {
+                    let _: u64 = (0..1000u64).into_par_iter().sum();
+                }
+                let seen = spinning.load(Ordering::Relaxed) == 2;
                 // the spinners take the work it offers, and a nested call runs plainly
                 let sum: u64 = (0..10_000u64).into_par_iter().sum();
                 (seen, keep_warm_counted(counter(), || sum))
@@ -220,5 +245,30 @@ mod tests {
             );
         })
         .unwrap();
+    }
+
+    #[test]
+    fn a_spinner_that_finds_no_work_gives_up_and_the_pool_still_runs_parallel_work() {
+        let spinning = Arc::new(AtomicUsize::new(0));
+        with_threads(2, || {
+            keep_warm_counted(Arc::clone(&spinning), || {
+                // work on offer until the other worker is seen spinning, then none: it stops
+                let until = Instant::now() + Duration::from_secs(10);
+                while spinning.load(Ordering::Relaxed) != 1 && Instant::now() < until {
+                    let _: u64 = (0..1000u64).into_par_iter().sum();
+                }
+                assert_eq!(
+                    spinning.load(Ordering::Relaxed),
+                    1,
+                    "the other worker spins"
+                );
+                assert!(becomes(&spinning, 0), "the idle spinner gave up");
+                // and parallel work still gets done (by a woken worker)
+                let sum: u64 = (0..10_000u64).into_par_iter().sum();
+                assert_eq!(sum, 49_995_000);
+            });
+        })
+        .unwrap();
+        assert_eq!(spinning.load(Ordering::Relaxed), 0);
     }
 }
