@@ -36,9 +36,18 @@ pub fn collide_all(cloth: &mut Cloth, colliders: &[Collider]) {
                 point,
                 normal,
                 friction,
-            } => each_free_point(cloth, |x, last| {
-                plane::collide(x, last, point, normal, friction)
-            }),
+            } => {
+                if par::worth_it(cloth.pos.len()) {
+                    each_free_point(cloth, |x, last| {
+                        plane::collide(x, last, point, normal, friction)
+                    })
+                } else {
+                    let Cloth {
+                        pos, prev, pinned, ..
+                    } = cloth;
+                    plane::collide_points(pos, prev, pinned, point, normal, friction)
+                }
+            }
             Collider::Box {
                 center,
                 half_extents,
