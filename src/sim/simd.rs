@@ -45,53 +45,16 @@ pub(crate) fn widest_is_avx2() -> bool {
     !std::arch::is_x86_feature_detected!("avx512f") && std::arch::is_x86_feature_detected!("avx2")
 }
 
-/// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
-/// loops read.
-pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    if widest_is_avx2() {
-        // SAFETY: the CPU has AVX2 (checked above)
-        return unsafe { split_xyz_avx2(src, x, y, z) };
-    }
-    split_xyz_auto(src, x, y, z)
-}
-
 widest_simd! {
-    /// [`split_xyz`] as the compiler vectorises it.
-    fn split_xyz_auto(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
+    /// `x[p], y[p], z[p] = src[p]` (each at least as long as `src`): the x/y/z copies the vector
+    /// loops read. (A hand-written AVX2 transpose of it, as [`load_xyz4_avx2`] does, measured no
+    /// faster: the copy waits on memory; docs/speed.md, session 8.)
+    pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
         let n = src.len();
         let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
         for p in 0..n {
             (x[p], y[p], z[p]) = (src[p].x, src[p].y, src[p].z);
         }
-    }
-}
-
-/// [`split_xyz`] four points (three vectors) at a time, transposed in registers: the compiler's
-/// AVX2 version of the loop spent three times the shuffles (6 % of a warp_bench 128² step on an
-/// AMD EPYC without AVX-512, docs/speed.md session 8).
-///
-/// # Safety
-/// The CPU must have AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn split_xyz_avx2(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
-    use std::arch::x86_64::*;
-    let n = src.len();
-    let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
-    let mut p = 0;
-    while p + 4 <= n {
-        // SAFETY: points p .. p + 4 are in `src`, and lanes p .. p + 4 of x, y, z
-        unsafe {
-            let [vx, vy, vz] = load_xyz4_avx2(src.as_ptr().add(p));
-            _mm256_storeu_pd(x.as_mut_ptr().add(p), vx);
-            _mm256_storeu_pd(y.as_mut_ptr().add(p), vy);
-            _mm256_storeu_pd(z.as_mut_ptr().add(p), vz);
-        }
-        p += 4;
-    }
-    for q in p..n {
-        (x[q], y[q], z[q]) = (src[q].x, src[q].y, src[q].z);
     }
 }
 
@@ -125,7 +88,7 @@ pub(crate) unsafe fn load_xyz4_avx2(src: *const glam::DVec3) -> [std::arch::x86_
 }
 
 /// `out[p] = (x[p], y[p], z[p])` for four points at `out`, from three vectors: the inverse of
-/// [`split_xyz_avx2`]'s transpose.
+/// [`load_xyz4_avx2`].
 ///
 /// # Safety
 /// The CPU must have AVX2, and `out` must point to four writable `DVec3`s.
@@ -144,11 +107,11 @@ pub(crate) unsafe fn store_xyz4_avx2(
     let zx = _mm256_shuffle_pd::<0b1010>(z, x); // z0 x1 z2 x3
     let flat = out as *mut f64;
     // SAFETY: the caller's promise: 12 f64s from `out`
+    // the three vectors: x0 y0 z0 x1 | y1 z1 x2 y2 | z2 x3 y3 z3
     unsafe {
-        _mm256_storeu_pd(flat, _mm256_permute2f128_pd::<0x20>(xy_lo, zx)); // x0 y0 z0 x1
-        _mm256_storeu_pd(flat.add(4), _mm256_blend_pd::<0b1100>(yz_hi, xy_lo)); // y1 z1 x2 y2
+        _mm256_storeu_pd(flat, _mm256_permute2f128_pd::<0x20>(xy_lo, zx));
+        _mm256_storeu_pd(flat.add(4), _mm256_blend_pd::<0b1100>(yz_hi, xy_lo));
         _mm256_storeu_pd(flat.add(8), _mm256_permute2f128_pd::<0x31>(zx, yz_hi));
-        // z2 x3 y3 z3
     }
 }
 
@@ -157,11 +120,9 @@ mod tests {
     use glam::DVec3;
 
     #[test]
-    fn split_xyz_copies_every_point_tail_included_and_the_avx2_store_inverts_it() {
+    fn split_xyz_copies_every_point_tail_included() {
         for n in [0, 1, 3, 4, 5, 11, 16] {
-            let src: Vec<DVec3> = (0..n)
-                .map(|p| DVec3::new(p as f64 + 0.25, -(p as f64) - 0.5, 1e3 * p as f64 + 0.125))
-                .collect();
+            let src = points(n);
             let (mut x, mut y, mut z) = (vec![f64::NAN; n + 2], vec![0.0; n + 2], vec![0.0; n]);
             super::split_xyz(&src, &mut x, &mut y, &mut z);
             for (p, s) in src.iter().enumerate() {
@@ -169,31 +130,45 @@ mod tests {
             }
             // beyond `src` untouched
             assert!(x[n].is_nan() && x[n + 1].is_nan());
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // the AVX2 copy itself, also where the CPU would take the AVX-512 one
-                let (mut x2, mut y2, mut z2) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-                // SAFETY: the CPU has AVX2 (checked above)
-                unsafe { super::split_xyz_avx2(&src, &mut x2, &mut y2, &mut z2) };
+        }
+    }
+
+    #[test]
+    fn the_avx2_load_transposes_four_points_and_the_store_inverts_it() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            use std::arch::x86_64::*;
+            let src = points(4);
+            let mut out = vec![DVec3::splat(7.0); 6];
+            // SAFETY: the CPU has AVX2 (checked above); `src` holds 4 points, `out` 4 from 1
+            let lanes = unsafe {
+                let [x, y, z] = super::load_xyz4_avx2(src.as_ptr());
+                super::store_xyz4_avx2(out.as_mut_ptr().add(1), x, y, z);
+                [x, y, z].map(|v| {
+                    let mut a = [0.0; 4];
+                    _mm256_storeu_pd(a.as_mut_ptr(), v);
+                    a
+                })
+            };
+            for (p, s) in src.iter().enumerate() {
                 assert_eq!(
-                    (&x2[..], &y2[..], &z2[..]),
-                    (&x[..n], &y[..n], &z[..]),
-                    "n {n}"
+                    [lanes[0][p], lanes[1][p], lanes[2][p]],
+                    s.to_array(),
+                    "point {p}"
                 );
             }
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") && n >= 4 {
-                use std::arch::x86_64::*;
-                let mut out = vec![DVec3::splat(7.0); 5];
-                // SAFETY: the CPU has AVX2 (checked above); `out` holds 4 points from index 1,
-                // and each slice at least 4 lanes
-                unsafe {
-                    let ld = |s: &[f64]| _mm256_loadu_pd(s.as_ptr());
-                    super::store_xyz4_avx2(out.as_mut_ptr().add(1), ld(&x), ld(&y), ld(&z));
-                }
-                assert_eq!(out[0], DVec3::splat(7.0));
-                assert_eq!(&out[1..], &src[..4], "n {n}");
-            }
+            assert_eq!(&out[1..5], &src[..], "the store puts them back");
+            assert_eq!(
+                (out[0], out[5]),
+                (DVec3::splat(7.0), DVec3::splat(7.0)),
+                "and no more"
+            );
         }
+    }
+
+    fn points(n: usize) -> Vec<DVec3> {
+        (0..n)
+            .map(|p| DVec3::new(p as f64 + 0.25, -(p as f64) - 0.5, 1e3 * p as f64 + 0.125))
+            .collect()
     }
 }
