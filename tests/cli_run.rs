@@ -76,6 +76,9 @@ fn tear_lab_breaks_springs_and_pinned2_breaks_none() {
     // a pass checks every constrained spring at least once (14,502 on this 50² cloth)
     let checks = v["provot_spring_checks_mean"].as_f64().unwrap();
     assert!(checks >= 14_502.0, "{v}");
+    // a fix follows a round's check of a spring, on top of the first check of all of them
+    let fixes = v["provot_fixes_mean"].as_f64().unwrap();
+    assert!((0.0..=checks - 14_502.0).contains(&fixes), "{v}");
 }
 
 #[test]

@@ -164,6 +164,7 @@ pub fn to_json(lab: &Lab, s: &Stats, threads: usize) -> Value {
         "provot_cap_hits": s.provot_cap_hits,
         "provot_sweeps_mean": num(per_step(s.provot_sweeps_total)),
         "provot_spring_checks_mean": num(per_step(s.provot_spring_checks_total)),
+        "provot_fixes_mean": num(per_step(s.provot_fixes_total)),
         "provot_fallbacks": s.provot_fallbacks,
         "provot_fallback_t_min": s.provot_fallback_t_min.map_or(Value::Null, num),
         "stage_times_s": {

@@ -986,6 +986,12 @@ struct Slots<'a> {
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
 /// `base` on) and where it queues springs of other regions (`out`, words from `out_base` on).
+///
+/// Two cache lines apart: the two halves' sweeps sit side by side on the caller's stack and
+/// each fix writes its counters, so unaligned they share a line that bounces between the two
+/// threads at every fix (pinned2 64², two threads, the pass's µs per step in three paired
+/// rounds: 432/252/226 → 290/222/184).
+#[repr(align(128))]
 struct Sweep<'a, 's> {
     slots: &'a Slots<'s>,
     base: usize,

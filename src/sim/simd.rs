@@ -58,6 +58,83 @@ widest_simd! {
     }
 }
 
+// DVec3 is three f64s without padding (`coords` relies on it)
+const _: () =
+    assert!(std::mem::size_of::<glam::DVec3>() == 24 && std::mem::align_of::<glam::DVec3>() == 8);
+
+/// The points' coordinates as one run of f64s (x0 y0 z0 x1 …), for loops the compiler
+/// vectorises across points.
+pub(crate) fn coords(v: &[glam::DVec3]) -> &[f64] {
+    // SAFETY: a DVec3 is three f64s with no padding (asserted above)
+    unsafe { std::slice::from_raw_parts(v.as_ptr() as *const f64, 3 * v.len()) }
+}
+
+/// [`coords`], writable.
+pub(crate) fn coords_mut(v: &mut [glam::DVec3]) -> &mut [f64] {
+    // SAFETY: as in `coords`
+    unsafe { std::slice::from_raw_parts_mut(v.as_mut_ptr() as *mut f64, 3 * v.len()) }
+}
+
+widest_simd! {
+    /// `out[k] = (a[k] − b[k]) · s` (`a` and `b` at least as long as `out`): a velocity from two
+    /// positions, coordinate by coordinate, the same operations as `(a − b) * s` on DVec3s.
+    pub(crate) fn scaled_difference(a: &[f64], b: &[f64], s: f64, out: &mut [f64]) {
+        let n = out.len();
+        let (a, b) = (&a[..n], &b[..n]);
+        for k in 0..n {
+            out[k] = (a[k] - b[k]) * s;
+        }
+    }
+}
+
+widest_simd! {
+    /// The bounding box (lo, hi) of the displacements `now[p] − then[p]`, and whether every one
+    /// is finite (`then` at least as long as `now`). Four points at a time, in twelve lanes
+    /// each for lo and hi: the box is the same whatever order the values come in, and the
+    /// comparisons (not `f64::min`, whose NaN rule costs blends) keep a NaN out of it, which
+    /// the finite test reports anyway.
+    pub(crate) fn displacement_box(now: &[glam::DVec3], then: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3, bool) {
+        use glam::DVec3;
+        let n = now.len();
+        let (a, b) = (coords(now), coords(&then[..n]));
+        let mut lo = [[f64::INFINITY; 4]; 3];
+        let mut hi = [[f64::NEG_INFINITY; 4]; 3];
+        let mut zero = [[0.0f64; 4]; 3];
+        let mut lane = |v: usize, l: usize, moved: f64| {
+            if moved < lo[v][l] {
+                lo[v][l] = moved;
+            }
+            if moved > hi[v][l] {
+                hi[v][l] = moved;
+            }
+            // Δ · 0 is 0 for a finite Δ and NaN otherwise
+            zero[v][l] += moved * 0.0;
+        };
+        let body = a.len() / 12 * 12;
+        for (ca, cb) in a[..body].chunks_exact(12).zip(b[..body].chunks_exact(12)) {
+            for v in 0..3 {
+                for l in 0..4 {
+                    lane(v, l, ca[4 * v + l] - cb[4 * v + l]);
+                }
+            }
+        }
+        for (k, (x, y)) in a[body..].iter().zip(&b[body..]).enumerate() {
+            lane(k / 4, k % 4, x - y);
+        }
+        // lane 4v + l holds coordinate (4v + l) mod 3 of its points
+        let (mut blo, mut bhi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+        for v in 0..3 {
+            for l in 0..4 {
+                let c = (4 * v + l) % 3;
+                blo[c] = blo[c].min(lo[v][l]);
+                bhi[c] = bhi[c].max(hi[v][l]);
+            }
+        }
+        let finite = zero.iter().flatten().all(|&z| z == 0.0);
+        (blo, bhi, finite)
+    }
+}
+
 /// The x, y and z of the four points from `src`, as three vectors.
 ///
 /// # Safety
@@ -163,6 +240,63 @@ mod tests {
                 (DVec3::splat(7.0), DVec3::splat(7.0)),
                 "and no more"
             );
+        }
+    }
+
+    #[test]
+    fn scaled_difference_gives_the_bits_of_the_dvec3_formula() {
+        for n in [0, 1, 3, 5, 17] {
+            let (a, b) = (points(n), points(n + 1)[1..].to_vec());
+            let s = 1.0 / 3.0;
+            let mut out = vec![DVec3::splat(f64::NAN); n];
+            super::scaled_difference(
+                super::coords(&a),
+                super::coords(&b),
+                s,
+                super::coords_mut(&mut out),
+            );
+            for p in 0..n {
+                let want = (a[p] - b[p]) * s;
+                assert_eq!(
+                    out[p].to_array().map(f64::to_bits),
+                    want.to_array().map(f64::to_bits)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_displacement_box_is_the_point_by_point_one_and_catches_a_non_finite_motion() {
+        let plain = |now: &[DVec3], then: &[DVec3]| {
+            let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
+            for (p, a) in now.iter().zip(then) {
+                lo = lo.min(*p - *a);
+                hi = hi.max(*p - *a);
+            }
+            (lo, hi)
+        };
+        // every length around the four-point chunks, the largest motion in every position
+        for n in 1..14 {
+            for big in 0..n {
+                let then = points(n);
+                let mut now: Vec<DVec3> = then
+                    .iter()
+                    .enumerate()
+                    .map(|(p, q)| *q + DVec3::new(0.01 * p as f64, -0.02, 0.003 * (p % 3) as f64))
+                    .collect();
+                now[big] += DVec3::new(-5.0, 7.0, 0.5);
+                let (lo, hi, finite) = super::displacement_box(&now, &then);
+                assert!(finite);
+                assert_eq!((lo, hi), plain(&now, &then), "n {n}, big {big}");
+                for bad in [f64::NAN, f64::INFINITY] {
+                    let mut odd = now.clone();
+                    odd[big].y = bad;
+                    assert!(
+                        !super::displacement_box(&odd, &then).2,
+                        "n {n}, {bad} at {big}"
+                    );
+                }
+            }
         }
     }
 

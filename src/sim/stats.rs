@@ -80,6 +80,8 @@ pub struct Stats {
     pub provot_sweeps_total: u64,
     /// springs the Provot pass checked, summed over all steps (a full sweep checks each once)
     pub provot_spring_checks_total: u64,
+    /// springs the Provot pass found over the bound and shortened, summed over all steps
+    pub provot_fixes_total: u64,
     /// steps whose sweeps hit their cap and the exact blend towards the start of the step finished
     pub provot_fallbacks: u64,
     /// the smallest blend factor t a fallback used (None when none ran; 0 undoes a whole step)

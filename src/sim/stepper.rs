@@ -10,6 +10,7 @@ use glam::DVec3;
 
 use crate::sim::build::{mark_alive_triangles, triangle_count};
 use crate::sim::collide::{self, self_collision, NearList};
+use crate::sim::simd::{coords, coords_mut, scaled_difference};
 use crate::sim::stats::{self, EnergyBudget};
 use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};
 
@@ -121,6 +122,7 @@ impl Stepper {
             stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
             stats.provot_sweeps_total += r.sweeps as u64;
             stats.provot_spring_checks_total += r.spring_checks;
+            stats.provot_fixes_total += r.fixes;
             if let Some(t) = r.fallback {
                 stats.provot_fallbacks += 1;
                 stats.provot_fallback_t_min =
@@ -144,9 +146,8 @@ impl Stepper {
                 }
             }
         } else {
-            for k in 0..n {
-                cloth.vel[k] = (cloth.pos[k] - cloth.prev[k]) * inv_dt;
-            }
+            let out = coords_mut(&mut cloth.vel);
+            scaled_difference(coords(&cloth.pos), coords(&cloth.prev), inv_dt, out);
         }
         stats.stage.integrate += lap(&mut t);
 

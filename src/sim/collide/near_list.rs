@@ -14,6 +14,7 @@ use glam::DVec3;
 
 use crate::sim::collide::spatial_hash::NearPair;
 use crate::sim::collide::SpatialHash;
+use crate::sim::simd::displacement_box;
 
 /// The skin as a fraction of the reach: a wider one keeps the list longer but lists more pairs.
 /// Measured on labs/self_collision.toml (4 s, one thread, two rounds), finding the pairs and
@@ -90,16 +91,8 @@ impl NearList {
     /// bounding box, half its diagonal bounds them all. A cloth falling or sliding as a whole
     /// keeps its list.
     fn still_holds(&self, pos: &[DVec3]) -> bool {
-        let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-        // Δ · 0 is 0 for a finite Δ and NaN otherwise (`min` and `max` pass a NaN over)
-        let mut zero = DVec3::ZERO;
-        for (p, a) in pos.iter().zip(&self.anchor) {
-            let moved = *p - *a;
-            lo = lo.min(moved);
-            hi = hi.max(moved);
-            zero += moved * 0.0;
-        }
-        zero == DVec3::ZERO && 0.25 * (hi - lo).length_squared() < self.tolerance2
+        let (lo, hi, finite) = displacement_box(pos, &self.anchor);
+        finite && 0.25 * (hi - lo).length_squared() < self.tolerance2
     }
 
     /// Calls `f` once for every pair of `pos` closer than the reach of the last

@@ -117,8 +117,10 @@ impl Grid {
     }
 }
 
-/// One task's working memory in [`SpatialHash::for_each_pair`].
+/// One task's working memory in [`SpatialHash::for_each_pair`]. Two cache lines apart, as
+/// every push writes the vector's length and neighbouring tasks run on other threads.
 #[derive(Clone, Debug, Default)]
+#[repr(align(128))]
 struct Task {
     pairs: Vec<NearPair>,
 }
