@@ -181,6 +181,9 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
         assert!(r["steps_per_s"].as_f64().unwrap() > 0.0);
         assert!(r["ns_per_spring_step"].as_f64().unwrap() > 0.0);
         assert_eq!(r["steps"], 20);
+        // warp_bench runs no Provot pass
+        assert_eq!(r["provot_sweeps_mean"], 0.0);
+        assert_eq!(r["provot_fixes_mean"], 0.0);
     }
     assert_eq!(rows[2]["points"], 144);
     let out = clothlab(&["bench", "--threads", "0"]);

@@ -70,6 +70,8 @@ pub struct BenchRow {
     pub stage_us_per_step: StageMicros,
     /// mean Provot sweeps per timed step (0 without Provot)
     pub provot_sweeps_mean: f64,
+    /// mean springs the Provot pass shortened per timed step (0 without Provot)
+    pub provot_fixes_mean: f64,
     pub diverged: bool,
 }
 
@@ -136,9 +138,10 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
     }
     let mut rates = Vec::new();
     let mut stages = Vec::new();
-    let mut sweeps = Vec::new();
+    let (mut sweeps, mut fixes) = (Vec::new(), Vec::new());
     for _ in 0..repeats.max(1) {
         let before = run.stats.stage;
+        let fixes_before = run.stats.provot_fixes_total;
         let mut provot = 0u64;
         let t = Instant::now();
         for _ in 0..steps {
@@ -148,6 +151,7 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
         rates.push(steps as f64 / t.elapsed().as_secs_f64());
         stages.push(per_step_micros(&before, &run.stats.stage, steps));
         sweeps.push(provot as f64 / steps as f64);
+        fixes.push((run.stats.provot_fixes_total - fixes_before) as f64 / steps as f64);
     }
     let mut order: Vec<usize> = (0..rates.len()).collect();
     order.sort_by(|&a, &b| rates[a].total_cmp(&rates[b]));
@@ -172,6 +176,7 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
         repeats: rates.clone(),
         stage_us_per_step: stages[mid].clone(),
         provot_sweeps_mean: sweeps[mid],
+        provot_fixes_mean: fixes[mid],
         diverged: run.stats.diverged.is_some(),
     }
 }
@@ -250,7 +255,7 @@ pub fn main(args: Args) -> CmdResult {
 
 fn header() -> String {
     format!(
-        "{:<28} {:>9} {:>3} {:>11} {:>8} {:>8} | µs/step: {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7}",
+        "{:<28} {:>9} {:>3} {:>11} {:>8} {:>8} | µs/step: {:>8} {:>8} {:>7} {:>8} {:>7} {:>8} {:>7} {:>7}",
         "lab",
         "grid",
         "thr",
@@ -263,7 +268,8 @@ fn header() -> String {
         "self-col",
         "collide",
         "constr.",
-        "sweeps"
+        "sweeps",
+        "fixes"
     )
 }
 
@@ -274,7 +280,7 @@ fn table_line(r: &BenchRow) -> String {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| r.lab.clone());
     format!(
-        "{:<28} {:>9} {:>3} {:>11.1} {:>8.2} {:>8.2} |          {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2}{}",
+        "{:<28} {:>9} {:>3} {:>11.1} {:>8.2} {:>8.2} |          {:>8.1} {:>8.1} {:>7.1} {:>8.1} {:>7.1} {:>8.1} {:>7.2} {:>7.0}{}",
         name,
         format!("{}×{}", r.nx, r.ny),
         r.threads,
@@ -288,6 +294,7 @@ fn table_line(r: &BenchRow) -> String {
         s.collide,
         s.constraints,
         r.provot_sweeps_mean,
+        r.provot_fixes_mean,
         if r.diverged { "  DIVERGED" } else { "" }
     )
 }
