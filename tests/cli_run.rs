@@ -184,8 +184,38 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
         // warp_bench runs no Provot pass
         assert_eq!(r["provot_sweeps_mean"], 0.0);
         assert_eq!(r["provot_fixes_mean"], 0.0);
+        // what it ran on, so two machines' tables can be told apart
+        let m = &r["machine"];
+        assert!(!m["cpu"].as_str().unwrap().is_empty(), "{m}");
+        assert!(m["cores"].as_u64().unwrap() >= 1, "{m}");
+        let unit = m["vector_unit"].as_str().unwrap();
+        assert!(["AVX-512", "AVX2", "portable"].contains(&unit), "{m}");
     }
     assert_eq!(rows[2]["points"], 144);
+    // the table names the machine above its header
+    let out = clothlab(&[
+        "bench",
+        "labs/warp_bench.toml",
+        "--sizes",
+        "8",
+        "--threads",
+        "1",
+        "--steps",
+        "20",
+        "--repeats",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{out:?}");
+    let table = String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = table.lines().collect();
+    assert!(
+        lines[0].starts_with("machine: ") && lines[0].contains("kernels on "),
+        "{table}"
+    );
+    assert!(
+        lines[1].starts_with("lab ") && lines[2].starts_with("warp_bench.toml"),
+        "{table}"
+    );
     let out = clothlab(&["bench", "--threads", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--threads 0: must be at least 1"));

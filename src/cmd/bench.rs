@@ -47,6 +47,36 @@ pub struct StageMicros {
     pub tear: f64,
 }
 
+/// What a timing was measured on, so tables from two machines can be told apart: the CPU's
+/// model name (from /proc/cpuinfo where there is one, else the architecture), its logical
+/// cores, and the vector unit the kernels use.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct Machine {
+    pub cpu: String,
+    pub cores: usize,
+    pub vector_unit: &'static str,
+}
+
+impl Machine {
+    pub fn here() -> Machine {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|info| {
+                info.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split_once(':'))
+                    .map(|(_, name)| name.trim().to_string())
+            })
+            .filter(|name| !name.is_empty())
+            .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+        Machine {
+            cpu,
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            vector_unit: crate::sim::vector_unit(),
+        }
+    }
+}
+
 /// One measured case.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct BenchRow {
@@ -73,6 +103,7 @@ pub struct BenchRow {
     /// mean springs the Provot pass shortened per timed step (0 without Provot)
     pub provot_fixes_mean: f64,
     pub diverged: bool,
+    pub machine: Machine,
 }
 
 /// `lab` with an n × n grid at the lab's spacing (width/(nx − 1)), pins moved to the same relative
@@ -178,6 +209,7 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
         provot_sweeps_mean: sweeps[mid],
         provot_fixes_mean: fixes[mid],
         diverged: run.stats.diverged.is_some(),
+        machine: Machine::here(),
     }
 }
 
@@ -217,6 +249,11 @@ pub fn main(args: Args) -> CmdResult {
     }
     let mut rows = Vec::new();
     if !args.json {
+        let m = Machine::here();
+        println!(
+            "machine: {}, {} logical cores, kernels on {}",
+            m.cpu, m.cores, m.vector_unit
+        );
         println!("{}", header());
     }
     for path in &labs {

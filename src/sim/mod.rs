@@ -18,5 +18,6 @@ pub mod tear;
 
 pub use cloth::{Cloth, SpringKind, Springs};
 pub use scene::{Collider, Scene};
+pub use simd::vector_unit;
 pub use stats::{Divergence, StageTimes, Stats};
 pub use stepper::Stepper;

@@ -37,6 +37,22 @@ macro_rules! widest_simd {
 
 pub(crate) use widest_simd;
 
+/// The vector unit the hand-written kernels run on, on this CPU: "AVX-512", "AVX2" or
+/// "portable". Timings depend on it, and on AVX-512 the spring forces' last bits do too (its
+/// inverse length comes from the hardware estimate), so `clothlab bench` reports it.
+pub fn vector_unit() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return "AVX-512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return "AVX2";
+        }
+    }
+    "portable"
+}
+
 /// Whether the widest vector unit is AVX2 (no AVX-512): where the hand-written AVX2 loops run
 /// instead of the compiler's (the AVX-512 builds of the same loops need no hand-written
 /// transposes).
