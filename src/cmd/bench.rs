@@ -58,7 +58,13 @@ pub struct Machine {
 }
 
 impl Machine {
+    /// This machine, read once per process (every row and the table's header share it).
     pub fn here() -> Machine {
+        static HERE: std::sync::OnceLock<Machine> = std::sync::OnceLock::new();
+        HERE.get_or_init(Machine::read).clone()
+    }
+
+    fn read() -> Machine {
         let cpu = std::fs::read_to_string("/proc/cpuinfo")
             .ok()
             .and_then(|info| {
