@@ -45,6 +45,9 @@ enum Command {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.command.is_some() {
+        end_quietly_on_a_closed_pipe();
+    }
     let result = match cli.command {
         Some(Command::Run(a)) => cmd::run::main(a),
         Some(Command::Render(a)) => cmd::render::main(a),
@@ -68,5 +71,18 @@ fn main() -> ExitCode {
             eprintln!("clothlab: {e}");
             ExitCode::from(cmd::exit::ERROR)
         }
+    }
+}
+
+/// `clothlab bench | head` ends the headless commands the way it ends other Unix tools: killed by
+/// SIGPIPE, silently, instead of panicking in `println!` (Rust's runtime ignores SIGPIPE, so a
+/// write to a closed pipe is an error that `println!` turns into a panic). The terminal UI keeps
+/// the runtime's choice: it must live to restore the terminal. Files are written to a temporary
+/// name and renamed, so none is left half-written.
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(unix)]
+    // SAFETY: called before any other thread exists; it sets one signal's disposition
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

@@ -220,3 +220,23 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--threads 0: must be at least 1"));
 }
+
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_a_command_quietly_instead_of_panicking() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    // as `clothlab run ... | head -0`: the reader is gone before the summary is printed
+    let mut child = Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(["run", "labs/pinned2.toml", "--steps", "200"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("the clothlab binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("clothlab ends");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+    assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{out:?}");
+}
