@@ -80,6 +80,11 @@ pub const OVER_RELAX: f64 = 1.5;
 /// keeps the fallback (which takes back motion) for real trouble.
 pub const MAX_SWEEPS: u32 = 2000;
 
+/// Words of a round's queue tested at once for being empty. pinned2's instructions over 5,400
+/// steps (cachegrind): word by word 5.68 G, groups of 4 / 8 / 16 / 32 words 5.69 / 5.59 / 5.54 /
+/// 5.54 G.
+const SCAN_GROUP: usize = 16;
+
 /// Long-range attachments per free point: its nearest pins by rest distance through the springs
 /// (a whole pinned edge adds little beyond the nearest few).
 pub const ATTACHMENTS: usize = 4;
@@ -155,6 +160,8 @@ pub struct Provot {
     target: Vec<f64>,
     /// constrained springs (the slots with a finite bound)
     constrained: usize,
+    /// one past the largest point a slot names (the rounds index positions unchecked below it)
+    ends_below: usize,
     /// the sweep order as runs of consecutive points (empty: checked spring by spring)
     runs: Vec<kernels::Run>,
     /// the left half, right half and band of the sweep order, in 64-slot words (see
@@ -546,6 +553,13 @@ impl Provot {
             let r = self.regions.iter().find(|r| r.contains(&(w as usize)));
             r.expect("a constrained slot is in a region")
         };
+        self.ends_below = self
+            .a
+            .iter()
+            .chain(&self.b)
+            .map(|&p| p as usize + 1)
+            .max()
+            .unwrap_or(0);
         self.cuts_of = vec![[Cuts::default(); 2]; self.a.len()];
         for k in (0..self.a.len()).filter(|&k| self.spring[k] != u32::MAX) {
             let word = (k / 64) as u32;
@@ -784,8 +798,13 @@ impl Provot {
             words: &self.point_words,
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
+        assert!(
+            self.ends_below <= pos.len(),
+            "the slots name points past the cloth"
+        );
         // SAFETY: the rounds below that run at once (the two halves) move disjoint points: a
-        // half's springs have both ends on its side of the split, and it fixes nothing else
+        // half's springs have both ends on its side of the split, and it fixes nothing else;
+        // they index points only through the slots' ends, all below `ends_below` (asserted)
         let points = unsafe { Points::new(pos) };
         let (mut fixes, mut checks, mut sweeps) = (0u64, 0u64, 0u32);
         let max = self.params.max_sweeps;
@@ -950,8 +969,10 @@ unsafe impl Sync for Points {}
 
 impl Points {
     /// # Safety
-    /// Until the last copy is dropped, `pos` is used only through them, and copies used on
-    /// different threads at once read and write disjoint points.
+    /// Until the last copy is dropped, `pos` is used only through them, copies used on
+    /// different threads at once read and write disjoint points, and every index passed to
+    /// [`Points::get`] and [`Points::add`] is below `pos.len()` (they check it only in debug
+    /// builds: the two checks per spring check were 2.4 % of pinned2's instructions).
     unsafe fn new(pos: &mut [DVec3]) -> Points {
         Points {
             ptr: pos.as_mut_ptr(),
@@ -961,14 +982,14 @@ impl Points {
 
     #[inline(always)]
     fn get(self, p: usize) -> DVec3 {
-        assert!(p < self.len);
-        // SAFETY: in bounds (checked), and no other thread touches p (`Points::new`)
+        debug_assert!(p < self.len);
+        // SAFETY: in bounds and touched by no other thread (`Points::new`'s contract)
         unsafe { *self.ptr.add(p) }
     }
 
     #[inline(always)]
     fn add(self, p: usize, d: DVec3) {
-        assert!(p < self.len);
+        debug_assert!(p < self.len);
         // SAFETY: as in `get`
         unsafe { *self.ptr.add(p) += d }
     }
@@ -1058,41 +1079,69 @@ impl<'a, 's> Sweep<'a, 's> {
     fn round<const FORWARD: bool>(&mut self, pos: Points) -> bool {
         let words = self.this.len();
         let (mut queued, mut checks) = (0u64, 0u64);
-        for step in 0..words {
-            let w = if FORWARD { step } else { words - 1 - step };
-            // the word's bits stay in a register; a fix queues into the (emptied) word in memory
-            let mut bits = self.this[w];
-            if bits == 0 {
-                continue;
-            }
-            self.this[w] = 0;
-            let first = (self.base + w) * 64;
-            let slots: &[SlotCheck; 64] = self.slots.checks[first..first + 64]
-                .try_into()
-                .expect("checks padded to whole words");
-            while bits != 0 {
-                let bit = if FORWARD {
-                    bits.trailing_zeros()
-                } else {
-                    63 - bits.leading_zeros()
-                };
-                bits &= !(1u64 << bit);
-                checks += 1;
-                let slot = slots[bit as usize];
-                let (a, b) = (slot.a as usize, slot.b as usize);
-                let d = pos.get(b) - pos.get(a);
-                let l2 = d.length_squared();
-                if l2 > slot.tol2 {
-                    // d by components, so it stays in registers
-                    let (k, d) = (first + bit as usize, (d.x, d.y, d.z));
-                    queued |= self.fix::<FORWARD>(pos, k, (a, b), d, l2);
-                    // a fix may queue springs further on in this word
-                    bits |= std::mem::take(&mut self.this[w]);
+        // a few words at a time, skipping empty groups with one test: most of a round's words
+        // are empty (a 50² round's queue holds tens of its 227), and the word-by-word scan cost
+        // a third as much as the checks
+        let mut step = 0;
+        while step < words {
+            let n = SCAN_GROUP.min(words - step);
+            let g = if FORWARD { step } else { words - step - n };
+            let any = match <&[u64; SCAN_GROUP]>::try_from(&self.this[g..g + n]) {
+                Ok(group) => group.iter().fold(0, |any, &w| any | w),
+                Err(_) => 1,
+            };
+            if any != 0 {
+                for i in 0..n {
+                    let w = if FORWARD { g + i } else { g + n - 1 - i };
+                    self.word::<FORWARD>(pos, w, &mut queued, &mut checks);
                 }
             }
+            step += n;
         }
         self.checks += checks;
         queued != 0
+    }
+
+    /// Checks and fixes the slots queued in word `w` of `this`, in order, emptying it (and
+    /// what its fixes queue into it ahead of them).
+    #[inline(always)]
+    fn word<const FORWARD: bool>(
+        &mut self,
+        pos: Points,
+        w: usize,
+        queued: &mut u64,
+        checks: &mut u64,
+    ) {
+        // the word's bits stay in a register; a fix queues into the (emptied) word in memory
+        let mut bits = self.this[w];
+        if bits == 0 {
+            return;
+        }
+        self.this[w] = 0;
+        let first = (self.base + w) * 64;
+        let slots: &[SlotCheck; 64] = self.slots.checks[first..first + 64]
+            .try_into()
+            .expect("checks padded to whole words");
+        while bits != 0 {
+            let bit = if FORWARD {
+                bits.trailing_zeros()
+            } else {
+                63 - bits.leading_zeros()
+            };
+            bits &= !(1u64 << bit);
+            *checks += 1;
+            let slot = slots[bit as usize];
+            let (a, b) = (slot.a as usize, slot.b as usize);
+            let d = pos.get(b) - pos.get(a);
+            let l2 = d.length_squared();
+            if l2 > slot.tol2 {
+                // d by components, so it stays in registers
+                let (k, d) = (first + bit as usize, (d.x, d.y, d.z));
+                *queued |= self.fix::<FORWARD>(pos, k, (a, b), d, l2);
+                // a fix may queue springs further on in this word
+                bits |= std::mem::take(&mut self.this[w]);
+            }
+        }
     }
 
     /// Shortens slot `k` (ends `a`, `b`, `d` = pos[b] − pos[a] with |d|² = `l2`), which is beyond
@@ -1143,17 +1192,20 @@ impl<'a, 's> Sweep<'a, 's> {
             } else {
                 (lower, upper)
             };
+            // SAFETY (the four `queue_into`s): entries `first..end` of p's list are the words
+            // of k's region (`Cuts`), which `this` and `next` cover from `base` on, and k's own
+            // word is one of them
             for e in ahead {
-                self.this[e.word as usize - base] |= e.bits;
+                unsafe { queue_into(self.this, e.word as usize - base, e.bits) };
             }
             for e in behind {
-                self.next[e.word as usize - base] |= e.bits;
+                unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
                 queued |= e.bits;
             }
             let mine = list[own].bits;
             debug_assert!(own_word < words);
-            self.this[own_word] |= mine & own_ahead;
-            self.next[own_word] |= mine & own_behind;
+            unsafe { queue_into(self.this, own_word, mine & own_ahead) };
+            unsafe { queue_into(self.next, own_word, mine & own_behind) };
             queued |= mine & own_behind;
             for e in list[..first].iter().chain(&list[end..]) {
                 self.out[e.word as usize - self.out_base] |= e.bits;
@@ -1161,6 +1213,18 @@ impl<'a, 's> Sweep<'a, 's> {
         }
         queued
     }
+}
+
+/// `queue[w] |= bits`, unchecked in release builds: a fix queues some twenty words, and their
+/// bounds checks were 2 % of pinned2's instructions.
+///
+/// # Safety
+/// `w < queue.len()`.
+#[inline(always)]
+unsafe fn queue_into(queue: &mut [u64], w: usize, bits: u64) {
+    debug_assert!(w < queue.len());
+    // SAFETY: the caller's promise
+    unsafe { *queue.get_unchecked_mut(w) |= bits }
 }
 
 /// The largest t ≥ 0 with |d0 + t (d1 − d0)| ≤ l, given |d0| ≤ l < |d1| (the feasible t of one
