@@ -1200,8 +1200,9 @@ impl<'a, 's> Sweep<'a, 's> {
             }
             for e in behind {
                 unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
-                queued |= e.bits;
             }
+            // every entry of a list has a bit (a point lists only words holding its springs)
+            queued |= behind.len() as u64;
             let mine = list[own].bits;
             debug_assert!(own_word < words);
             unsafe { queue_into(self.this, own_word, mine & own_ahead) };
