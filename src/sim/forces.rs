@@ -22,6 +22,14 @@ pub struct ForceKernel {
     stencil: stencil::Scratch,
 }
 
+impl ForceKernel {
+    /// The stencil kernel's live rest lengths, which the statistics read too (refreshing them
+    /// when a spring tore since the step's force pass).
+    pub fn live_rest(&mut self) -> &mut stencil::LiveRest {
+        &mut self.stencil.live
+    }
+}
+
 fn model(scene: &Scene) -> ForceModel {
     ForceModel {
         k: stiffness(scene),

@@ -11,7 +11,7 @@ use serde::Serialize;
 use glam::DVec3;
 
 use crate::sim::simd::widest_simd;
-use crate::sim::stencil::{FamilySlots, Stencil, FAMILIES};
+use crate::sim::stencil::{FamilySlots, LiveRest, Stencil, FAMILIES};
 use crate::sim::{Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
@@ -154,6 +154,12 @@ impl EnergyBudget {
 /// Fills the whole-cloth measures of `stats` from the current state (one pass over points and
 /// springs, no allocation).
 pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
+    measure_with(cloth, scene, stats, &mut LiveRest::default());
+}
+
+/// [`measure`] with the stencil's live rest lengths kept between calls (the `Stepper` passes its
+/// force kernel's; they are refreshed here when a spring tore since).
+pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut LiveRest) {
     let m = scene.point_mass;
     let p = point_sums(&cloth.pos, &cloth.vel, scene.gravity);
     let mut drift = 0.0f64;
@@ -163,7 +169,10 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     let s = &cloth.springs;
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
     let e = match &s.stencil {
-        Some(st) => stencil_sums(&cloth.pos, st, &s.alive, k_of),
+        Some(st) => {
+            live.refresh(st, &s.alive);
+            stencil_sums(&cloth.pos, st, live, k_of)
+        }
         None => spring_sums_split(&cloth.pos, s, 0..s.len(), k_of),
     };
     stats.points = cloth.point_count();
@@ -302,21 +311,13 @@ fn spring_sums_split(
 /// sums take 5.7 % of the run instead of [`spring_sums`]'s 8.7 %). The first three families and
 /// the last three are summed apart (on two threads where there are two and the grid is large)
 /// and added in that order, so the bits are the same on any thread count.
-fn stencil_sums(pos: &[DVec3], st: &Stencil, alive: &[bool], k_of: [f64; 3]) -> SpringSums {
-    let mut present = st.families();
+fn stencil_sums(pos: &[DVec3], st: &Stencil, live: &LiveRest, k_of: [f64; 3]) -> SpringSums {
+    let mut present = st.families(live);
     let families: [Option<FamilySlots>; FAMILIES] = std::array::from_fn(|_| present.next());
     let sum = |fams: &[Option<FamilySlots>]| {
         fams.iter().flatten().fold(SpringSums::NONE, |sum, f| {
             let k = k_of[f.kind as usize];
-            sum.then(family_sums(
-                pos,
-                f.offset,
-                f.first,
-                f.spring_of,
-                f.rest,
-                alive,
-                k,
-            ))
+            sum.then(family_sums(pos, f.offset, f.first, f.rest_live, k))
         })
     };
     let (first, second) = families.split_at(FAMILIES / 2);
@@ -328,15 +329,12 @@ fn stencil_sums(pos: &[DVec3], st: &Stencil, alive: &[bool], k_of: [f64; 3]) -> 
     a.then(b)
 }
 
-/// One family's slots as [`family_sums`] reads them (all slices of one length).
+/// One family's slots as [`family_sums`] reads them (all slices of one length): the ends and
+/// the live rest lengths (NaN: no live spring).
 struct Slots<'a> {
     a: &'a [DVec3],
     b: &'a [DVec3],
-    springs: &'a [u32],
-    rest: &'a [f64],
-    alive: &'a [bool],
-    /// `alive.len() − 1`
-    last: usize,
+    rest_live: &'a [f64],
     k: f64,
 }
 
@@ -385,56 +383,49 @@ impl Lanes {
     /// Adds the `len` ≤ [`BLOCK`] slots from `c` on.
     #[inline(always)]
     fn add(&mut self, s: &Slots, c: usize, len: usize) {
-        // x/y/z copies of both ends, rest lengths and a liveness mask (the one gather), zero
-        // past `len`: the lane loop below is then contiguous vector work with no branch
+        // x/y/z copies of both ends and the live rest lengths, NaN (no spring) past `len`: the
+        // lane loop below is then contiguous vector work with no branch
         let mut d = [[0.0f64; BLOCK]; 3];
-        let (mut rest, mut live) = ([0.0f64; BLOCK], [0.0f64; BLOCK]);
-        // two loops: the gather of `alive` would keep the differences from vectorising
-        let (a, b, r) = (&s.a[c..c + len], &s.b[c..c + len], &s.rest[c..c + len]);
+        let mut rest = [f64::NAN; BLOCK];
+        let (a, b, r) = (&s.a[c..c + len], &s.b[c..c + len], &s.rest_live[c..c + len]);
         for t in 0..len {
             (d[0][t], d[1][t], d[2][t]) = (b[t].x - a[t].x, b[t].y - a[t].y, b[t].z - a[t].z);
             rest[t] = r[t];
-        }
-        for (l, &spring) in live[..len].iter_mut().zip(&s.springs[c..c + len]) {
-            let up = spring != u32::MAX && s.alive[(spring as usize).min(s.last)];
-            *l = if up { 1.0 } else { 0.0 };
         }
         for base in (0..BLOCK).step_by(LANES) {
             for l in 0..LANES {
                 let t = base + l;
                 let (dx, dy, dz, r) = (d[0][t], d[1][t], d[2][t], rest[t]);
                 let stretch = (dx * dx + dy * dy + dz * dz).sqrt() - r;
-                self.push(l, s.k, stretch, r, live[t] != 0.0);
+                self.push(l, s.k, stretch, r, !r.is_nan());
             }
         }
     }
 }
 
 widest_simd! {
-    /// [`spring_sums`] over one family's slots `first..` (slot p: the spring `spring_of[p]`
-    /// between points p and p − offset, `u32::MAX` where there is none), all of stiffness `k`.
+    /// [`spring_sums`] over one family's slots `first..` (slot p: between points p and
+    /// p − offset, live rest length `rest_live[p]`, NaN where there is no live spring), all of
+    /// stiffness `k`.
     fn family_sums(
         pos: &[DVec3],
         offset: usize,
         first: usize,
-        spring_of: &[u32],
-        rest: &[f64],
-        alive: &[bool],
+        rest_live: &[f64],
         k: f64,
     ) -> SpringSums {
-        let n = pos.len().min(spring_of.len()).min(rest.len());
-        if first >= n || alive.is_empty() {
+        let n = pos.len().min(rest_live.len());
+        if first >= n {
             return SpringSums::NONE;
         }
         // one slice per stream, all of one length, so the loop carries no bounds checks
         let (a, b) = (&pos[first..n], &pos[first - offset..n - offset]);
-        let (springs, rest) = (&spring_of[first..n], &rest[first..n]);
-        let last = alive.len() - 1;
+        let rest_live = &rest_live[first..n];
         let m = a.len();
         // blocks of BLOCK slots, so the lane loop has a fixed length and becomes vector code
         let mut lanes = Lanes::START;
         let full = m - m % BLOCK;
-        let slots = Slots { a, b, springs, rest, alive, last, k };
+        let slots = Slots { a, b, rest_live, k };
         for c in (0..full).step_by(BLOCK) {
             lanes.add(&slots, c, BLOCK);
         }

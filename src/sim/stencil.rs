@@ -157,27 +157,29 @@ impl Stencil {
 }
 
 /// One family's springs as the stencil lays them out, for passes over every spring that want
-/// contiguous slots instead of gathers (`stats::measure`): slot `p` (from `first` on) is the
-/// spring `spring_of[p]` (`u32::MAX`: none) between points `p` and `p − offset`.
+/// contiguous slots instead of gathers (`stats::measure`): slot `p` (from `first` on) joins
+/// points `p` and `p − offset`, with the live rest length `rest_live[p]` (NaN: no live spring).
 pub(crate) struct FamilySlots<'a> {
     pub kind: SpringKind,
     pub offset: usize,
     pub first: usize,
-    pub spring_of: &'a [u32],
-    pub rest: &'a [f64],
+    pub rest_live: &'a [f64],
 }
 
 impl Stencil {
-    /// The present families, in the kernel's order.
-    pub(crate) fn families(&self) -> impl Iterator<Item = FamilySlots<'_>> {
+    /// The present families, in the kernel's order, with their live rest lengths from `live`
+    /// (refreshed for this stencil).
+    pub(crate) fn families<'a>(
+        &'a self,
+        live: &'a LiveRest,
+    ) -> impl Iterator<Item = FamilySlots<'a>> {
         (0..FAMILIES).filter(|&f| self.present[f]).map(move |f| {
             let (dx, dy) = STEP[f];
             FamilySlots {
                 kind: FAMILY_KIND[f],
                 offset: offset(self.nx, f),
                 first: dy * self.nx + dx.max(0) as usize,
-                spring_of: &self.spring_of[f],
-                rest: &self.rest[f],
+                rest_live: live.family(self, f),
             }
         })
     }
@@ -304,24 +306,22 @@ impl Window {
     }
 }
 
-/// Buffers the kernel reuses from step to step (kept by the caller, e.g. the `Stepper`).
+/// Per family, each slot's rest length where its spring is alive and NaN elsewhere, for the
+/// springs' `alive` flags it was last refreshed from: the spring loop streams one array a slot
+/// for both (a separate live mask was half that stream), and the statistics read it instead of
+/// gathering `alive` through `spring_of` (most of their cost per spring). On cache lines, as
+/// the kernel's window is.
 #[derive(Default)]
-pub struct Scratch {
-    /// per family, the slot's rest length where its spring is alive and NaN elsewhere: the
-    /// spring loop streams one array a slot for both (a separate live mask was half that
-    /// stream); on cache lines, as the window is
+pub struct LiveRest {
     rest_live: [Lines; FAMILIES],
-    /// `springs.alive` and the stencil `live` was derived from
+    /// `springs.alive` and the stencil `rest_live` was derived from
     alive_seen: Vec<bool>,
     live_of: u64,
-    tasks: Vec<TaskBuffers>,
-    /// the other velocity buffer of symplectic Euler (the caller swaps it with the cloth's)
-    pub vel_next: Vec<DVec3>,
 }
 
-impl Scratch {
+impl LiveRest {
     /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
-    pub fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
+    pub fn refresh(&mut self, st: &Stencil, alive: &[bool]) {
         if self.live_of == st.id && self.alive_seen == alive {
             return;
         }
@@ -339,6 +339,29 @@ impl Scratch {
         self.alive_seen.clear();
         self.alive_seen.extend_from_slice(alive);
         self.live_of = st.id;
+    }
+
+    /// Family `f`'s live rest lengths by slot (as [`Stencil::families`] numbers them), as last
+    /// refreshed for `st`.
+    pub(crate) fn family(&self, st: &Stencil, f: usize) -> &[f64] {
+        assert!(self.live_of == st.id, "refresh before reading");
+        &self.rest_live[f]
+    }
+}
+
+/// Buffers the kernel reuses from step to step (kept by the caller, e.g. the `Stepper`).
+#[derive(Default)]
+pub struct Scratch {
+    pub live: LiveRest,
+    tasks: Vec<TaskBuffers>,
+    /// the other velocity buffer of symplectic Euler (the caller swaps it with the cloth's)
+    pub vel_next: Vec<DVec3>,
+}
+
+impl Scratch {
+    /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
+    pub fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
+        self.live.refresh(st, alive);
     }
 }
 
@@ -372,14 +395,14 @@ pub fn run(
         Finish::SymplecticEuler(_) => (n, n),
     };
     assert_eq!((io.out.len(), io.out_vel.len()), outputs);
-    assert!(scratch.live_of == st.id, "refresh_live before run");
+    assert!(scratch.live.live_of == st.id, "refresh_live before run");
     let tasks = task_count(st.nx, st.ny, model.parallel_from);
     if scratch.tasks.len() < tasks {
         scratch.tasks.resize_with(tasks, TaskBuffers::default);
     }
     let ctx = Kernel {
         st,
-        rest_live: &scratch.rest_live,
+        rest_live: &scratch.live.rest_live,
         model,
         wind_share,
         finish,

@@ -44,7 +44,7 @@ impl Stepper {
             return;
         }
         if stats.steps == 0 {
-            stats::measure(cloth, scene, stats);
+            stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
             stats.budget = EnergyBudget::at_start(cloth, scene, stats);
         }
         let n = cloth.point_count();
@@ -165,7 +165,7 @@ impl Stepper {
     /// Refreshes the whole-cloth measures of `stats` and checks for divergence (done every frame by
     /// `step`; call it at any other publish point).
     pub fn publish(&mut self, cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
-        stats::measure(cloth, scene, stats);
+        stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
         if stats.diverged.is_none() && stats.steps > 0 {
             if let Some(reason) = stats::divergence(cloth, stats) {
                 stats.diverged = Some(Divergence {
