@@ -949,7 +949,7 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 /// alternating runs: 99.2 → 89.3 µs and 529 → 473 µs), with the same bits: the same two roundings
 /// per point, in the same order.
 ///
-/// A slot with no live spring has a NaN rest length (`Scratch::rest_live`), so liveness comes
+/// A slot with no live spring has a NaN rest length (`LiveRest`), so liveness comes
 /// from the one array the loop streams anyway: 2–9 % less CPU time per step from 56² to 256² than
 /// with a separate mask of f64s (median of 8 alternating runs; a mask of bytes was 11–14 % faster
 /// at 128² but 11–15 % slower at 64²).
