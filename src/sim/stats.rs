@@ -152,13 +152,13 @@ impl EnergyBudget {
 }
 
 /// Fills the whole-cloth measures of `stats` from the current state (one pass over points and
-/// springs, no allocation).
+/// springs; it builds the stencil's live rest lengths afresh, where [`measure_with`] reuses them).
 pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
     measure_with(cloth, scene, stats, &mut LiveRest::default());
 }
 
 /// [`measure`] with the stencil's live rest lengths kept between calls (the `Stepper` passes its
-/// force kernel's; they are refreshed here when a spring tore since).
+/// force kernel's; they are refreshed here when a spring tore since): no allocation once warm.
 pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut LiveRest) {
     let m = scene.point_mass;
     let p = point_sums(&cloth.pos, &cloth.vel, scene.gravity);
