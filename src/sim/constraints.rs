@@ -178,9 +178,11 @@ pub struct Provot {
     slot_pin: [Vec<f64>; 3],
     pins: Vec<u32>,
     pin_pos: Vec<DVec3>,
-    /// x/y/z copies of the positions for the vector loops, and their per-slot flags
+    /// x/y/z copies of the positions for the vector loops, and their per-slot flags (or, where
+    /// the check writes bits, the upper half's bits on two threads)
     xyz: [Vec<f64>; 3],
     flags: Vec<u8>,
+    upper_round: Vec<u64>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,
     /// per slot, what a round's check reads, packed so one cache line serves a check (padded
@@ -682,7 +684,6 @@ impl Provot {
             prepare(0, p0, [x0, y0, z0]);
         }
         let [x, y, z] = &self.xyz;
-        self.flags.resize(self.a.len(), 0);
         let total = self.runs.last().map_or(0, |r| r.first + r.len) as usize;
         let mid = if parallel {
             self.runs
@@ -691,9 +692,30 @@ impl Provot {
             self.runs.len()
         };
         let split_slot = self.runs.get(mid).map_or(total, |r| r.first as usize);
-        let (f0, f1) = self.flags.split_at_mut(split_slot);
         let tol2 = &self.tol2;
         let (r0, r1) = self.runs.split_at(mid);
+        #[cfg(target_arch = "x86_64")]
+        if crate::sim::simd::widest_is_avx2() {
+            let round = &mut self.this_round;
+            if parallel {
+                // the halves' bits meet inside a word: one bitset each, then ORed
+                let upper = &mut self.upper_round;
+                upper.clear();
+                upper.resize(words, 0);
+                rayon::join(
+                    || kernels::over_limit_bits([x, y, z], r0, tol2, round),
+                    || kernels::over_limit_bits([x, y, z], r1, tol2, upper),
+                );
+                for (w, u) in round.iter_mut().zip(upper.iter()) {
+                    *w |= u;
+                }
+            } else {
+                kernels::over_limit_bits([x, y, z], r0, tol2, round);
+            }
+            return;
+        }
+        self.flags.resize(self.a.len(), 0);
+        let (f0, f1) = self.flags.split_at_mut(split_slot);
         if parallel {
             rayon::join(
                 || kernels::over_limit([x, y, z], r0, tol2, f0, 0),
