@@ -103,14 +103,102 @@ widest_simd! {
     }
 }
 
+/// The bounding box (lo, hi) of the displacements `now[p] − then[p]`, and whether every one is
+/// finite (`then` at least as long as `now`). Four points at a time, in twelve lanes each for
+/// lo and hi: the box is the same whatever order the values come in, and the comparisons (not
+/// `f64::min`, whose NaN rule costs blends) keep a NaN out of it, which the finite test reports
+/// anyway. Where the widest unit is AVX2 the twelve lanes are three vectors written out: the
+/// compiler's build of the loop shuffled them: 17.5 instructions a point against 5.3
+/// (cachegrind, labs/self_collision.toml, where the Verlet list calls this every step).
+pub(crate) fn displacement_box(
+    now: &[glam::DVec3],
+    then: &[glam::DVec3],
+) -> (glam::DVec3, glam::DVec3, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if widest_is_avx2() {
+        let then = &then[..now.len()];
+        // SAFETY: the CPU has AVX2, and the slices are of one length
+        return unsafe { displacement_box_avx2(coords(now), coords(then)) };
+    }
+    displacement_box_compiled(now, then)
+}
+
+/// [`displacement_box`] over the coordinates (`a − b`, of one length, a multiple of 3), twelve
+/// lanes as three vectors: `_mm256_min_pd(d, lo)` is `if d < lo { d } else { lo }`, the
+/// compiled loop's comparison, so the same box.
+///
+/// # Safety
+/// The CPU must have AVX2; `a` and `b` must be of one length.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn displacement_box_avx2(a: &[f64], b: &[f64]) -> (glam::DVec3, glam::DVec3, bool) {
+    use std::arch::x86_64::*;
+    let body = a.len() / 12 * 12;
+    let (mut lo, mut hi) = (
+        [_mm256_set1_pd(f64::INFINITY); 3],
+        [_mm256_set1_pd(f64::NEG_INFINITY); 3],
+    );
+    let (zero, mut finite) = (_mm256_setzero_pd(), [_mm256_setzero_pd(); 3]);
+    let mut k = 0;
+    while k < body {
+        for v in 0..3 {
+            // SAFETY: k + 4v + 4 ≤ body ≤ the length of both
+            let d = unsafe {
+                _mm256_sub_pd(
+                    _mm256_loadu_pd(a.as_ptr().add(k + 4 * v)),
+                    _mm256_loadu_pd(b.as_ptr().add(k + 4 * v)),
+                )
+            };
+            lo[v] = _mm256_min_pd(d, lo[v]);
+            hi[v] = _mm256_max_pd(d, hi[v]);
+            // Δ · 0 is 0 for a finite Δ and NaN otherwise
+            finite[v] = _mm256_add_pd(finite[v], _mm256_mul_pd(d, zero));
+        }
+        k += 12;
+    }
+    let (mut l, mut h, mut z) = ([[0.0f64; 4]; 3], [[0.0f64; 4]; 3], [[0.0f64; 4]; 3]);
+    for v in 0..3 {
+        // SAFETY: four doubles each
+        unsafe {
+            _mm256_storeu_pd(l[v].as_mut_ptr(), lo[v]);
+            _mm256_storeu_pd(h[v].as_mut_ptr(), hi[v]);
+            _mm256_storeu_pd(z[v].as_mut_ptr(), finite[v]);
+        }
+    }
+    for (k, (x, y)) in a[body..].iter().zip(&b[body..]).enumerate() {
+        let (v, lane, moved) = (k / 4, k % 4, x - y);
+        if moved < l[v][lane] {
+            l[v][lane] = moved;
+        }
+        if moved > h[v][lane] {
+            h[v][lane] = moved;
+        }
+        z[v][lane] += moved * 0.0;
+    }
+    box_of_lanes(l, h, z)
+}
+
+/// The box and the finite test from the twelve lanes: lane 4v + l holds coordinate
+/// (4v + l) mod 3 of its points.
+fn box_of_lanes(
+    lo: [[f64; 4]; 3],
+    hi: [[f64; 4]; 3],
+    zero: [[f64; 4]; 3],
+) -> (glam::DVec3, glam::DVec3, bool) {
+    let (mut blo, mut bhi) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
+    for v in 0..3 {
+        for l in 0..4 {
+            let c = (4 * v + l) % 3;
+            blo[c] = blo[c].min(lo[v][l]);
+            bhi[c] = bhi[c].max(hi[v][l]);
+        }
+    }
+    let finite = zero.iter().flatten().all(|&z| z == 0.0);
+    (blo, bhi, finite)
+}
+
 widest_simd! {
-    /// The bounding box (lo, hi) of the displacements `now[p] − then[p]`, and whether every one
-    /// is finite (`then` at least as long as `now`). Four points at a time, in twelve lanes
-    /// each for lo and hi: the box is the same whatever order the values come in, and the
-    /// comparisons (not `f64::min`, whose NaN rule costs blends) keep a NaN out of it, which
-    /// the finite test reports anyway.
-    pub(crate) fn displacement_box(now: &[glam::DVec3], then: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3, bool) {
-        use glam::DVec3;
+    fn displacement_box_compiled(now: &[glam::DVec3], then: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3, bool) {
         let n = now.len();
         let (a, b) = (coords(now), coords(&then[..n]));
         let mut lo = [[f64::INFINITY; 4]; 3];
@@ -137,17 +225,7 @@ widest_simd! {
         for (k, (x, y)) in a[body..].iter().zip(&b[body..]).enumerate() {
             lane(k / 4, k % 4, x - y);
         }
-        // lane 4v + l holds coordinate (4v + l) mod 3 of its points
-        let (mut blo, mut bhi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
-        for v in 0..3 {
-            for l in 0..4 {
-                let c = (4 * v + l) % 3;
-                blo[c] = blo[c].min(lo[v][l]);
-                bhi[c] = bhi[c].max(hi[v][l]);
-            }
-        }
-        let finite = zero.iter().flatten().all(|&z| z == 0.0);
-        (blo, bhi, finite)
+        box_of_lanes(lo, hi, zero)
     }
 }
 
@@ -301,16 +379,18 @@ mod tests {
                     .map(|(p, q)| *q + DVec3::new(0.01 * p as f64, -0.02, 0.003 * (p % 3) as f64))
                     .collect();
                 now[big] += DVec3::new(-5.0, 7.0, 0.5);
-                let (lo, hi, finite) = super::displacement_box(&now, &then);
-                assert!(finite);
-                assert_eq!((lo, hi), plain(&now, &then), "n {n}, big {big}");
-                for bad in [f64::NAN, f64::INFINITY] {
-                    let mut odd = now.clone();
-                    odd[big].y = bad;
-                    assert!(
-                        !super::displacement_box(&odd, &then).2,
-                        "n {n}, {bad} at {big}"
-                    );
+                // the widest path and the compiled loop
+                type BoxFn = fn(&[DVec3], &[DVec3]) -> (DVec3, DVec3, bool);
+                let paths: [BoxFn; 2] = [super::displacement_box, super::displacement_box_compiled];
+                for f in paths {
+                    let (lo, hi, finite) = f(&now, &then);
+                    assert!(finite);
+                    assert_eq!((lo, hi), plain(&now, &then), "n {n}, big {big}");
+                    for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                        let mut odd = now.clone();
+                        odd[big].y = bad;
+                        assert!(!f(&odd, &then).2, "n {n}, {bad} at {big}");
+                    }
                 }
             }
         }
