@@ -12,17 +12,29 @@ use glam::DVec3;
 use crate::lab::Integrator;
 use crate::sim::build::triangle_points;
 use crate::sim::integrate::{symplectic_euler, verlet};
+use crate::sim::split_tuner::SplitTuner;
 use crate::sim::stencil::{self, Finish, ForceModel, Io};
 use crate::sim::{par, Cloth, Scene, Springs};
 
 /// Buffers of the force pass kept from step to step (the stencil kernel's live masks, task
-/// windows and spare velocity buffer).
+/// windows and spare velocity buffer), and whether a mid-size cloth splits it across threads.
 #[derive(Default)]
 pub struct ForceKernel {
     stencil: stencil::Scratch,
+    split: SplitTuner,
 }
 
 impl ForceKernel {
+    /// Notes a whole step's `seconds` for the choice of splitting the force pass, where that
+    /// choice is open: a Provot pass follows, more than one thread, and a cloth between
+    /// [`stencil::PAR_MIN_POINTS`] and [`stencil::PAR_MIN_POINTS_SERIAL_STEP`] points.
+    pub fn note_step(&mut self, points: usize, scene: &Scene, seconds: f64) {
+        let open = (stencil::PAR_MIN_POINTS..stencil::PAR_MIN_POINTS_SERIAL_STEP).contains(&points);
+        if open && scene.provot.is_some() && rayon::current_num_threads() > 1 {
+            self.split.record(seconds);
+        }
+    }
+
     /// The stencil kernel's live rest lengths, which the statistics read too (refreshing them
     /// when a spring tore since the step's force pass).
     pub fn live_rest(&mut self) -> &mut stencil::LiveRest {
@@ -30,12 +42,13 @@ impl ForceKernel {
     }
 }
 
-fn model(scene: &Scene) -> ForceModel {
+/// The kernel's constants; `split` from the kernel's [`SplitTuner`].
+fn model(scene: &Scene, split: bool) -> ForceModel {
     ForceModel {
         k: stiffness(scene),
         kd: scene.spring_damping,
         weight: scene.gravity * scene.point_mass,
-        parallel_from: if scene.provot.is_some() {
+        parallel_from: if scene.provot.is_some() && !split {
             stencil::PAR_MIN_POINTS_SERIAL_STEP
         } else {
             stencil::PAR_MIN_POINTS
@@ -140,7 +153,7 @@ pub fn total_forces_with(
             out,
             out_vel: &mut [],
         };
-        let m = model(scene);
+        let m = model(scene, kernel.split.split());
         stencil::run(st, k, &m, wind_share, Finish::Store, &cloth.pinned, io);
         return;
     }
@@ -167,9 +180,9 @@ pub fn forces_and_integrate(
     let Some(st) = cloth.springs.stencil.clone() else {
         return false;
     };
+    let m = model(scene, kernel.split.split());
     let k = &mut kernel.stencil;
     k.refresh_live(&st, &cloth.springs.alive);
-    let m = model(scene);
     // the kernel reads the start-of-step state throughout and writes the next positions into
     // `prev` (Verlet reads each point's own `prev` first) and symplectic Euler's velocities into
     // the spare buffer; swapping them in leaves `prev` holding the start-of-step positions

@@ -11,6 +11,7 @@ pub mod par;
 pub mod run;
 pub mod scene;
 mod simd;
+pub mod split_tuner;
 pub mod stats;
 pub mod stencil;
 pub mod stepper;

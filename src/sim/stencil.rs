@@ -58,7 +58,8 @@ pub const PAR_MIN_POINTS: usize = 800;
 /// [`PAR_MIN_POINTS`] when the rest of the step is mostly serial (the Provot pass): the worker
 /// has gone to sleep by the next step, and waking it costs more than it saves below this (pinned2
 /// at 32², quiet machine: 17,800–18,700 steps/s on two threads from 800 points, 22,000 from 3,000;
-/// docs/speed.md).
+/// docs/speed.md). Between the two the split is timed both ways and taken where it is faster
+/// (`sim::split_tuner`).
 pub const PAR_MIN_POINTS_SERIAL_STEP: usize = 3000;
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);

@@ -153,7 +153,9 @@ impl Stepper {
 
         stats.steps += 1;
         stats.sim_time_s = stats.steps as f64 * scene.dt;
-        stats.wall_time_s += t.duration_since(started).as_secs_f64();
+        let seconds = t.duration_since(started).as_secs_f64();
+        stats.wall_time_s += seconds;
+        self.kernel.note_step(n, scene, seconds);
         if stats
             .steps
             .is_multiple_of(scene.steps_per_frame.max(1) as u64)
