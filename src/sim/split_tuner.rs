@@ -10,13 +10,16 @@
 //! the scene changes. Timing never reaches the results, only the thread count they come from.
 
 /// Steps in one timed block.
-pub const BLOCK_STEPS: u32 = 64;
+pub const BLOCK_STEPS: u32 = 32;
 
 /// Timed blocks per mode in a trial (alternating, the serial mode first).
-pub const TRIAL_BLOCKS: usize = 5;
+pub const TRIAL_BLOCKS: usize = 4;
 
-/// Steps between the end of one trial and the start of the next.
-pub const STEPS_BETWEEN_TRIALS: u64 = 20_000;
+/// Steps between the end of one trial and the start of the next: a falling cloth that lands
+/// and piles up changes which mode is faster within a few thousand steps (on labs/
+/// self_collision.toml the split lost while the list was remade every few steps of the landing
+/// and won before and after), and a trial runs only half its steps in the slower mode.
+pub const STEPS_BETWEEN_TRIALS: u64 = 4_096;
 
 /// The split must beat the serial pass's median block by this factor to be chosen: a tie keeps
 /// the second thread asleep.
