@@ -263,11 +263,14 @@ impl CacheKey {
         let s = &cloth.springs;
         // eight pin flags at a time (this runs every step): a count and a hash of where they are
         let (mut pins, mut pin_hash) = (0, 0u64);
-        for (w, eight) in cloth.pinned.chunks(8).enumerate() {
-            let mut word = 0u64;
-            for (i, &p) in eight.iter().enumerate() {
-                word |= (p as u64) << (8 * i);
-            }
+        // SAFETY: a bool is one byte, 0 or 1
+        let flags: &[u8] =
+            unsafe { std::slice::from_raw_parts(cloth.pinned.as_ptr().cast(), cloth.pinned.len()) };
+        for (w, eight) in flags.chunks(8).enumerate() {
+            // flag i in byte i (a short last chunk padded with zeros): one load, not a shift per flag
+            let mut bytes = [0u8; 8];
+            bytes[..eight.len()].copy_from_slice(eight);
+            let word = u64::from_le_bytes(bytes);
             if word != 0 {
                 pins += word.count_ones() as usize;
                 pin_hash =
