@@ -178,10 +178,10 @@ pub struct Provot {
     slot_pin: [Vec<f64>; 3],
     pins: Vec<u32>,
     pin_pos: Vec<DVec3>,
-    /// x/y/z copies of the positions for the vector loops, and their per-slot flags (or, where
-    /// the check writes bits, the upper half's bits on two threads)
+    /// x/y/z copies of the positions for the vector loops, and their per-slot flags
     xyz: [Vec<f64>; 3],
     flags: Vec<u8>,
+    /// where the first check writes bits (AVX2), the upper half's on two threads
     upper_round: Vec<u64>,
     /// the swept positions while the fallback blends
     x1: Vec<DVec3>,

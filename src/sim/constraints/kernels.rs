@@ -285,13 +285,8 @@ mod tests {
         }
     }
 
-    #[cfg(target_arch = "x86_64")]
-    #[test]
-    fn the_bit_check_sets_the_bits_the_byte_check_and_pack_give() {
-        if !crate::sim::simd::widest_is_avx2() {
-            return;
-        }
-        let n = 120;
+    /// `n` points along a curve, and their x/y/z copies by `split`.
+    fn curve(n: usize) -> (Vec<DVec3>, [Vec<f64>; 3]) {
         let pos: Vec<DVec3> = (0..n)
             .map(|p| {
                 let t = p as f64;
@@ -300,6 +295,16 @@ mod tests {
             .collect();
         let (mut x, mut y, mut z) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
         split(&pos, [&mut x, &mut y, &mut z]);
+        (pos, [x, y, z])
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_bit_check_sets_the_bits_the_byte_check_and_pack_give() {
+        if !crate::sim::simd::widest_is_avx2() {
+            return;
+        }
+        let (_, [x, y, z]) = curve(120);
         // runs of every length from 1 to 37 (tails of 1–3 behind 16-spring blocks), one after
         // another, so their slots start at every offset in a word and spill into the next
         let mut runs = Vec::new();
@@ -342,14 +347,7 @@ mod tests {
     #[test]
     fn the_vector_loops_give_the_scalar_formulas_bits() {
         let n = 37;
-        let pos: Vec<DVec3> = (0..n)
-            .map(|p| {
-                let t = p as f64;
-                DVec3::new((t * 0.37).sin(), (t * 0.11).cos() * 0.3, t * 0.01)
-            })
-            .collect();
-        let (mut x, mut y, mut z) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        split(&pos, [&mut x, &mut y, &mut z]);
+        let (pos, [mut x, mut y, mut z]) = curve(n);
         let mut back = vec![DVec3::ZERO; n];
         merge(&mut back, [&x, &y, &z]);
         assert_eq!(back, pos);
