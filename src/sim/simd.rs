@@ -156,76 +156,87 @@ unsafe fn displacement_box_avx2(a: &[f64], b: &[f64]) -> (glam::DVec3, glam::DVe
         }
         k += 12;
     }
-    let (mut l, mut h, mut z) = ([[0.0f64; 4]; 3], [[0.0f64; 4]; 3], [[0.0f64; 4]; 3]);
+    let mut lanes = Lanes::new();
     for v in 0..3 {
         // SAFETY: four doubles each
         unsafe {
-            _mm256_storeu_pd(l[v].as_mut_ptr(), lo[v]);
-            _mm256_storeu_pd(h[v].as_mut_ptr(), hi[v]);
-            _mm256_storeu_pd(z[v].as_mut_ptr(), finite[v]);
+            _mm256_storeu_pd(lanes.lo[v].as_mut_ptr(), lo[v]);
+            _mm256_storeu_pd(lanes.hi[v].as_mut_ptr(), hi[v]);
+            _mm256_storeu_pd(lanes.zero[v].as_mut_ptr(), finite[v]);
         }
     }
     for (k, (x, y)) in a[body..].iter().zip(&b[body..]).enumerate() {
-        let (v, lane, moved) = (k / 4, k % 4, x - y);
-        if moved < l[v][lane] {
-            l[v][lane] = moved;
-        }
-        if moved > h[v][lane] {
-            h[v][lane] = moved;
-        }
-        z[v][lane] += moved * 0.0;
+        lanes.take(k / 4, k % 4, x - y);
     }
-    box_of_lanes(l, h, z)
+    lanes.finish()
 }
 
-/// The box and the finite test from the twelve lanes: lane 4v + l holds coordinate
-/// (4v + l) mod 3 of its points.
-fn box_of_lanes(
+/// [`displacement_box`]'s twelve lanes: lane 4v + l holds coordinate (4v + l) mod 3 of its
+/// points.
+struct Lanes {
     lo: [[f64; 4]; 3],
     hi: [[f64; 4]; 3],
+    /// Δ · 0 summed: 0 while every Δ is finite
     zero: [[f64; 4]; 3],
-) -> (glam::DVec3, glam::DVec3, bool) {
-    let (mut blo, mut bhi) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
-    for v in 0..3 {
-        for l in 0..4 {
-            let c = (4 * v + l) % 3;
-            blo[c] = blo[c].min(lo[v][l]);
-            bhi[c] = bhi[c].max(hi[v][l]);
+}
+
+impl Lanes {
+    #[inline(always)]
+    fn new() -> Self {
+        Lanes {
+            lo: [[f64::INFINITY; 4]; 3],
+            hi: [[f64::NEG_INFINITY; 4]; 3],
+            zero: [[0.0; 4]; 3],
         }
     }
-    let finite = zero.iter().flatten().all(|&z| z == 0.0);
-    (blo, bhi, finite)
+
+    /// One displacement coordinate into lane 4v + l (comparisons, not `f64::min`: see
+    /// [`displacement_box`]).
+    #[inline(always)]
+    fn take(&mut self, v: usize, l: usize, moved: f64) {
+        if moved < self.lo[v][l] {
+            self.lo[v][l] = moved;
+        }
+        if moved > self.hi[v][l] {
+            self.hi[v][l] = moved;
+        }
+        // Δ · 0 is 0 for a finite Δ and NaN otherwise
+        self.zero[v][l] += moved * 0.0;
+    }
+
+    /// The box and the finite test.
+    #[inline(always)]
+    fn finish(self) -> (glam::DVec3, glam::DVec3, bool) {
+        let (mut blo, mut bhi) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
+        for v in 0..3 {
+            for l in 0..4 {
+                let c = (4 * v + l) % 3;
+                blo[c] = blo[c].min(self.lo[v][l]);
+                bhi[c] = bhi[c].max(self.hi[v][l]);
+            }
+        }
+        let finite = self.zero.iter().flatten().all(|&z| z == 0.0);
+        (blo, bhi, finite)
+    }
 }
 
 widest_simd! {
     fn displacement_box_compiled(now: &[glam::DVec3], then: &[glam::DVec3]) -> (glam::DVec3, glam::DVec3, bool) {
         let n = now.len();
         let (a, b) = (coords(now), coords(&then[..n]));
-        let mut lo = [[f64::INFINITY; 4]; 3];
-        let mut hi = [[f64::NEG_INFINITY; 4]; 3];
-        let mut zero = [[0.0f64; 4]; 3];
-        let mut lane = |v: usize, l: usize, moved: f64| {
-            if moved < lo[v][l] {
-                lo[v][l] = moved;
-            }
-            if moved > hi[v][l] {
-                hi[v][l] = moved;
-            }
-            // Δ · 0 is 0 for a finite Δ and NaN otherwise
-            zero[v][l] += moved * 0.0;
-        };
+        let mut lanes = Lanes::new();
         let body = a.len() / 12 * 12;
         for (ca, cb) in a[..body].chunks_exact(12).zip(b[..body].chunks_exact(12)) {
             for v in 0..3 {
                 for l in 0..4 {
-                    lane(v, l, ca[4 * v + l] - cb[4 * v + l]);
+                    lanes.take(v, l, ca[4 * v + l] - cb[4 * v + l]);
                 }
             }
         }
         for (k, (x, y)) in a[body..].iter().zip(&b[body..]).enumerate() {
-            lane(k / 4, k % 4, x - y);
+            lanes.take(k / 4, k % 4, x - y);
         }
-        box_of_lanes(lo, hi, zero)
+        lanes.finish()
     }
 }
 
