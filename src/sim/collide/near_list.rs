@@ -102,7 +102,9 @@ impl NearList {
         assert_eq!(pos.len(), self.anchor.len(), "refresh first");
         let r2 = self.reach * self.reach;
         let mut report = |a: u32, b: u32| {
-            let d = pos[a as usize] - pos[b as usize];
+            // SAFETY: `scan` reports pairs of the list, whose points are those of `anchor`, as
+            // many as `pos` holds (asserted)
+            let d = unsafe { *pos.get_unchecked(a as usize) - *pos.get_unchecked(b as usize) };
             f(&NearPair {
                 a,
                 b,

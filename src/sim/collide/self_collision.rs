@@ -66,26 +66,37 @@ pub fn compute_pushes(cloth: &Cloth, near: &NearList, pushes: &mut Pushes) -> us
         per_point.resize(n, Push::default());
     }
     touched.clear();
+    // a point is touched once: pushing never reallocates
+    touched.reserve(n);
     let reach = near.reach();
     let mut pairs = 0;
+    let per_point = per_point.as_mut_ptr();
     near.for_each_pair(&cloth.pos, |p| {
         pairs += 1;
-        for end in [p.a, p.b] {
-            let e = &mut per_point[end as usize];
+        // coincident points give no direction
+        let push = (p.d2 > 0.0).then(|| {
+            let dist = p.d2.sqrt();
+            p.d * ((reach - dist) / dist)
+        });
+        // the two ends in turn (a ≠ b), each borrowed alone; a point's own additions keep the
+        // list's order
+        for (end, is_a) in [(p.a, true), (p.b, false)] {
+            // SAFETY: the list reports points of `cloth.pos` (`for_each_pair` asserts it was made
+            // for as many), and `per_point` holds one entry per point
+            let e = unsafe { &mut *per_point.add(end as usize) };
             if e.near == 0 {
                 touched.push(end);
             }
             e.near += 1;
-        }
-        let (a, b) = (p.a as usize, p.b as usize);
-        // coincident points give no direction
-        if p.d2 > 0.0 {
-            let dist = p.d2.sqrt();
-            let v = p.d * ((reach - dist) / dist);
-            per_point[a].sum += v;
-            per_point[a].pushes += 1;
-            per_point[b].sum -= v;
-            per_point[b].pushes += 1;
+            if let Some(v) = push {
+                // the push on `b` is exactly the negative of `a`'s
+                if is_a {
+                    e.sum += v;
+                } else {
+                    e.sum -= v;
+                }
+                e.pushes += 1;
+            }
         }
     });
     pairs
