@@ -504,7 +504,12 @@ widest_simd! {
             let w = Window { nx, jb };
             load_window(k, w, je, prev, buf);
             for f in (0..FAMILIES).filter(|&f| k.st.present[f]) {
-                family(k, f, w, je, buf);
+                // in the last block only the springs reaching back into the task's rows: a rows
+                // below r1 + dy (none of a horizontal family); the rest would add to sums of rows
+                // another task finishes (at 32² on two threads, 7 of the first task's 108 rows of
+                // a family)
+                let a_end = if jb >= r1 { je.min(r1 + STEP[f].1) } else { je };
+                family(k, f, w, a_end, buf);
             }
             // rows below jb − 2 were finished before; the top two wait for the next block
             // unless none comes
