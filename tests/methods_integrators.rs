@@ -91,16 +91,14 @@ fn measured_orders_match_theory() {
 /// One free point on a spring to a pinned one, no gravity: x(t) = x₀ + A cos(ωt) along the spring.
 fn oscillator(method: Integrator, dt: f64, seconds: f64) -> Vec<f64> {
     use clothlab::sim::{Cloth, Scene, SpringKind, Springs, Stats, Stepper};
-    let mut springs = Springs {
-        a: vec![0],
-        b: vec![1],
-        rest: vec![1.0],
-        kind: vec![SpringKind::Structural],
-        alive: vec![true],
-        colors: vec![0..1],
-        grid_order: vec![0],
-        ..Springs::default()
-    };
+    let mut springs = Springs::default();
+    springs.a.push(0);
+    springs.b.push(1);
+    springs.rest.push(1.0);
+    springs.kind.push(SpringKind::Structural);
+    springs.push_alive(true);
+    springs.colors.push(0..1);
+    springs.grid_order.push(0);
     springs.build_incidence(2);
     let pos = vec![DVec3::ZERO, DVec3::new(1.1, 0.0, 0.0)];
     let mut cloth = Cloth {

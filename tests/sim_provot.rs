@@ -69,7 +69,7 @@ fn a_strip_cut_off_falls_freely_instead_of_hanging_from_stale_attachments() {
     for k in 0..s.len() {
         let (ja, jb) = (s.a[k] as usize / nx, s.b[k] as usize / nx);
         if ja.min(jb) <= 4 && ja.max(jb) >= 5 {
-            s.alive[k] = false;
+            s.kill(k);
         }
     }
     let strip: Vec<usize> = (0..5 * nx).collect();
@@ -147,7 +147,7 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
                             (30..=34).contains(&i) && (26..=38).contains(&j)
                         };
                         if cut(s.a[k]) || cut(s.b[k]) {
-                            s.alive[k] = false;
+                            s.kill(k);
                         }
                     }
                 }

@@ -236,7 +236,7 @@ pub fn spring_lines(cloth: &Cloth) -> Vec<LineVertex> {
         SpringKind::Structural,
     ] {
         let color = spring_color(kind);
-        for k in (0..s.len()).filter(|&k| s.alive[k] && s.kind[k] == kind) {
+        for k in (0..s.len()).filter(|&k| s.alive()[k] && s.kind[k] == kind) {
             for p in [s.a[k], s.b[k]] {
                 lines.push(LineVertex {
                     position: cloth.pos[p as usize].as_vec3().to_array(),
@@ -311,7 +311,7 @@ mod tests {
         let k = (0..cloth.springs.len())
             .find(|&k| cloth.springs.kind[k] == SpringKind::Structural)
             .unwrap();
-        cloth.springs.alive[k] = false;
+        cloth.springs.kill(k);
         let torn = cloth_mesh(&cloth);
         assert!(torn.indices.len() < full);
         let lines = spring_lines(&cloth);

@@ -97,7 +97,7 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
         springs.b.push(b);
         springs.rest.push(pos[a as usize].distance(pos[b as usize]));
         springs.kind.push(kind);
-        springs.alive.push(true);
+        springs.push_alive(true);
     }
     springs.build_incidence(nx * ny);
     springs.stencil = crate::sim::stencil::Stencil::of(&springs, nx, ny).map(std::sync::Arc::new);
@@ -162,7 +162,7 @@ pub fn mark_alive_triangles(cloth: &Cloth, alive: &mut Vec<bool>) {
     alive.resize(triangle_count(cloth.nx, cloth.ny), true);
     let s = &cloth.springs;
     for k in 0..s.len() {
-        if !s.alive[k] {
+        if !s.alive()[k] {
             for t in edge_triangles(cloth.nx, cloth.ny, s.a[k] as usize, s.b[k] as usize)
                 .into_iter()
                 .flatten()
@@ -258,7 +258,7 @@ mod tests {
         let k = (0..s.len())
             .find(|&k| (s.a[k].min(s.b[k]), s.a[k].max(s.b[k])) == (5, 6))
             .unwrap();
-        s.alive[k] = false;
+        s.kill(k);
         let tris = cloth.triangles();
         assert_eq!(tris.len(), 16);
         for t in &tris {

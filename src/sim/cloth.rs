@@ -1,6 +1,15 @@
 //! Structure-of-arrays cloth state: point positions and springs, grouped for parallel work.
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use glam::DVec3;
+
+/// The next [`Springs::alive_revision`]: one counter for the whole process, so two springs'
+/// flags that differ never carry the same revision.
+fn next_revision() -> u64 {
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
+}
 
 /// Which of the three spring families a spring belongs to (PHYSICS.md, "Springs").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -34,7 +43,13 @@ pub struct Springs {
     pub b: Vec<u32>,
     pub rest: Vec<f64>,
     pub kind: Vec<SpringKind>,
-    pub alive: Vec<bool>,
+    /// whether each spring is intact: read through [`alive`](Self::alive), changed only through
+    /// [`push_alive`](Self::push_alive) and [`kill`](Self::kill), which renew `alive_revision`
+    alive: Vec<bool>,
+    /// a number no other value of any `Springs`' `alive` has carried (0: none pushed yet): what
+    /// caches derived from `alive` (the stencil's live rest lengths, the Provot pass's springs)
+    /// compare every step instead of the flags, which at 256² were 2 % of a step (a memcmp)
+    alive_revision: u64,
     pub colors: Vec<std::ops::Range<usize>>,
     /// CSR offsets into `incidence`, one more than there are points (empty until built)
     pub incidence_offsets: Vec<u32>,
@@ -56,6 +71,31 @@ impl Springs {
     pub fn is_empty(&self) -> bool {
         self.a.is_empty()
     }
+    /// Whether each spring is intact.
+    pub fn alive(&self) -> &[bool] {
+        &self.alive
+    }
+
+    /// Changes whenever [`alive`](Self::alive) does, to a value no other state of any springs'
+    /// flags has had: equal revisions mean equal flags (clones share theirs until one changes).
+    pub fn alive_revision(&self) -> u64 {
+        self.alive_revision
+    }
+
+    /// Appends the flag of a new spring (its `a`, `b`, `rest` and `kind` pushed by the caller).
+    pub fn push_alive(&mut self, alive: bool) {
+        self.alive.push(alive);
+        self.alive_revision = next_revision();
+    }
+
+    /// Breaks spring `k` for good (nothing when it is already broken).
+    pub fn kill(&mut self, k: usize) {
+        if self.alive[k] {
+            self.alive[k] = false;
+            self.alive_revision = next_revision();
+        }
+    }
+
     pub fn alive_count(&self) -> usize {
         self.alive.iter().filter(|&&a| a).count()
     }

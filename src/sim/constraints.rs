@@ -252,7 +252,8 @@ struct CacheKey {
     nx: usize,
     ny: usize,
     springs: usize,
-    alive: usize,
+    /// `Springs::alive_revision`
+    alive: u64,
     pins: usize,
     pin_hash: u64,
     rest_probe: [u64; 2],
@@ -282,7 +283,7 @@ impl CacheKey {
             nx: cloth.nx,
             ny: cloth.ny,
             springs: s.len(),
-            alive: kernels::count_true(&s.alive),
+            alive: s.alive_revision(),
             pins,
             pin_hash,
             rest_probe: [probe(s.rest.first()), probe(s.rest.last())],
@@ -506,7 +507,7 @@ impl Provot {
             let constrained = k != u32::MAX && {
                 let k = k as usize;
                 let (pa, pb) = (cloth.pinned[s.a[k] as usize], cloth.pinned[s.b[k] as usize]);
-                s.alive[k] && !(pa && pb)
+                s.alive()[k] && !(pa && pb)
             };
             if !constrained {
                 // an empty slot: kept so the runs stay contiguous
@@ -1307,7 +1308,7 @@ fn nearest_pins_in(cloth: &Cloth, s: &crate::sim::Springs, k: usize) -> Vec<Vec<
         for &e in s.incident(pu) {
             let spring = (e >> 1) as usize;
             let other = if e & 1 == 0 { s.b[spring] } else { s.a[spring] };
-            if !s.alive[spring] || (cloth.pinned[pu] && cloth.pinned[other as usize]) {
+            if !s.alive()[spring] || (cloth.pinned[pu] && cloth.pinned[other as usize]) {
                 continue;
             }
             if !has(&found[other as usize], src) {
@@ -1343,7 +1344,7 @@ pub fn max_excess_strain(cloth: &Cloth, limit: f64) -> f64 {
     let s = &cloth.springs;
     (0..s.len())
         .filter(|&k| {
-            s.alive[k] && !(cloth.pinned[s.a[k] as usize] && cloth.pinned[s.b[k] as usize])
+            s.alive()[k] && !(cloth.pinned[s.a[k] as usize] && cloth.pinned[s.b[k] as usize])
         })
         .map(|k| {
             let l = cloth.pos[s.a[k] as usize].distance(cloth.pos[s.b[k] as usize]);
@@ -1560,7 +1561,7 @@ mod tests {
         // a split grid (halves and band) with pins on the top edge and in the middle, so some
         // slots have a pinned end that a fix does not move
         let mut c = cloth(80, 60, vec![[0, 59], [79, 59], [40, 30], [39, 30]]);
-        c.springs.alive[17] = false;
+        c.springs.kill(17);
         let mut p = Provot::default();
         p.refresh(&c, LIMIT);
         assert!(!p.regions[2].is_empty(), "a band");
@@ -1649,7 +1650,7 @@ mod tests {
         // a long spring across the cloth: no grid family, so the pass keeps the plain order
         let (a, b) = (c.index(2, 3), c.index(9, 7));
         let s = &mut c.springs;
-        (s.a.push(a as u32), s.b.push(b as u32), s.alive.push(true));
+        (s.a.push(a as u32), s.b.push(b as u32), s.push_alive(true));
         s.rest.push(c.pos[a].distance(c.pos[b]));
         s.kind.push(s.kind[0]);
         c.prev = c.pos.clone();
@@ -1672,7 +1673,7 @@ mod tests {
         let s = &c.springs;
         for k in 0..s.len() {
             let (a, b) = (s.a[k] as usize, s.b[k] as usize);
-            if s.alive[k] && !(c.pinned[a] && c.pinned[b]) {
+            if s.alive()[k] && !(c.pinned[a] && c.pinned[b]) {
                 d[a][b] = d[a][b].min(s.rest[k]);
                 d[b][a] = d[b][a].min(s.rest[k]);
             }
@@ -1699,7 +1700,7 @@ mod tests {
         let mut rng = SplitMix64(9);
         for _ in 0..12 {
             let k = (rng.next_u64() % c.springs.len() as u64) as usize;
-            c.springs.alive[k] = false;
+            c.springs.kill(k);
         }
         let d = brute_force(&c);
         let pins: Vec<usize> = (0..c.point_count()).filter(|&p| c.pinned[p]).collect();

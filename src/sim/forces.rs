@@ -80,7 +80,7 @@ fn spring_force(
     let d = pos[b] - pos[a];
     let l = d.length();
     let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
-    let live = if s.alive[k] { inv_l } else { 0.0 };
+    let live = if s.alive()[k] { inv_l } else { 0.0 };
     let mut f = k_of[s.kind[k] as usize] * (l - s.rest[k]);
     if kd != 0.0 {
         f += kd * d.dot(vel[b] - vel[a]) * inv_l;
@@ -146,7 +146,7 @@ pub fn total_forces_with(
 ) {
     if let Some(st) = &cloth.springs.stencil {
         let k = &mut kernel.stencil;
-        k.refresh_live(st, &cloth.springs.alive);
+        k.refresh_live(st, &cloth.springs);
         let io = Io {
             pos: &cloth.pos,
             vel: &cloth.vel,
@@ -182,7 +182,7 @@ pub fn forces_and_integrate(
     };
     let m = model(scene, kernel.split.split());
     let k = &mut kernel.stencil;
-    k.refresh_live(&st, &cloth.springs.alive);
+    k.refresh_live(&st, &cloth.springs);
     // the kernel reads the start-of-step state throughout and writes the next positions into
     // `prev` (Verlet reads each point's own `prev` first) and symplectic Euler's velocities into
     // the spare buffer; swapping them in leaves `prev` holding the start-of-step positions
@@ -366,7 +366,7 @@ mod tests {
             cloth.vel[p] = jitter;
         }
         for k in (0..cloth.springs.len()).step_by(17) {
-            cloth.springs.alive[k] = false;
+            cloth.springs.kill(k);
         }
         // the generic pass (sim::stencil's tests compare the stencil kernel against it)
         cloth.springs.stencil = None;

@@ -170,7 +170,7 @@ pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut 
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
     let e = match &s.stencil {
         Some(st) => {
-            live.refresh(st, &s.alive);
+            live.refresh(st, s);
             stencil_sums(&cloth.pos, st, live, k_of)
         }
         None => spring_sums_split(&cloth.pos, s, 0..s.len(), k_of),
@@ -294,7 +294,7 @@ fn spring_sums_split(
             &s.b[r.clone()],
             &s.rest[r.clone()],
             &s.kind[r.clone()],
-            &s.alive[r],
+            &s.alive()[r],
             k_of,
         );
     }
@@ -506,7 +506,7 @@ mod tests {
             cloth.vel[p] = jitter;
         }
         for k in (0..cloth.springs.len()).step_by(17) {
-            cloth.springs.alive[k] = false;
+            cloth.springs.kill(k);
         }
         if !stencil {
             cloth.springs.stencil = None;
@@ -570,7 +570,7 @@ mod tests {
 
             let s = &cloth.springs;
             let (mut energy, mut strain, mut active) = (0.0, 0.0f64, 0);
-            for k in (0..s.len()).filter(|&k| s.alive[k]) {
+            for k in (0..s.len()).filter(|&k| s.alive()[k]) {
                 let ends = (cloth.pos[s.a[k] as usize], cloth.pos[s.b[k] as usize]);
                 let stretch = ends.0.distance(ends.1) - s.rest[k];
                 energy += 0.5 * scene.spring_k(s.kind[k]) * stretch * stretch;

@@ -308,24 +308,26 @@ impl Window {
 }
 
 /// Per family, each slot's rest length where its spring is alive and NaN elsewhere, for the
-/// springs' `alive` flags it was last refreshed from: the spring loop streams one array a slot
+/// springs' flags it was last refreshed from (known by their `alive_revision`): the spring loop streams one array a slot
 /// for both (a separate live mask was half that stream), and the statistics read it instead of
 /// gathering `alive` through `spring_of` (most of their cost per spring). On cache lines, as
 /// the kernel's window is.
 #[derive(Default)]
 pub struct LiveRest {
     rest_live: [Lines; FAMILIES],
-    /// `springs.alive` and the stencil `rest_live` was derived from
-    alive_seen: Vec<bool>,
+    /// the springs' `alive_revision` and the stencil `rest_live` was derived from
+    revision_seen: u64,
     live_of: u64,
 }
 
 impl LiveRest {
-    /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
-    pub fn refresh(&mut self, st: &Stencil, alive: &[bool]) {
-        if self.live_of == st.id && self.alive_seen == alive {
+    /// Refreshes the live rest lengths from the springs' flags (nothing to do when none changed
+    /// since the last call).
+    pub fn refresh(&mut self, st: &Stencil, springs: &Springs) {
+        if self.live_of == st.id && self.revision_seen == springs.alive_revision() {
             return;
         }
+        let alive = springs.alive();
         for f in 0..FAMILIES {
             let live = &mut self.rest_live[f];
             live.resize(st.rest[f].len());
@@ -337,8 +339,7 @@ impl LiveRest {
                 };
             }
         }
-        self.alive_seen.clear();
-        self.alive_seen.extend_from_slice(alive);
+        self.revision_seen = springs.alive_revision();
         self.live_of = st.id;
     }
 
@@ -361,8 +362,8 @@ pub struct Scratch {
 
 impl Scratch {
     /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
-    pub fn refresh_live(&mut self, st: &Stencil, alive: &[bool]) {
-        self.live.refresh(st, alive);
+    pub fn refresh_live(&mut self, st: &Stencil, springs: &Springs) {
+        self.live.refresh(st, springs);
     }
 }
 
@@ -1400,7 +1401,7 @@ mod tests {
             cloth.vel[p] = jitter;
         }
         for k in (3..cloth.springs.len()).step_by(13) {
-            cloth.springs.alive[k] = false;
+            cloth.springs.kill(k);
         }
         let mut alive = Vec::new();
         mark_alive_triangles(&cloth, &mut alive);
@@ -1698,7 +1699,7 @@ mod tests {
         let n = cloth.point_count();
         let (mut before, mut after) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; n]);
         forces::total_forces_with(&cloth, &scene, Some(&wind), &mut kernel, &mut before);
-        cloth.springs.alive.iter_mut().for_each(|a| *a = false);
+        (0..cloth.springs.len()).for_each(|k| cloth.springs.kill(k));
         forces::total_forces_with(&cloth, &scene, Some(&wind), &mut kernel, &mut after);
         // with every spring torn only weight and wind remain
         let mut expected = vec![scene.gravity * scene.point_mass; n];

@@ -93,7 +93,7 @@ impl Widget for Wireframe<'_> {
                 let nx = cloth.nx.max(1);
                 let (si, sj) = ((cloth.nx / 16).max(1), (cloth.ny / 16).max(1));
                 for k in 0..s.len() {
-                    if !s.alive[k] || s.kind[k] != SpringKind::Structural {
+                    if !s.alive()[k] || s.kind[k] != SpringKind::Structural {
                         continue;
                     }
                     let (a, b) = (s.a[k] as usize, s.b[k] as usize);

@@ -230,17 +230,6 @@ unsafe fn over_limit_bits_avx2(
     }
 }
 
-widest_simd! {
-    /// How many of `flags` are true (the cache key counts the live springs with it every step).
-    pub fn count_true(flags: &[bool]) -> usize {
-        // in blocks that a u32 sum of bytes cannot overflow, so the lanes stay narrow
-        flags
-            .chunks(1 << 16)
-            .map(|block| block.iter().map(|&f| f as u32).sum::<u32>() as usize)
-            .sum()
-    }
-}
-
 /// Packs 0/1 bytes into a bitset, byte `k` to bit `k % 64` of word `k / 64` (`words` must hold
 /// them all; the bits past the last byte are cleared).
 pub fn pack(flags: &[u8], words: &mut [u64]) {
@@ -329,19 +318,6 @@ mod tests {
         assert_eq!(got, want);
         let set = flags.iter().filter(|&&f| f == 1).count();
         assert!(set > 50 && set < slots - 50, "{set} of {slots} over");
-    }
-
-    #[test]
-    fn count_true_counts_across_its_blocks() {
-        // past one u32 block of 65,536, with a pattern that is not a multiple of any lane count
-        let flags: Vec<bool> = (0..70_001).map(|k| k % 3 == 0 || k % 7 == 2).collect();
-        let want = flags.iter().filter(|&&f| f).count();
-        assert_eq!(count_true(&flags), want);
-        assert_eq!(
-            count_true(&flags[..61]),
-            flags[..61].iter().filter(|&&f| f).count()
-        );
-        assert_eq!(count_true(&[]), 0);
     }
 
     #[test]

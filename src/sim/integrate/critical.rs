@@ -39,7 +39,7 @@ pub fn top_mode(cloth: &Cloth, scene: &Scene) -> (f64, Vec<DVec3>) {
     let s = &cloth.springs;
     // rest directions and stiffness of the alive springs
     let dirs: Vec<(usize, usize, DVec3, f64)> = (0..s.len())
-        .filter(|&e| s.alive[e])
+        .filter(|&e| s.alive()[e])
         .filter_map(|e| {
             let (a, b) = (s.a[e] as usize, s.b[e] as usize);
             let d = cloth.rest_pos[b] - cloth.rest_pos[a];
@@ -94,7 +94,7 @@ pub fn loaded_omega_squared(cloth: &Cloth, scene: &Scene) -> f64 {
     let n = cloth.point_count();
     let s = &cloth.springs;
     let blocks: Vec<(usize, usize, DMat3)> = (0..s.len())
-        .filter(|&e| s.alive[e])
+        .filter(|&e| s.alive()[e])
         .filter_map(|e| {
             let (a, b) = (s.a[e] as usize, s.b[e] as usize);
             let k = spring_k(cloth, scene, e);
@@ -174,7 +174,7 @@ fn spring_gamma(cloth: &Cloth, scene: &Scene, x: &[DVec3]) -> f64 {
     let s = &cloth.springs;
     let mut num = 0.0;
     for e in 0..s.len() {
-        if !s.alive[e] {
+        if !s.alive()[e] {
             continue;
         }
         let (a, b) = (s.a[e] as usize, s.b[e] as usize);
@@ -299,7 +299,7 @@ static IN_FLIGHT: Mutex<Option<CacheKey>> = Mutex::new(None);
 pub fn cheap_critical_dt(cloth: &Cloth, scene: &Scene) -> f64 {
     let s = &cloth.springs;
     let mut k_sum = vec![0.0_f64; cloth.point_count()];
-    for e in (0..s.len()).filter(|&e| s.alive[e]) {
+    for e in (0..s.len()).filter(|&e| s.alive()[e]) {
         let k = spring_k(cloth, scene, e);
         k_sum[s.a[e] as usize] += k;
         k_sum[s.b[e] as usize] += k;

@@ -60,7 +60,7 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3], s: &mut Scratc
         // both blocks of a spring in one pass, into the buffers kept from the last step
         let pos = &cloth.pos;
         par::zip2(&mut b.blocks, &mut b.stiffness, |e, blk, stiff| {
-            if !springs.alive[e] {
+            if !springs.alive()[e] {
                 *blk = DMat3::ZERO;
                 *stiff = DMat3::ZERO;
                 return;

@@ -112,7 +112,7 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, t: f64, s: &mut Scratch) {
                     let mut hess = DMat3::from_diagonal(DVec3::splat(inertia));
                     for &entry in cl.springs.incident(p) {
                         let (e, q) = other_end(cl, entry);
-                        if !cl.springs.alive[e] {
+                        if !cl.springs.alive()[e] {
                             continue;
                         }
                         let d = pos[q] - pos[p];

@@ -56,7 +56,7 @@ fn substep(cloth: &mut Cloth, scene: &Scene, t: f64, h: f64, s: &mut Scratch) {
     let springs = &cloth.springs;
     for range in &springs.colors {
         for e in range.clone() {
-            if !springs.alive[e] {
+            if !springs.alive()[e] {
                 continue;
             }
             let k = spring_k(cloth, scene, e);
