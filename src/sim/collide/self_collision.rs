@@ -26,15 +26,16 @@ pub fn cell_size(radius: f64) -> f64 {
     2.0 * radius
 }
 
-/// Finds the pairs closer than 2·thickness: refreshes `near` from `cloth.pos` (the hash's work,
-/// when the list must be remade; returns whether it was).
+/// Finds the pairs closer than 2·thickness: refreshes `near` from `cloth.pos`, with the next list
+/// made ahead from `cloth.prev`'s step (`NearList::refresh_ahead`; returns whether the list in
+/// use changed).
 ///
 /// The hash searches on the calling thread: its parallel search buffers every pair it finds
 /// (40 bytes each) before the list keeps 8, and a dense list is large. Measured: a 256 × 256
 /// cloth of labs/self_collision.toml peaked at 360 MB resident with the parallel search, 149 MB
 /// without (200 MB before the list); on 50 × 50, two threads, 7,900 against 7,600–8,400 steps/s.
 pub fn find_pairs(cloth: &Cloth, near: &mut NearList, thickness: f64) -> bool {
-    near.refresh(&cloth.pos, 2.0 * thickness, cell_size, usize::MAX)
+    near.refresh_ahead(&cloth.pos, &cloth.prev, 2.0 * thickness, cell_size)
 }
 
 /// Every point's summed pushes, and which points have any: a pile touches itself at a few
