@@ -47,8 +47,8 @@ pub struct NearList {
     spare: Option<List>,
     /// calls of `refresh` and `refresh_ahead` so far
     calls: u64,
-    /// the list in use's offset bound (see `List::offset`) at the last call, and whether that
-    /// call used the same list (so the two make a rate)
+    /// the list in use's offset bound (see `List::offset`) at the last call; None when the list
+    /// in use changed since, so two offsets of one list make its rate
     last_offset: Option<f64>,
     /// times a list was made
     pub builds: u64,
@@ -149,9 +149,10 @@ impl List {
         finite.then(|| 0.25 * (hi - lo).length_squared())
     }
 
-    /// Whether the list holds every pair of `pos` closer than `reach`: it was made for that
-    /// reach and these points, and none has moved more than the tolerance from `anchor` (false
-    /// on NaN, and always when there is no tolerance).
+    /// The offset bound of `pos` (see [`offset`](Self::offset)) when the list holds every pair
+    /// of `pos` closer than `reach`: it was made for that reach and these points, and none has
+    /// moved more than the tolerance from `anchor`. None otherwise (on NaN, and always when
+    /// there is no tolerance).
     fn holds(&self, pos: &[DVec3], reach: f64) -> Option<f64> {
         if reach != self.reach || pos.len() != self.anchor.len() {
             return None;
@@ -426,11 +427,9 @@ mod tests {
         out
     }
 
-    #[test]
-    fn the_list_finds_the_brute_force_pairs_as_points_wander() {
-        let mut rng = SplitMix64(7);
-        let reach = 0.05;
-        let mut pos: Vec<DVec3> = (0..400)
+    /// 400 points strewn over a 0.5 × 0.5 × 0.1 box.
+    fn scattered(rng: &mut SplitMix64) -> Vec<DVec3> {
+        (0..400)
             .map(|_| {
                 DVec3::new(
                     rng.uniform(0.0, 0.5),
@@ -438,7 +437,14 @@ mod tests {
                     rng.uniform(0.0, 0.1),
                 )
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn the_list_finds_the_brute_force_pairs_as_points_wander() {
+        let mut rng = SplitMix64(7);
+        let reach = 0.05;
+        let mut pos = scattered(&mut rng);
         let mut near = NearList::new();
         let steps = 300u64;
         for step in 0..steps {
@@ -465,19 +471,11 @@ mod tests {
         );
     }
 
-    /// Points drifting together with a little jitter of their own and, now and then, one thrown
-    /// across the box: `steps` positions, each with the one before.
+    /// Points sheared steadily (each its own velocity) with a little jitter and, now and then,
+    /// one thrown across the box: the first positions and `steps` more, one step apart.
     fn wandering(seed: u64, steps: usize) -> Vec<Vec<DVec3>> {
         let mut rng = SplitMix64(seed);
-        let mut pos: Vec<DVec3> = (0..400)
-            .map(|_| {
-                DVec3::new(
-                    rng.uniform(0.0, 0.5),
-                    rng.uniform(0.0, 0.5),
-                    rng.uniform(0.0, 0.1),
-                )
-            })
-            .collect();
+        let mut pos = scattered(&mut rng);
         let mut out = vec![pos.clone()];
         for step in 0..steps {
             // a steady shear (each point its own velocity, as a folding sheet's) plus jitter
