@@ -835,6 +835,14 @@ impl SpatialHash {
             zs: &self.zs,
         };
         let xi = self.sorted_point(q);
+        let n = self.sorted.len();
+        // the runs lie in the sorted arrays (their bounds come from `starts`): one check a run
+        // instead of five a hit (the hit loop below reads them unchecked)
+        assert!(
+            end <= n && self.xs.len() == n && self.ys.len() == n && self.zs.len() == n,
+            "a run beyond the sorted points"
+        );
+        let a = self.sorted[q];
         let mut seg = first;
         while seg < end {
             #[cfg(target_arch = "x86_64")]
@@ -850,10 +858,20 @@ impl SpatialHash {
             while bits != 0 {
                 let h = seg + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
-                let d = xi - self.sorted_point(h);
+                debug_assert!(h < end);
+                // SAFETY: a hit lies in seg..end, below every sorted array's length (asserted)
+                let (xh, b) = unsafe {
+                    let xh = DVec3::new(
+                        *self.xs.get_unchecked(h),
+                        *self.ys.get_unchecked(h),
+                        *self.zs.get_unchecked(h),
+                    );
+                    (xh, *self.sorted.get_unchecked(h))
+                };
+                let d = xi - xh;
                 f(&NearPair {
-                    a: self.sorted[q],
-                    b: self.sorted[h],
+                    a,
+                    b,
                     d,
                     d2: d.length_squared(),
                 });
