@@ -308,10 +308,10 @@ impl Window {
 }
 
 /// Per family, each slot's rest length where its spring is alive and NaN elsewhere, for the
-/// springs' flags it was last refreshed from (known by their `alive_revision`): the spring loop streams one array a slot
-/// for both (a separate live mask was half that stream), and the statistics read it instead of
-/// gathering `alive` through `spring_of` (most of their cost per spring). On cache lines, as
-/// the kernel's window is.
+/// springs' flags it was last refreshed from (known by their `alive_revision`): the spring loop
+/// streams one array a slot for both (a separate live mask was half that stream), and the
+/// statistics read it instead of gathering `alive` through `spring_of` (most of their cost per
+/// spring). On cache lines, as the kernel's window is.
 #[derive(Default)]
 pub struct LiveRest {
     rest_live: [Lines; FAMILIES],
@@ -361,7 +361,8 @@ pub struct Scratch {
 }
 
 impl Scratch {
-    /// Refreshes the live rest lengths from `alive` (cheap when nothing tore since the last call).
+    /// Refreshes the live rest lengths from the springs' flags (nothing to do when none changed
+    /// since the last call).
     pub fn refresh_live(&mut self, st: &Stencil, springs: &Springs) {
         self.live.refresh(st, springs);
     }
