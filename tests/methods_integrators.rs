@@ -96,7 +96,7 @@ fn oscillator(method: Integrator, dt: f64, seconds: f64) -> Vec<f64> {
     springs.b.push(1);
     springs.rest.push(1.0);
     springs.kind.push(SpringKind::Structural);
-    springs.push_alive(true);
+    springs.extend_alive([true]);
     springs.colors.push(0..1);
     springs.grid_order.push(0);
     springs.build_incidence(2);

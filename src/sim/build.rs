@@ -97,8 +97,8 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
         springs.b.push(b);
         springs.rest.push(pos[a as usize].distance(pos[b as usize]));
         springs.kind.push(kind);
-        springs.push_alive(true);
     }
+    springs.extend_alive(std::iter::repeat_n(true, list.len()));
     springs.build_incidence(nx * ny);
     springs.stencil = crate::sim::stencil::Stencil::of(&springs, nx, ny).map(std::sync::Arc::new);
 

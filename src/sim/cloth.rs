@@ -44,7 +44,8 @@ pub struct Springs {
     pub rest: Vec<f64>,
     pub kind: Vec<SpringKind>,
     /// whether each spring is intact: read through [`alive`](Self::alive), changed only through
-    /// [`push_alive`](Self::push_alive) and [`kill`](Self::kill), which renew `alive_revision`
+    /// [`extend_alive`](Self::extend_alive) and [`kill`](Self::kill), which renew
+    /// `alive_revision`
     alive: Vec<bool>,
     /// a number no other value of any `Springs`' `alive` has carried (0: none pushed yet): what
     /// caches derived from `alive` (the stencil's live rest lengths, the Provot pass's springs)
@@ -82,9 +83,10 @@ impl Springs {
         self.alive_revision
     }
 
-    /// Appends the flag of a new spring (its `a`, `b`, `rest` and `kind` pushed by the caller).
-    pub fn push_alive(&mut self, alive: bool) {
-        self.alive.push(alive);
+    /// Appends the flags of new springs (their `a`, `b`, `rest` and `kind` pushed by the
+    /// caller), with one new revision for them all.
+    pub fn extend_alive(&mut self, alive: impl IntoIterator<Item = bool>) {
+        self.alive.extend(alive);
         self.alive_revision = next_revision();
     }
 

@@ -1650,7 +1650,11 @@ mod tests {
         // a long spring across the cloth: no grid family, so the pass keeps the plain order
         let (a, b) = (c.index(2, 3), c.index(9, 7));
         let s = &mut c.springs;
-        (s.a.push(a as u32), s.b.push(b as u32), s.push_alive(true));
+        (
+            s.a.push(a as u32),
+            s.b.push(b as u32),
+            s.extend_alive([true]),
+        );
         s.rest.push(c.pos[a].distance(c.pos[b]));
         s.kind.push(s.kind[0]);
         c.prev = c.pos.clone();

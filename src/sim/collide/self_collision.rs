@@ -30,8 +30,9 @@ pub fn cell_size(radius: f64) -> f64 {
 /// made ahead from `cloth.prev`'s step (`NearList::refresh_ahead`; returns whether the list in
 /// use changed).
 ///
-/// The hash searches on the calling thread: its parallel search buffers every pair it finds
-/// (40 bytes each) before the list keeps 8, and a dense list is large. Measured: a 256 × 256
+/// The hash's own search is serial (on the worker that makes the list ahead, or on the calling
+/// thread): its parallel search buffers every pair it finds (40 bytes each) before the list
+/// keeps 8, and a dense list is large. Measured: a 256 × 256
 /// cloth of labs/self_collision.toml peaked at 360 MB resident with the parallel search, 149 MB
 /// without (200 MB before the list); on 50 × 50, two threads, 7,900 against 7,600–8,400 steps/s.
 pub fn find_pairs(cloth: &Cloth, near: &mut NearList, thickness: f64) -> bool {
