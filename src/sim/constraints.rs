@@ -680,7 +680,7 @@ impl Provot {
             }
         };
         if parallel {
-            rayon::join(
+            par::join(
                 || prepare(0, p0, [x0, y0, z0]),
                 || prepare(half, p1, [x1, y1, z1]),
             );
@@ -706,7 +706,7 @@ impl Provot {
                 let upper = &mut self.upper_round;
                 upper.clear();
                 upper.resize(words, 0);
-                rayon::join(
+                par::join(
                     || kernels::over_limit_bits([x, y, z], r0, tol2, round),
                     || kernels::over_limit_bits([x, y, z], r1, tol2, upper),
                 );
@@ -721,7 +721,7 @@ impl Provot {
         self.flags.resize(self.a.len(), 0);
         let (f0, f1) = self.flags.split_at_mut(split_slot);
         if parallel {
-            rayon::join(
+            par::join(
                 || kernels::over_limit([x, y, z], r0, tol2, f0, 0),
                 || kernels::over_limit([x, y, z], r1, tol2, f1, split_slot),
             );
@@ -858,7 +858,7 @@ impl Provot {
                 &mut self.band_from_right,
             );
             let (dl, dr) = if parallel {
-                rayon::join(|| l.converge(points, budget), || r.converge(points, budget))
+                par::join(|| l.converge(points, budget), || r.converge(points, budget))
             } else {
                 (l.converge(points, budget), r.converge(points, budget))
             };

@@ -2,8 +2,9 @@
 //! output element computed by exactly one call of the same closure, so results never depend on
 //! the number of threads.
 
-use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::{Cell, UnsafeCell};
+use std::panic::{catch_unwind, resume_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -36,6 +37,136 @@ pub const GIVE_UP: Duration = Duration::from_millis(50);
 thread_local! {
     /// Whether this thread is inside [`keep_warm`] (as the caller or as a spinning worker).
     static WARM: Cell<bool> = const { Cell::new(false) };
+    /// The hand-off of the [`keep_warm`] this thread is the caller of (null when none).
+    static OFFER: Cell<*const HandOff> = const { Cell::new(std::ptr::null()) };
+}
+
+/// [`HandOff::state`]: nothing offered.
+const IDLE: u8 = 0;
+/// A job is offered and nobody has it yet.
+const POSTED: u8 = 1;
+/// A spinner is running the job.
+const TAKEN: u8 = 2;
+/// The spinner has finished the job (its result or panic is in the job).
+const DONE: u8 = 3;
+
+/// One job at a time that a [`keep_warm`] caller offers its spinners ([`join`]): a state word
+/// and the job, on their own cache line, so an offer costs the spinner one line transfer and
+/// its finish one back, and neither side goes through rayon's deques or sleep counters.
+#[repr(align(128))]
+struct HandOff {
+    state: AtomicU8,
+    job: UnsafeCell<Option<JobRef>>,
+    /// the spinners of this `keep_warm` at the moment
+    spinning: Arc<AtomicUsize>,
+}
+
+// The job is written only by the caller while the state is IDLE and read only by the spinner
+// that moved it from POSTED to TAKEN (Release / Acquire on `state` between them).
+unsafe impl Sync for HandOff {}
+unsafe impl Send for HandOff {}
+
+/// A type-erased [`StackJob`] on the offering thread's stack.
+#[derive(Clone, Copy)]
+struct JobRef {
+    data: *const (),
+    run: unsafe fn(*const ()),
+}
+
+impl HandOff {
+    /// Runs the offered job if there is one and this thread gets it; whether it did.
+    fn try_run(&self) -> bool {
+        if self.state.load(Ordering::Relaxed) != POSTED
+            || self
+                .state
+                .compare_exchange(POSTED, TAKEN, Ordering::Acquire, Ordering::Relaxed)
+                .is_err()
+        {
+            return false;
+        }
+        // SAFETY: TAKEN makes this thread the job's only reader until it stores DONE, and the
+        // offering thread waits for DONE before the job's frame ends.
+        unsafe {
+            let job = (*self.job.get()).expect("a posted hand-off holds a job");
+            (job.run)(job.data);
+        }
+        self.state.store(DONE, Ordering::Release);
+        true
+    }
+}
+
+/// A closure and the slot for its outcome, run once by whichever thread gets it.
+struct StackJob<F, R> {
+    f: UnsafeCell<Option<F>>,
+    result: UnsafeCell<Option<std::thread::Result<R>>>,
+}
+
+impl<F: FnOnce() -> R, R> StackJob<F, R> {
+    /// Runs the job behind `this` (a `*const StackJob<F, R>`), catching a panic into its result.
+    ///
+    /// # Safety
+    /// `this` points at a live `StackJob<F, R>` nobody else is running or reading.
+    unsafe fn execute(this: *const ()) {
+        let this = &*(this as *const Self);
+        let f = (*this.f.get()).take().expect("a job runs once");
+        *this.result.get() = Some(catch_unwind(AssertUnwindSafe(f)));
+    }
+}
+
+/// `(a(), b())`, `b` possibly on another worker; the same as `rayon::join`, but inside a
+/// [`keep_warm`] with a spinner, `b` is handed to it through one atomic word instead of rayon's
+/// deque, and the calling thread, done with `a`, spins for `b`'s end instead of looking for work
+/// and yielding to the kernel between looks (on warp_bench 32², two threads, rayon's wait was
+/// ~9.5 % of all samples, its `sched_yield` on the stepping thread). If no spinner has taken `b`
+/// by the time `a` is done, the caller takes it back and runs it itself. A panic in either is
+/// resumed on the caller once both have finished.
+pub fn join<A, B, RA, RB>(a: A, b: B) -> (RA, RB)
+where
+    A: FnOnce() -> RA + Send,
+    B: FnOnce() -> RB + Send,
+    RA: Send,
+    RB: Send,
+{
+    let offer = OFFER.get();
+    // SAFETY: OFFER points at the HandOff of the keep_warm running on this thread (its guard
+    // clears it before the HandOff can go).
+    let Some(h) = (unsafe { offer.as_ref() }) else {
+        return rayon::join(a, b);
+    };
+    // no spinner, or a join already waiting on this one (a nested join in `a`): rayon's way
+    if h.spinning.load(Ordering::Relaxed) == 0 || h.state.load(Ordering::Relaxed) != IDLE {
+        return rayon::join(a, b);
+    }
+    let job = StackJob {
+        f: UnsafeCell::new(Some(b)),
+        result: UnsafeCell::new(None),
+    };
+    // SAFETY: the state is IDLE, so no spinner reads the job slot
+    unsafe {
+        *h.job.get() = Some(JobRef {
+            data: &job as *const StackJob<B, RB> as *const (),
+            run: StackJob::<B, RB>::execute,
+        });
+    }
+    h.state.store(POSTED, Ordering::Release);
+    let ra = catch_unwind(AssertUnwindSafe(a));
+    if h.state
+        .compare_exchange(POSTED, IDLE, Ordering::Relaxed, Ordering::Relaxed)
+        .is_ok()
+    {
+        // SAFETY: taken back, so this thread is the job's only runner
+        unsafe { StackJob::<B, RB>::execute(&job as *const StackJob<B, RB> as *const ()) };
+    } else {
+        while h.state.load(Ordering::Acquire) != DONE {
+            std::hint::spin_loop();
+        }
+        h.state.store(IDLE, Ordering::Relaxed);
+    }
+    let rb = job.result.into_inner().expect("the job has run");
+    match (ra, rb) {
+        (Ok(ra), Ok(rb)) => (ra, rb),
+        (Err(p), _) | (_, Err(p)) => resume_unwind(p),
+    }
 }
 
 /// Runs `f` on the calling rayon worker while every other worker of its pool spins, taking any
@@ -68,16 +199,23 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
     if rayon::current_num_threads() < 2 || WARM.get() {
         return f();
     }
-    /// Stops the spinners and clears the caller's flag, also when `f` panics.
+    /// Stops the spinners and clears the caller's flags, also when `f` panics.
     struct Warm(Arc<AtomicBool>);
     impl Drop for Warm {
         fn drop(&mut self) {
             self.0.store(true, Ordering::Release);
             WARM.set(false);
+            OFFER.set(std::ptr::null());
         }
     }
     let stop = Arc::new(AtomicBool::new(false));
     let spinners = Arc::clone(&stop);
+    let handoff = Arc::new(HandOff {
+        state: AtomicU8::new(IDLE),
+        job: UnsafeCell::new(None),
+        spinning: Arc::clone(&spinning),
+    });
+    let offered = Arc::clone(&handoff);
     rayon::spawn_broadcast(move |ctx| {
         // The caller's own copy, and a worker already spinning for someone, do nothing.
         if ctx.index() == me || WARM.get() {
@@ -89,14 +227,14 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
         let mut busy = Instant::now();
         let mut polls = 0u32;
         while !spinners.load(Ordering::Acquire) {
-            if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            if offered.try_run() || rayon::yield_now() == Some(rayon::Yield::Executed) {
                 busy = Instant::now();
                 continue;
             }
             std::hint::spin_loop();
             polls = polls.wrapping_add(1);
             // the clock every 64 idle polls: cheap next to a poll
-            if polls % 64 == 0 && busy.elapsed() > GIVE_UP {
+            if polls.is_multiple_of(64) && busy.elapsed() > GIVE_UP {
                 break;
             }
         }
@@ -104,6 +242,7 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
         WARM.set(false);
     });
     WARM.set(true);
+    OFFER.set(Arc::as_ptr(&handoff));
     let _warm = Warm(stop);
     f()
 }
@@ -245,6 +384,91 @@ mod tests {
             );
         })
         .unwrap();
+    }
+
+    /// Runs `f` inside a counted `keep_warm` on a two-thread pool once the other worker spins.
+    fn with_spinner<T: Send>(f: impl FnOnce() -> T + Send) -> T {
+        let spinning = Arc::new(AtomicUsize::new(0));
+        with_threads(2, || {
+            keep_warm_counted(Arc::clone(&spinning), || {
+                let until = Instant::now() + Duration::from_secs(10);
+                while spinning.load(Ordering::Relaxed) != 1 && Instant::now() < until {
+                    let _: u64 = (0..1000u64).into_par_iter().sum();
+                }
+                assert_eq!(
+                    spinning.load(Ordering::Relaxed),
+                    1,
+                    "the other worker spins"
+                );
+                f()
+            })
+        })
+        .unwrap()
+    }
+
+    #[test]
+    fn join_hands_the_second_closure_to_the_spinner_and_returns_both_results() {
+        // outside a pool and outside keep_warm it is rayon's join
+        assert_eq!(join(|| 1, || "b"), (1, "b"));
+        assert_eq!(with_threads(2, || join(|| 2, || 3)).unwrap(), (2, 3));
+        let (results, on_other) = with_spinner(|| {
+            let me = rayon::current_thread_index();
+            let mut on_other = 0;
+            let mut results = Vec::new();
+            for k in 0..2000u64 {
+                let (a, (b, at)) = join(
+                    || (0..k).sum::<u64>(),
+                    || {
+                        (
+                            (0..k).map(|x| x * x).sum::<u64>(),
+                            rayon::current_thread_index(),
+                        )
+                    },
+                );
+                on_other += usize::from(at != me);
+                results.push((a, b));
+            }
+            (results, on_other)
+        });
+        for (k, (a, b)) in results.into_iter().enumerate() {
+            let k = k as u64;
+            assert_eq!(a, (0..k).sum::<u64>());
+            assert_eq!(b, (0..k).map(|x| x * x).sum::<u64>());
+        }
+        assert!(on_other > 0, "the spinner ran some second halves");
+    }
+
+    #[test]
+    fn join_resumes_a_panic_of_either_closure_after_both_have_run() {
+        with_spinner(|| {
+            let done = AtomicBool::new(false);
+            let in_b = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                join(|| done.store(true, Ordering::Relaxed), || panic!("in b"))
+            }));
+            let message = in_b.expect_err("b's panic reaches the caller");
+            assert_eq!(message.downcast_ref::<&str>(), Some(&"in b"));
+            assert!(done.load(Ordering::Relaxed), "a ran to its end");
+
+            done.store(false, Ordering::Relaxed);
+            let in_a = std::panic::catch_unwind(AssertUnwindSafe(|| {
+                join(
+                    || panic!("in a"),
+                    || {
+                        std::thread::sleep(Duration::from_millis(20));
+                        done.store(true, Ordering::Relaxed)
+                    },
+                )
+            }));
+            let message = in_a.expect_err("a's panic reaches the caller");
+            assert_eq!(message.downcast_ref::<&str>(), Some(&"in a"));
+            assert!(done.load(Ordering::Relaxed), "only after b had finished");
+
+            // and it still works, nested too
+            let (a, (b, c)) = join(|| 1, || join(|| 2, || 3));
+            assert_eq!((a, b, c), (1, 2, 3));
+            let ((a, b), c) = join(|| join(|| 4, || 5), || 6);
+            assert_eq!((a, b, c), (4, 5, 6));
+        });
     }
 
     #[test]

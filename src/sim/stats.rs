@@ -12,7 +12,7 @@ use glam::DVec3;
 
 use crate::sim::simd::widest_simd;
 use crate::sim::stencil::{FamilySlots, LiveRest, Stencil, FAMILIES};
-use crate::sim::{Cloth, Scene};
+use crate::sim::{par, Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
 #[derive(Clone, Copy, Debug, Default, Serialize, PartialEq)]
@@ -299,7 +299,7 @@ fn spring_sums_split(
         );
     }
     let mid = range.start + (n / 2).next_multiple_of(LANES);
-    let (first, second) = rayon::join(
+    let (first, second) = par::join(
         || spring_sums_split(pos, s, range.start..mid, k_of),
         || spring_sums_split(pos, s, mid..range.end, k_of),
     );
@@ -322,7 +322,7 @@ fn stencil_sums(pos: &[DVec3], st: &Stencil, live: &LiveRest, k_of: [f64; 3]) ->
     };
     let (first, second) = families.split_at(FAMILIES / 2);
     let (a, b) = if pos.len() * FAMILIES > SPRINGS_PER_PIECE {
-        rayon::join(|| sum(first), || sum(second))
+        par::join(|| sum(first), || sum(second))
     } else {
         (sum(first), sum(second))
     };

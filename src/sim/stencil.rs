@@ -26,7 +26,7 @@ use glam::DVec3;
 
 use crate::sim::integrate::{symplectic_euler, verlet};
 use crate::sim::simd::{split_xyz, widest_simd};
-use crate::sim::{SpringKind, Springs};
+use crate::sim::{par, SpringKind, Springs};
 
 /// Structural along x, structural along y, shear ↘ (to i−1, j−1), shear ↙ (to i+1, j−1), bending
 /// along x, bending along y: the order of `build_cloth`'s colours.
@@ -380,7 +380,7 @@ fn task_count(nx: usize, ny: usize, parallel_from: usize) -> usize {
 
 /// Total spring + weight (+ wind) force on every point of `io.pos`, then `finish` for each point
 /// into `io`'s outputs; the rows split into one consecutive range per thread (halved recursively
-/// with `rayon::join`, so nothing is allocated). [`Scratch::refresh_live`] must have seen the
+/// with `par::join`, so nothing is allocated). [`Scratch::refresh_live`] must have seen the
 /// springs' current `alive`.
 pub fn run(
     st: &Stencil,
@@ -477,7 +477,7 @@ fn run_blocks(
         let mid = b0 + (b1 - b0) * left / tasks;
         let (lrows, rrows) = rows.split_at((row(mid) - row(b0)) * nx);
         let (lbuf, rbuf) = bufs.split_at_mut(left);
-        rayon::join(
+        par::join(
             || run_blocks(k, lrows, b0, mid, left, lbuf),
             || run_blocks(k, rrows, mid, b1, tasks - left, rbuf),
         );
