@@ -185,7 +185,8 @@ where
 }
 
 /// Runs `f` on the calling rayon worker while every other worker of its pool spins, taking any
-/// work `f` offers at once, instead of going to sleep between parallel loops.
+/// work `f` offers at once, instead of going to sleep between parallel loops. A [`join`] in `f`
+/// (on the calling thread) hands its second half to a spinner directly, past rayon's queues.
 ///
 /// Why: a step is a few parallel loops with serial work between them (statistics, the Provot
 /// sweeps, the run loop). Rayon puts an idle worker to sleep after a few tens of microseconds,
