@@ -39,8 +39,6 @@ thread_local! {
     static WARM: Cell<bool> = const { Cell::new(false) };
     /// The hand-off of the [`keep_warm`] this thread is the caller of (null when none).
     static OFFER: Cell<*const HandOff> = const { Cell::new(std::ptr::null()) };
-    /// The hand-off this thread spins for (null when none), which [`serve`] looks at.
-    static SERVING: Cell<*const HandOff> = const { Cell::new(std::ptr::null()) };
 }
 
 /// [`HandOff::state`]: nothing offered.
@@ -94,19 +92,6 @@ impl HandOff {
         }
         self.state.store(DONE, Ordering::Release);
         true
-    }
-}
-
-/// Runs the half of a [`join`] the stepping thread is offering, if any: for long jobs a spinner
-/// runs between the stepping thread's joins (self-collision's list made ahead), so that their
-/// joins are not left to the stepping thread alone while they run. Does nothing on a thread
-/// that is not a [`keep_warm`] spinner. Which thread computes what never changes any result.
-#[inline]
-pub fn serve() {
-    // SAFETY: SERVING points at the HandOff of the spin loop this thread is in (cleared before
-    // the loop's Arc goes)
-    if let Some(h) = unsafe { SERVING.get().as_ref() } {
-        h.try_run();
     }
 }
 
@@ -238,7 +223,6 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
             return;
         }
         WARM.set(true);
-        SERVING.set(Arc::as_ptr(&offered));
         spinning.fetch_add(1, Ordering::Relaxed);
         // when the last pool work this spinner ran (or its start)
         let mut busy = Instant::now();
@@ -256,7 +240,6 @@ fn keep_warm_counted<T>(spinning: Arc<AtomicUsize>, f: impl FnOnce() -> T) -> T 
             }
         }
         spinning.fetch_sub(1, Ordering::Relaxed);
-        SERVING.set(std::ptr::null());
         WARM.set(false);
     });
     WARM.set(true);
@@ -458,48 +441,6 @@ mod tests {
                 assert_eq!(a, (0..k).sum::<u64>());
                 assert_eq!(b, (0..k).map(|x| x * x).sum::<u64>());
             }
-        });
-    }
-
-    #[test]
-    fn serve_runs_an_offered_half_on_a_spinner_busy_with_other_work() {
-        with_spinner(|| {
-            let me = rayon::current_thread_index();
-            let (tx, rx) = std::sync::mpsc::channel();
-            let stop = Arc::new(AtomicBool::new(false));
-            let stop_job = Arc::clone(&stop);
-            // a long job on the spinner, which serves between its pieces of work
-            rayon::spawn(move || {
-                tx.send(rayon::current_thread_index()).unwrap();
-                while !stop_job.load(Ordering::Acquire) {
-                    serve();
-                }
-            });
-            let until = Instant::now() + Duration::from_secs(10);
-            let busy_on = loop {
-                match rx.try_recv() {
-                    Ok(at) => break at,
-                    Err(_) if Instant::now() < until => std::hint::spin_loop(),
-                    Err(e) => panic!("the long job did not start: {e}"),
-                }
-            };
-            assert_ne!(busy_on, me, "the long job runs on the spinner");
-            let started = AtomicBool::new(false);
-            let ((), at) = join(
-                || {
-                    while !started.load(Ordering::Acquire) && Instant::now() < until {
-                        std::hint::spin_loop();
-                    }
-                },
-                || {
-                    started.store(true, Ordering::Release);
-                    rayon::current_thread_index()
-                },
-            );
-            stop.store(true, Ordering::Release);
-            assert_eq!(at, busy_on, "the busy spinner served the join");
-            // outside a spinner it does nothing
-            serve();
         });
     }
 

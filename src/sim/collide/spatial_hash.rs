@@ -22,8 +22,6 @@ use std::sync::Mutex;
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::sim::par;
-
 /// The dense grid is used while it has at most this many cells per point (plus
 /// [`DENSE_MIN_CELLS`]): its cell table is cleared and prefix-summed every build, so it must stay
 /// proportional to the points; a flat or crumpled cloth needs a few cells per point.
@@ -743,9 +741,6 @@ impl SpatialHash {
         let reach = DVec3::splat(reach);
         let mut k = k0;
         while k < k1 {
-            // a list made ahead runs on a spinner: it takes the stepping thread's joins as they
-            // come instead of leaving both halves to it
-            par::serve();
             let cell = self.cell_of_point[self.sorted[k] as usize] as usize;
             let own = g.coords(self.sorted_point(self.starts[cell] as usize));
             let own_f = DVec3::new(own[0] as f64, own[1] as f64, own[2] as f64);
@@ -806,7 +801,6 @@ impl SpatialHash {
         let [nx, ny, _] = g.dims;
         let r2 = radius * radius;
         for q in k0..k1 {
-            par::serve();
             let xi = self.sorted_point(q);
             let m = query_reach(xi, radius);
             let (lo, hi) = (
