@@ -236,11 +236,33 @@ fn block_rows(nx: usize, ny: usize) -> usize {
 /// One task's window over the rows jb − 2 .. je of the block jb..je it works on, every array
 /// indexed `PAD + (row − (jb − 2)) · nx + column` (see [`Window`]): positions (x, y, z) and
 /// velocities (u, v, w), force sums, and one family's forces over the block.
+///
+/// The twelve arrays lie one after another in one allocation, [`STRIDE`] values apart where a
+/// window fits in that: the AVX2 spring loop then reaches all six state arrays and the three
+/// sums of an end from one pointer by constant offsets (its damped loop had 19 base pointers for
+/// 15 general registers, and reloaded 9 of them from the stack every 8 slots).
 #[derive(Default)]
 struct TaskBuffers {
-    state: [Lines; 6],
-    sum: [Lines; 3],
-    force: [Lines; 3],
+    /// x, y, z, u, v, w, the three sums, the three forces, `stride` apart
+    block: Lines,
+    /// the values of each array in use
+    len: usize,
+    stride: usize,
+}
+
+/// Values from one of a window's arrays to the next, where a window fits (up to 4,776 values:
+/// rows of up to ~1,190 points): 597 cache lines, so the twelve arrays start 21 sets apart in a
+/// 64-set L1 and 597 apart (mod 1,024) in a 1,024-set L2 (Zen 3), and never a multiple of
+/// 4 KiB apart. A stride of 513 lines (4,104 values) put the arrays 1 and 2 sets apart in the
+/// L2, and the step took 1.07–1.12 × as long at 64² and 256² (warp_bench, 6 paired rounds);
+/// contiguous arrays cannot have a compile-time stride.
+const STRIDE: usize = 4776;
+
+/// The arrays of a task's window, as [`TaskBuffers::parts`] splits them.
+struct Parts<'a> {
+    state: [&'a mut [f64]; 6],
+    sum: [&'a mut [f64]; 3],
+    force: [&'a mut [f64]; 3],
 }
 
 /// A cache line of f64s.
@@ -284,15 +306,33 @@ impl std::ops::DerefMut for Lines {
 }
 
 impl TaskBuffers {
+    /// Room for windows of `block_rows` rows of `nx` points (zeros where the layout changed).
     fn fit(&mut self, nx: usize, block_rows: usize) {
         let len = PAD + (block_rows + 2) * nx;
-        for v in self
-            .state
-            .iter_mut()
-            .chain(&mut self.sum)
-            .chain(&mut self.force)
-        {
-            v.resize(len);
+        let stride = if len <= STRIDE {
+            STRIDE
+        } else {
+            len.next_multiple_of(8) + 8
+        };
+        if (len, stride) != (self.len, self.stride) {
+            self.block.resize(0);
+            self.block.resize(12 * stride);
+            (self.len, self.stride) = (len, stride);
+        }
+    }
+
+    /// The window's arrays, each `len` long.
+    fn parts(&mut self) -> Parts<'_> {
+        let len = self.len;
+        let mut arrays = self
+            .block
+            .chunks_exact_mut(self.stride)
+            .map(|a| &mut a[..len]);
+        let mut next = || arrays.next().expect("fit made twelve arrays");
+        Parts {
+            state: std::array::from_fn(|_| next()),
+            sum: std::array::from_fn(|_| next()),
+            force: std::array::from_fn(|_| next()),
         }
     }
 }
@@ -543,11 +583,14 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
     // symplectic Euler reads each point's velocity from the window too
     let with_vel = k.model.kd != 0.0 || matches!(k.finish, Finish::SymplecticEuler(_));
     let arrays = if with_vel { 6 } else { 3 };
+    let Parts {
+        mut state, mut sum, ..
+    } = buf.parts();
     let first = match prev {
         Some(pjb) => {
             // rows jb − 2 and jb − 1 (some maybe below the grid) in the previous window
             let from = PAD + (w.jb - pjb) * nx;
-            for v in buf.state[..arrays].iter_mut().chain(&mut buf.sum) {
+            for v in state[..arrays].iter_mut().chain(sum.iter_mut()) {
                 v.copy_within(from..from + 2 * nx, PAD);
             }
             w.jb
@@ -555,7 +598,7 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
         None => {
             // rows below the grid: zeros, read only by slots without a spring
             let below = 2usize.saturating_sub(w.jb) * nx;
-            for v in &mut buf.state {
+            for v in state.iter_mut() {
                 v[PAD..PAD + below].fill(0.0);
             }
             w.jb.saturating_sub(2)
@@ -563,7 +606,7 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
     };
     // the window's rows are contiguous, as are the cloth's
     let (at, from) = (w.at(first)..w.at(je), first * nx..je * nx);
-    let [x, y, z, u, v, wv] = &mut buf.state;
+    let [x, y, z, u, v, wv] = state;
     let m = at.clone();
     split_xyz(
         &k.pos[from.clone()],
@@ -582,7 +625,7 @@ fn load_window(k: &Kernel, w: Window, je: usize, prev: Option<usize>, buf: &mut 
     // the first family starts the block's sums at the weight itself (`Targets::start`)
     if !k.st.present[0] {
         let block = w.at(w.jb)..w.at(je);
-        for (c, s) in buf.sum.iter_mut().enumerate() {
+        for (c, s) in sum.iter_mut().enumerate() {
             s[block.clone()].fill(k.model.weight[c]);
         }
     }
@@ -600,10 +643,10 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     }
     let (ia, m) = (w.at(j0), (je - j0) * nx);
     let ib = ia - offset(nx, f);
-    let TaskBuffers { state, sum, force } = buf;
+    let Parts { state, sum, force } = buf.parts();
     let ends = Ends {
-        a: six(state, ia..ia + m),
-        b: six(state, ib..ib + m),
+        a: six(&state, ia..ia + m),
+        b: six(&state, ib..ib + m),
         rest: &k.rest_live[f][j0 * nx..je * nx],
         k: k.model.k[FAMILY_KIND[f] as usize],
         kd: k.model.kd,
@@ -630,7 +673,7 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
 /// out-of-line build and copy stalled on store forwarding (6 % of a 32² run: this runs twice
 /// per family and block).
 #[inline(always)]
-fn six(state: &[Lines; 6], r: std::ops::Range<usize>) -> [&[f64]; 6] {
+fn six<'a>(state: &'a [&mut [f64]; 6], r: std::ops::Range<usize>) -> [&'a [f64]; 6] {
     let [x, y, z, u, v, w] = state;
     [
         &x[r.clone()],
@@ -748,17 +791,81 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
-    // SAFETY: the caller's promise, and each_case! calls the loop of the case `targets` has
-    unsafe { each_case!(spring_loop_avx2, e, damped, targets) }
+    // SAFETY (both): the caller's promise, and each_case! calls the loop of the case `targets`
+    // has; `fixed_layout` checked the layout the fixed loop assumes
+    if fixed_layout(e, &targets) {
+        unsafe { each_case!(spring_loop_avx2_fixed, e, damped, targets) }
+    } else {
+        unsafe { each_case!(spring_loop_avx2_any, e, damped, targets) }
+    }
 }
 
-/// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512.
+/// Whether the ends and sums lie as a [`TaskBuffers`] window at [`STRIDE`] lays them out:
+/// each end's six state arrays `STRIDE` apart and its three sums 6, 7 and 8 strides on, so one
+/// pointer an end reaches all of them. (The sums of a horizontal family's `b` ends are its `a`
+/// sums, so only its `a` end's are checked.)
+#[cfg(target_arch = "x86_64")]
+fn fixed_layout(e: &Ends, t: &Targets) -> bool {
+    let (a0, b0) = (e.a[0].as_ptr(), e.b[0].as_ptr());
+    let mut ok = true;
+    for c in 0..6 {
+        ok &= e.a[c].as_ptr() == a0.wrapping_add(c * STRIDE);
+        ok &= e.b[c].as_ptr() == b0.wrapping_add(c * STRIDE);
+    }
+    for c in 0..3 {
+        let sum = t.sum[c].as_ptr();
+        ok &= sum.wrapping_add(t.a) == a0.wrapping_add((6 + c) * STRIDE);
+        if let BEnds::Row(b) = t.b {
+            ok &= sum.wrapping_add(b) == b0.wrapping_add((6 + c) * STRIDE);
+        }
+    }
+    ok
+}
+
+/// [`spring_loop_avx2`] on a [`fixed_layout`] window.
 ///
 /// # Safety
-/// As [`spring_row_avx2`]; `targets` must be of the case.
+/// As [`spring_loop_avx2`], and the layout must be [`fixed_layout`]'s.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: bool>(
+unsafe fn spring_loop_avx2_fixed<const DAMPED: bool, const DX: usize, const START: bool>(
+    e: &Ends,
+    targets: Targets,
+) {
+    // SAFETY: the caller's promise
+    unsafe { spring_loop_avx2::<DAMPED, DX, START, true>(e, targets) }
+}
+
+/// [`spring_loop_avx2`] on any slices.
+///
+/// # Safety
+/// As [`spring_loop_avx2`].
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn spring_loop_avx2_any<const DAMPED: bool, const DX: usize, const START: bool>(
+    e: &Ends,
+    targets: Targets,
+) {
+    // SAFETY: the caller's promise
+    unsafe { spring_loop_avx2::<DAMPED, DX, START, false>(e, targets) }
+}
+
+/// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512. With `FIXED` every
+/// array of an end is addressed from that end's first one by a constant offset
+/// ([`fixed_layout`]), which keeps the loop's pointers in registers.
+///
+/// # Safety
+/// As [`spring_row_avx2`]; `targets` must be of the case; with `FIXED` the layout must be
+/// [`fixed_layout`]'s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+unsafe fn spring_loop_avx2<
+    const DAMPED: bool,
+    const DX: usize,
+    const START: bool,
+    const FIXED: bool,
+>(
     e: &Ends,
     targets: Targets,
 ) {
@@ -768,8 +875,29 @@ unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: boo
     let (k, kd) = (_mm256_set1_pd(e.k), _mm256_set1_pd(e.kd));
     let mut targets = targets;
     // raw pointers: the a and b ranges of one array overlap when the rows are short
+    let (a0, b0) = (e.a[0].as_ptr(), e.b[0].as_ptr());
+    let pa: [*const f64; 6] = std::array::from_fn(|c| {
+        if FIXED {
+            a0.wrapping_add(c * STRIDE)
+        } else {
+            e.a[c].as_ptr()
+        }
+    });
+    let pb: [*const f64; 6] = std::array::from_fn(|c| {
+        if FIXED {
+            b0.wrapping_add(c * STRIDE)
+        } else {
+            e.b[c].as_ptr()
+        }
+    });
     let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
-    let sa = sum.map(|c| c.add(targets.a));
+    let sa: [*mut f64; 3] = std::array::from_fn(|c| {
+        if FIXED {
+            a0.wrapping_add((6 + c) * STRIDE).cast_mut()
+        } else {
+            sum[c].add(targets.a)
+        }
+    });
     let start = targets
         .start
         .unwrap_or(DVec3::ZERO)
@@ -779,6 +907,14 @@ unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: boo
         BEnds::Row(b) => b,
         BEnds::SameRow(_) => 0,
     };
+    // the b ends' sums (used by the vertical families only)
+    let sb: [*mut f64; 3] = std::array::from_fn(|c| {
+        if FIXED {
+            b0.wrapping_add((6 + c) * STRIDE).cast_mut()
+        } else {
+            sum[c].wrapping_add(b_row)
+        }
+    });
     // lanes below `left` of the four from t
     let lanes = _mm256_setr_epi64x(0, 1, 2, 3);
     let tail = |left: usize| _mm256_cmpgt_epi64(_mm256_set1_epi64x(left as i64), lanes);
@@ -797,15 +933,15 @@ unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: boo
     // forces (force = d · s)
     let force_at = |t: usize, mask: Option<__m256i>| -> ([__m256d; 3], __m256d) {
         // SAFETY: lanes t .. t + 4, masked to the slices' length m
-        let ld = |s: &[f64]| unsafe {
+        let ld = |p: *const f64| unsafe {
             match mask {
-                None => _mm256_loadu_pd(s.as_ptr().add(t)),
-                Some(mask) => _mm256_maskload_pd(s.as_ptr().add(t), mask),
+                None => _mm256_loadu_pd(p.add(t)),
+                Some(mask) => _mm256_maskload_pd(p.add(t), mask),
             }
         };
-        let dx = _mm256_sub_pd(ld(e.b[0]), ld(e.a[0]));
-        let dy = _mm256_sub_pd(ld(e.b[1]), ld(e.a[1]));
-        let dz = _mm256_sub_pd(ld(e.b[2]), ld(e.a[2]));
+        let dx = _mm256_sub_pd(ld(pb[0]), ld(pa[0]));
+        let dy = _mm256_sub_pd(ld(pb[1]), ld(pa[1]));
+        let dz = _mm256_sub_pd(ld(pb[2]), ld(pa[2]));
         let l2 = _mm256_add_pd(
             _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
             _mm256_mul_pd(dz, dz),
@@ -814,13 +950,13 @@ unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: boo
         let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l, zero);
         let inv_l = _mm256_and_pd(positive, _mm256_div_pd(one, l));
         // a NaN rest length: no live spring in the slot
-        let rest = ld(e.rest);
+        let rest = ld(e.rest.as_ptr());
         let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
         let mut f = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
         if DAMPED {
-            let du = _mm256_sub_pd(ld(e.b[3]), ld(e.a[3]));
-            let dv = _mm256_sub_pd(ld(e.b[4]), ld(e.a[4]));
-            let dw = _mm256_sub_pd(ld(e.b[5]), ld(e.a[5]));
+            let du = _mm256_sub_pd(ld(pb[3]), ld(pa[3]));
+            let dv = _mm256_sub_pd(ld(pb[4]), ld(pa[4]));
+            let dw = _mm256_sub_pd(ld(pb[5]), ld(pa[5]));
             let dot = _mm256_add_pd(
                 _mm256_add_pd(_mm256_mul_pd(dx, du), _mm256_mul_pd(dy, dv)),
                 _mm256_mul_pd(dz, dw),
@@ -848,7 +984,7 @@ unsafe fn spring_loop_avx2<const DAMPED: bool, const DX: usize, const START: boo
                 let fv = _mm256_mul_pd(d[c], s);
                 if DX == 0 {
                     store(p, _mm256_add_pd(sum_a, fv));
-                    let p = sum[c].add(b_row + t);
+                    let p = sb[c].add(t);
                     store(p, _mm256_sub_pd(load(p), fv));
                 } else {
                     if t > 0 {
@@ -1158,8 +1294,8 @@ fn finish_rows(
     let (nx, ny) = (k.st.nx, k.st.ny);
     let points = qs.start * nx..qs.end * nx;
     let at = w.at(qs.start)..w.at(qs.end);
-    let TaskBuffers { sum, state, .. } = buf;
-    let [sx, sy, sz] = sum.each_mut().map(|c| &mut c[at.clone()]);
+    let Parts { sum, state, .. } = buf.parts();
+    let [sx, sy, sz] = sum.map(|c| &mut c[at.clone()]);
     if let Some(w) = k.wind_share {
         for (i, p) in points.clone().enumerate() {
             let f = crate::sim::forces::wind_at_point(nx, ny, w, p);
@@ -1488,10 +1624,14 @@ mod tests {
     }
 
     #[test]
-    fn cloths_missing_a_family_or_tiny_still_match_the_generic_pass() {
-        for (n, m, shearing, bending) in
-            [(9, 7, false, true), (8, 8, true, false), (2, 3, true, true)]
-        {
+    fn cloths_missing_a_family_tiny_or_wide_still_match_the_generic_pass() {
+        // (1,300 × 4: rows too long for a window at the fixed stride, the loop's other layout)
+        for (n, m, shearing, bending) in [
+            (9, 7, false, true),
+            (8, 8, true, false),
+            (2, 3, true, true),
+            (1300, 4, true, true),
+        ] {
             let (cloth, scene, wind) = busy(n, m, |lab| {
                 lab.cloth.shearing = shearing;
                 lab.cloth.bending = bending;
@@ -1605,6 +1745,80 @@ mod tests {
                     for p in (0..m + 40).filter(|&p| !touched(p)) {
                         assert_eq!(sum[0][p].to_bits(), start[0][p].to_bits(), "point {p}");
                     }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_vector_spring_loop_gives_the_same_bits_on_a_window_laid_out_at_the_fixed_stride() {
+        // the twelve arrays of a task's window, STRIDE apart: the `a` ends from slot 30 of each
+        // state array, the `b` ends from slot 3 (overlapping them, as in the kernel), the sums
+        // at the same slots of the sum arrays
+        let (m, ia, ib) = (37, 30, 3);
+        let mut rng = crate::sim::build::SplitMix64(7);
+        let mut block: Vec<f64> = (0..12 * STRIDE).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let rest: Vec<f64> = (0..m)
+            .map(|t| {
+                if t % 5 == 3 {
+                    f64::NAN
+                } else {
+                    rng.uniform(0.5, 2.0)
+                }
+            })
+            .collect();
+        let weight = DVec3::new(0.25, -9.5, 0.125);
+        for damped in [true, false] {
+            for b_ends in [BEnds::Row(ib), BEnds::SameRow(1), BEnds::SameRow(2)] {
+                for from in [None, Some(weight)] {
+                    let run = |block: &mut Vec<f64>, portable: bool| {
+                        let (state, sums) = block.split_at_mut(6 * STRIDE);
+                        let state: Vec<&[f64]> = state.chunks(STRIDE).collect();
+                        let mut sums: Vec<&mut [f64]> = sums.chunks_mut(STRIDE).collect();
+                        let ends = Ends {
+                            a: std::array::from_fn(|c| &state[c][ia..ia + m]),
+                            b: std::array::from_fn(|c| &state[c][ib..ib + m]),
+                            rest: &rest,
+                            k: 40.0,
+                            kd: 25.0,
+                        };
+                        let [sx, sy, sz, ..] = &mut sums[..] else {
+                            unreachable!("six arrays")
+                        };
+                        let targets = Targets {
+                            sum: [&mut sx[..], &mut sy[..], &mut sz[..]],
+                            a: ia,
+                            b: b_ends,
+                            start: from,
+                        };
+                        #[cfg(target_arch = "x86_64")]
+                        assert!(fixed_layout(&ends, &targets), "laid out as a window");
+                        let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
+                        let out = force.each_mut().map(|f| &mut f[..]);
+                        if portable {
+                            spring_row_portable(&ends, damped, targets, out);
+                        } else {
+                            spring_row(&ends, damped, targets, out);
+                        }
+                    };
+                    let (mut vector, mut portable) = (block.clone(), block.clone());
+                    run(&mut vector, false);
+                    run(&mut portable, true);
+                    #[cfg(target_arch = "x86_64")]
+                    if !std::arch::is_x86_feature_detected!("avx512f") {
+                        let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert_eq!(
+                            bits(&vector),
+                            bits(&portable),
+                            "damped {damped}, {b_ends:?}, start {from:?}"
+                        );
+                    }
+                    for (x, y) in vector.iter().zip(&portable) {
+                        assert!((x - y).abs() <= 1e-13 * x.abs().max(y.abs()).max(1.0));
+                    }
+                    // and only the sums changed
+                    assert_eq!(vector[..6 * STRIDE], block[..6 * STRIDE]);
+                    block = vector;
                 }
             }
         }
