@@ -239,8 +239,9 @@ fn block_rows(nx: usize, ny: usize) -> usize {
 ///
 /// The twelve arrays lie one after another in one allocation, [`STRIDE`] values apart where a
 /// window fits in that: the AVX2 spring loop then reaches all six state arrays and the three
-/// sums of an end from one pointer by constant offsets (its damped loop had 19 base pointers for
-/// 15 general registers, and reloaded 9 of them from the stack every 8 slots).
+/// sums of an end from one pointer by constant offsets ([`spring_block_avx2`]; its damped loop
+/// had 19 base pointers for 15 general registers, and reloaded 9 of them from the stack every 8
+/// slots).
 #[derive(Default)]
 struct TaskBuffers {
     /// x, y, z, u, v, w, the three sums, the three forces, `stride` apart
@@ -319,6 +320,11 @@ impl TaskBuffers {
             self.block.resize(12 * stride);
             (self.len, self.stride) = (len, stride);
         }
+    }
+
+    /// The whole block, when its arrays are [`STRIDE`] apart (for [`spring_block_avx2`]).
+    fn at_fixed_stride(&mut self) -> Option<&mut [f64]> {
+        (self.stride == STRIDE).then_some(&mut self.block[..])
     }
 
     /// The window's arrays, each `len` long.
@@ -643,28 +649,48 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     }
     let (ia, m) = (w.at(j0), (je - j0) * nx);
     let ib = ia - offset(nx, f);
+    let rest = &k.rest_live[f][j0 * nx..je * nx];
+    let (spring_k, kd) = (k.model.k[FAMILY_KIND[f] as usize], k.model.kd);
+    let damped = kd != 0.0;
+    // the b end of slot t is point t − dx of the same row, or a point of a row below
+    let b_ends = if dy == 0 {
+        BEnds::SameRow(dx as usize)
+    } else {
+        BEnds::Row(ib)
+    };
+    let start = (f == 0).then_some(k.model.weight);
+    #[cfg(target_arch = "x86_64")]
+    if crate::sim::simd::widest_is_avx2() {
+        if let Some(block) = buf.at_fixed_stride() {
+            let run = FixedRun {
+                a: ia,
+                b: ib,
+                rest,
+                k: spring_k,
+                kd,
+                b_ends,
+                start,
+            };
+            // SAFETY: the CPU has AVX2 (checked above)
+            return unsafe { spring_block_avx2(block, &run, damped) };
+        }
+    }
     let Parts { state, sum, force } = buf.parts();
     let ends = Ends {
         a: six(&state, ia..ia + m),
         b: six(&state, ib..ib + m),
-        rest: &k.rest_live[f][j0 * nx..je * nx],
-        k: k.model.k[FAMILY_KIND[f] as usize],
-        kd: k.model.kd,
+        rest,
+        k: spring_k,
+        kd,
     };
-    let damped = k.model.kd != 0.0;
     let [fx, fy, fz] = force;
     let force = [&mut fx[..m], &mut fy[..m], &mut fz[..m]];
     let [sx, sy, sz] = sum;
     let targets = Targets {
         sum: [&mut sx[..], &mut sy[..], &mut sz[..]],
         a: ia,
-        // the b end of slot t is point t − dx of the same row, or a point of a row below
-        b: if dy == 0 {
-            BEnds::SameRow(dx as usize)
-        } else {
-            BEnds::Row(ib)
-        },
-        start: (f == 0).then_some(k.model.weight),
+        b: b_ends,
+        start,
     };
     spring_row(&ends, damped, targets, force);
 }
@@ -721,19 +747,23 @@ enum BEnds {
 /// for each case, so none tests the case in its body.
 macro_rules! each_case {
     ($loop:ident, $e:expr, $damped:expr, $targets:expr) => {
-        match ($damped, $targets.b, $targets.start.is_some()) {
-            (true, BEnds::Row(_), false) => $loop::<true, 0, false>($e, $targets),
-            (true, BEnds::Row(_), true) => $loop::<true, 0, true>($e, $targets),
-            (true, BEnds::SameRow(1), false) => $loop::<true, 1, false>($e, $targets),
-            (true, BEnds::SameRow(1), true) => $loop::<true, 1, true>($e, $targets),
-            (true, BEnds::SameRow(2), false) => $loop::<true, 2, false>($e, $targets),
-            (true, BEnds::SameRow(2), true) => $loop::<true, 2, true>($e, $targets),
-            (false, BEnds::Row(_), false) => $loop::<false, 0, false>($e, $targets),
-            (false, BEnds::Row(_), true) => $loop::<false, 0, true>($e, $targets),
-            (false, BEnds::SameRow(1), false) => $loop::<false, 1, false>($e, $targets),
-            (false, BEnds::SameRow(1), true) => $loop::<false, 1, true>($e, $targets),
-            (false, BEnds::SameRow(2), false) => $loop::<false, 2, false>($e, $targets),
-            (false, BEnds::SameRow(2), true) => $loop::<false, 2, true>($e, $targets),
+        each_case!(@ $loop, ($e, $targets), $damped, $targets.b, $targets.start.is_some())
+    };
+    // `$loop::<DAMPED, DX, START>($args)` for the case given
+    (@ $loop:ident, ($($arg:expr),*), $damped:expr, $b:expr, $start:expr) => {
+        match ($damped, $b, $start) {
+            (true, BEnds::Row(_), false) => $loop::<true, 0, false>($($arg),*),
+            (true, BEnds::Row(_), true) => $loop::<true, 0, true>($($arg),*),
+            (true, BEnds::SameRow(1), false) => $loop::<true, 1, false>($($arg),*),
+            (true, BEnds::SameRow(1), true) => $loop::<true, 1, true>($($arg),*),
+            (true, BEnds::SameRow(2), false) => $loop::<true, 2, false>($($arg),*),
+            (true, BEnds::SameRow(2), true) => $loop::<true, 2, true>($($arg),*),
+            (false, BEnds::Row(_), false) => $loop::<false, 0, false>($($arg),*),
+            (false, BEnds::Row(_), true) => $loop::<false, 0, true>($($arg),*),
+            (false, BEnds::SameRow(1), false) => $loop::<false, 1, false>($($arg),*),
+            (false, BEnds::SameRow(1), true) => $loop::<false, 1, true>($($arg),*),
+            (false, BEnds::SameRow(2), false) => $loop::<false, 2, false>($($arg),*),
+            (false, BEnds::SameRow(2), true) => $loop::<false, 2, true>($($arg),*),
             (_, BEnds::SameRow(_), _) => {
                 unreachable!("horizontal families reach one or two slots back")
             }
@@ -791,72 +821,132 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
-    // SAFETY (both): the caller's promise, and each_case! calls the loop of the case `targets`
-    // has; `fixed_layout` checked the layout the fixed loop assumes
-    if fixed_layout(e, &targets) {
-        unsafe { each_case!(spring_loop_avx2_fixed, e, damped, targets) }
-    } else {
-        unsafe { each_case!(spring_loop_avx2_any, e, damped, targets) }
+    let mut targets = targets;
+    let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
+    let b_row = match targets.b {
+        BEnds::Row(b) => b,
+        BEnds::SameRow(_) => 0,
+    };
+    // raw pointers: the a and b ranges of one array overlap when the rows are short
+    let streams = Streams {
+        a: e.a.map(|c| c.as_ptr()),
+        b: e.b.map(|c| c.as_ptr()),
+        rest: e.rest.as_ptr(),
+        // SAFETY: the caller's promise: the a range lies in the sums
+        sa: sum.map(|c| unsafe { c.add(targets.a) }),
+        sb: sum.map(|c| c.wrapping_add(b_row)),
+        m: e.rest.len(),
+        k: e.k,
+        kd: e.kd,
+        start: targets.start,
+    };
+    // SAFETY: the caller's promise, and each_case! calls the loop of the case `targets` has
+    unsafe {
+        each_case!(@ spring_loop_avx2_any, (&streams), damped, targets.b, targets.start.is_some())
     }
 }
 
-/// Whether the ends and sums lie as a [`TaskBuffers`] window at [`STRIDE`] lays them out:
-/// each end's six state arrays `STRIDE` apart and its three sums 6, 7 and 8 strides on, so one
-/// pointer an end reaches all of them. (The sums of a horizontal family's `b` ends are its `a`
-/// sums, so only its `a` end's are checked.)
+/// One family's springs over a block of a window at [`STRIDE`] ([`spring_block_avx2`]): the
+/// window slots of the first `a` and `b` ends, and what [`Ends`] and [`Targets`] hold besides.
 #[cfg(target_arch = "x86_64")]
-fn fixed_layout(e: &Ends, t: &Targets) -> bool {
-    let (a0, b0) = (e.a[0].as_ptr(), e.b[0].as_ptr());
-    let mut ok = true;
-    for c in 0..6 {
-        ok &= e.a[c].as_ptr() == a0.wrapping_add(c * STRIDE);
-        ok &= e.b[c].as_ptr() == b0.wrapping_add(c * STRIDE);
-    }
-    for c in 0..3 {
-        let sum = t.sum[c].as_ptr();
-        ok &= sum.wrapping_add(t.a) == a0.wrapping_add((6 + c) * STRIDE);
-        if let BEnds::Row(b) = t.b {
-            ok &= sum.wrapping_add(b) == b0.wrapping_add((6 + c) * STRIDE);
-        }
-    }
-    ok
+struct FixedRun<'a> {
+    a: usize,
+    b: usize,
+    rest: &'a [f64],
+    k: f64,
+    kd: f64,
+    b_ends: BEnds,
+    start: Option<DVec3>,
 }
 
-/// [`spring_loop_avx2`] on a [`fixed_layout`] window.
+/// [`spring_row_avx2`] on a task's window laid out at [`STRIDE`] (`block`: its twelve arrays,
+/// `STRIDE` apart): every stream of an end is that end's first one plus a constant offset, so
+/// the loop keeps one pointer an end (and the rest lengths') in registers instead of nineteen.
+/// The pointers all come from `block`, so they may reach any of its arrays.
 ///
 /// # Safety
-/// As [`spring_loop_avx2`], and the layout must be [`fixed_layout`]'s.
+/// The CPU must have AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn spring_block_avx2(block: &mut [f64], run: &FixedRun, damped: bool) {
+    let m = run.rest.len();
+    // every slot the loop touches: state 0..6 and sums 6..9, at a..a + m and b..b + m
+    assert!(
+        block.len() >= 9 * STRIDE && run.a + m <= STRIDE && run.b + m <= STRIDE,
+        "spring block out of the window"
+    );
+    let base = block.as_mut_ptr();
+    let at = |array: usize, slot: usize| base.wrapping_add(array * STRIDE + slot);
+    let streams = Streams {
+        a: std::array::from_fn(|c| at(c, run.a).cast_const()),
+        b: std::array::from_fn(|c| at(c, run.b).cast_const()),
+        rest: run.rest.as_ptr(),
+        sa: std::array::from_fn(|c| at(6 + c, run.a)),
+        sb: std::array::from_fn(|c| at(6 + c, run.b)),
+        m,
+        k: run.k,
+        kd: run.kd,
+        start: run.start,
+    };
+    // SAFETY: the CPU has AVX2; every stream lies in `block` (asserted) at the layout
+    // `spring_loop_avx2_fixed` assumes, and each_case! calls the loop of the case `run` has
+    unsafe {
+        each_case!(@ spring_loop_avx2_fixed, (&streams), damped, run.b_ends, run.start.is_some())
+    }
+}
+
+/// [`spring_loop_avx2`] on streams of one block at [`STRIDE`]: each stream of an end is its first
+/// one plus a multiple of `STRIDE` (the sums 6, 7 and 8 strides on), and all come from the
+/// pointer to the whole block, so the loop derives them from `e.a[0]` and `e.b[0]`.
+///
+/// # Safety
+/// As [`spring_loop_avx2`], with that layout.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn spring_loop_avx2_fixed<const DAMPED: bool, const DX: usize, const START: bool>(
-    e: &Ends,
-    targets: Targets,
+    e: &Streams,
 ) {
     // SAFETY: the caller's promise
-    unsafe { spring_loop_avx2::<DAMPED, DX, START, true>(e, targets) }
+    unsafe { spring_loop_avx2::<DAMPED, DX, START, true>(e) }
 }
 
-/// [`spring_loop_avx2`] on any slices.
+/// [`spring_loop_avx2`] on streams anywhere.
 ///
 /// # Safety
 /// As [`spring_loop_avx2`].
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn spring_loop_avx2_any<const DAMPED: bool, const DX: usize, const START: bool>(
-    e: &Ends,
-    targets: Targets,
+    e: &Streams,
 ) {
     // SAFETY: the caller's promise
-    unsafe { spring_loop_avx2::<DAMPED, DX, START, false>(e, targets) }
+    unsafe { spring_loop_avx2::<DAMPED, DX, START, false>(e) }
 }
 
-/// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512. With `FIXED` every
-/// array of an end is addressed from that end's first one by a constant offset
-/// ([`fixed_layout`]), which keeps the loop's pointers in registers.
+/// What the AVX2 spring loop reads and writes, as raw pointers to each stream's first slot:
+/// both ends' positions and velocities (x, y, z, u, v, w), the rest lengths, the `a` ends' sums
+/// and the `b` ends' (vertical families only), `m` slots.
+#[cfg(target_arch = "x86_64")]
+struct Streams {
+    a: [*const f64; 6],
+    b: [*const f64; 6],
+    rest: *const f64,
+    sa: [*mut f64; 3],
+    sb: [*mut f64; 3],
+    m: usize,
+    k: f64,
+    kd: f64,
+    start: Option<DVec3>,
+}
+
+/// [`spring_row_avx2`] for one case, as [`spring_loop`] is for AVX-512. With `FIXED` the
+/// streams are derived from `e.a[0]` and `e.b[0]` by constant offsets (the layout
+/// [`spring_block_avx2`] gives), which keeps the loop's pointers in registers.
 ///
 /// # Safety
-/// As [`spring_row_avx2`]; `targets` must be of the case; with `FIXED` the layout must be
-/// [`fixed_layout`]'s.
+/// The CPU must have AVX2; every stream of `e` must hold `e.m` slots (the sums of a horizontal
+/// family's `b` ends are its `a` sums: `sb` is not read then); the case must be `e`'s; with
+/// `FIXED` the streams must lie as `spring_block_avx2` lays them, in one allocation.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
@@ -866,55 +956,29 @@ unsafe fn spring_loop_avx2<
     const START: bool,
     const FIXED: bool,
 >(
-    e: &Ends,
-    targets: Targets,
+    e: &Streams,
 ) {
     use std::arch::x86_64::*;
-    let m = e.rest.len();
+    let m = e.m;
     let (zero, one) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0));
     let (k, kd) = (_mm256_set1_pd(e.k), _mm256_set1_pd(e.kd));
-    let mut targets = targets;
-    // raw pointers: the a and b ranges of one array overlap when the rows are short
-    let (a0, b0) = (e.a[0].as_ptr(), e.b[0].as_ptr());
-    let pa: [*const f64; 6] = std::array::from_fn(|c| {
-        if FIXED {
-            a0.wrapping_add(c * STRIDE)
-        } else {
-            e.a[c].as_ptr()
-        }
-    });
-    let pb: [*const f64; 6] = std::array::from_fn(|c| {
-        if FIXED {
-            b0.wrapping_add(c * STRIDE)
-        } else {
-            e.b[c].as_ptr()
-        }
-    });
-    let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
-    let sa: [*mut f64; 3] = std::array::from_fn(|c| {
-        if FIXED {
-            a0.wrapping_add((6 + c) * STRIDE).cast_mut()
-        } else {
-            sum[c].add(targets.a)
-        }
-    });
-    let start = targets
+    let (pa, pb, sa, sb) = if FIXED {
+        let (a0, b0) = (e.a[0], e.b[0]);
+        let at = |p: *const f64, array: usize| p.wrapping_add(array * STRIDE);
+        (
+            std::array::from_fn(|c| at(a0, c)),
+            std::array::from_fn(|c| at(b0, c)),
+            std::array::from_fn(|c| at(a0, 6 + c).cast_mut()),
+            std::array::from_fn(|c| at(b0, 6 + c).cast_mut()),
+        )
+    } else {
+        (e.a, e.b, e.sa, e.sb)
+    };
+    let start = e
         .start
         .unwrap_or(DVec3::ZERO)
         .to_array()
         .map(|w| _mm256_set1_pd(w));
-    let b_row = match targets.b {
-        BEnds::Row(b) => b,
-        BEnds::SameRow(_) => 0,
-    };
-    // the b ends' sums (used by the vertical families only)
-    let sb: [*mut f64; 3] = std::array::from_fn(|c| {
-        if FIXED {
-            b0.wrapping_add((6 + c) * STRIDE).cast_mut()
-        } else {
-            sum[c].wrapping_add(b_row)
-        }
-    });
     // lanes below `left` of the four from t
     let lanes = _mm256_setr_epi64x(0, 1, 2, 3);
     let tail = |left: usize| _mm256_cmpgt_epi64(_mm256_set1_epi64x(left as i64), lanes);
@@ -950,7 +1014,7 @@ unsafe fn spring_loop_avx2<
         let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l, zero);
         let inv_l = _mm256_and_pd(positive, _mm256_div_pd(one, l));
         // a NaN rest length: no live spring in the slot
-        let rest = ld(e.rest.as_ptr());
+        let rest = ld(e.rest);
         let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
         let mut f = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
         if DAMPED {
@@ -1752,9 +1816,9 @@ mod tests {
 
     #[test]
     fn the_vector_spring_loop_gives_the_same_bits_on_a_window_laid_out_at_the_fixed_stride() {
-        // the twelve arrays of a task's window, STRIDE apart: the `a` ends from slot 30 of each
-        // state array, the `b` ends from slot 3 (overlapping them, as in the kernel), the sums
-        // at the same slots of the sum arrays
+        // the arrays of a task's window, STRIDE apart: the `a` ends from slot 30 of each state
+        // array, the `b` ends from slot 3 (overlapping them, as in the kernel), the sums at the
+        // same slots of the sum arrays
         let (m, ia, ib) = (37, 30, 3);
         let mut rng = crate::sim::build::SplitMix64(7);
         let mut block: Vec<f64> = (0..12 * STRIDE).map(|_| rng.uniform(-1.0, 1.0)).collect();
@@ -1770,11 +1834,14 @@ mod tests {
         let weight = DVec3::new(0.25, -9.5, 0.125);
         for damped in [true, false] {
             for b_ends in [BEnds::Row(ib), BEnds::SameRow(1), BEnds::SameRow(2)] {
-                for from in [None, Some(weight)] {
-                    let run = |block: &mut Vec<f64>, portable: bool| {
-                        let (state, sums) = block.split_at_mut(6 * STRIDE);
+                for start in [None, Some(weight)] {
+                    // the portable loop on slices of the block
+                    let mut portable = block.clone();
+                    {
+                        let (state, sums) = portable.split_at_mut(6 * STRIDE);
                         let state: Vec<&[f64]> = state.chunks(STRIDE).collect();
-                        let mut sums: Vec<&mut [f64]> = sums.chunks_mut(STRIDE).collect();
+                        let mut sums = sums.chunks_mut(STRIDE);
+                        let mut sum = || &mut sums.next().expect("three sums")[..];
                         let ends = Ends {
                             a: std::array::from_fn(|c| &state[c][ia..ia + m]),
                             b: std::array::from_fn(|c| &state[c][ib..ib + m]),
@@ -1782,43 +1849,48 @@ mod tests {
                             k: 40.0,
                             kd: 25.0,
                         };
-                        let [sx, sy, sz, ..] = &mut sums[..] else {
-                            unreachable!("six arrays")
-                        };
                         let targets = Targets {
-                            sum: [&mut sx[..], &mut sy[..], &mut sz[..]],
+                            sum: [sum(), sum(), sum()],
                             a: ia,
                             b: b_ends,
-                            start: from,
+                            start,
                         };
-                        #[cfg(target_arch = "x86_64")]
-                        assert!(fixed_layout(&ends, &targets), "laid out as a window");
                         let mut force: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; m]);
-                        let out = force.each_mut().map(|f| &mut f[..]);
-                        if portable {
-                            spring_row_portable(&ends, damped, targets, out);
-                        } else {
-                            spring_row(&ends, damped, targets, out);
-                        }
-                    };
-                    let (mut vector, mut portable) = (block.clone(), block.clone());
-                    run(&mut vector, false);
-                    run(&mut portable, true);
+                        spring_row_portable(
+                            &ends,
+                            damped,
+                            targets,
+                            force.each_mut().map(|f| &mut f[..]),
+                        );
+                    }
                     #[cfg(target_arch = "x86_64")]
-                    if !std::arch::is_x86_feature_detected!("avx512f") {
+                    if std::arch::is_x86_feature_detected!("avx2") {
+                        let mut vector = block.clone();
+                        let run = FixedRun {
+                            a: ia,
+                            b: ib,
+                            rest: &rest,
+                            k: 40.0,
+                            kd: 25.0,
+                            b_ends,
+                            start,
+                        };
+                        // SAFETY: the CPU has AVX2 (checked above)
+                        unsafe { spring_block_avx2(&mut vector, &run, damped) };
                         let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                         assert_eq!(
                             bits(&vector),
                             bits(&portable),
-                            "damped {damped}, {b_ends:?}, start {from:?}"
+                            "damped {damped}, {b_ends:?}, start {start:?}"
                         );
                     }
-                    for (x, y) in vector.iter().zip(&portable) {
-                        assert!((x - y).abs() <= 1e-13 * x.abs().max(y.abs()).max(1.0));
-                    }
-                    // and only the sums changed
-                    assert_eq!(vector[..6 * STRIDE], block[..6 * STRIDE]);
-                    block = vector;
+                    // only the sums changed, and they did
+                    assert_eq!(portable[..6 * STRIDE], block[..6 * STRIDE]);
+                    assert_ne!(
+                        portable[6 * STRIDE..9 * STRIDE],
+                        block[6 * STRIDE..9 * STRIDE]
+                    );
+                    block = portable;
                 }
             }
         }
