@@ -323,6 +323,7 @@ impl TaskBuffers {
     }
 
     /// The whole block, when its arrays are [`STRIDE`] apart (for [`spring_block_avx2`]).
+    #[cfg(target_arch = "x86_64")]
     fn at_fixed_stride(&mut self) -> Option<&mut [f64]> {
         (self.stride == STRIDE).then_some(&mut self.block[..])
     }
