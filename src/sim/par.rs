@@ -387,11 +387,11 @@ mod tests {
         .unwrap();
     }
 
-    /// Runs `f` inside a counted `keep_warm` on a two-thread pool once the other worker spins.
-    fn with_spinner<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-        let spinning = Arc::new(AtomicUsize::new(0));
+    /// Runs `f` inside a `keep_warm` counted in `spinning` on a two-thread pool, once the other
+    /// worker spins (offering it work until then, so it does not give up while it starts).
+    fn with_spinner<T: Send>(spinning: &Arc<AtomicUsize>, f: impl FnOnce() -> T + Send) -> T {
         with_threads(2, || {
-            keep_warm_counted(Arc::clone(&spinning), || {
+            keep_warm_counted(Arc::clone(spinning), || {
                 let until = Instant::now() + Duration::from_secs(10);
                 while spinning.load(Ordering::Relaxed) != 1 && Instant::now() < until {
                     let _: u64 = (0..1000u64).into_par_iter().sum();
@@ -412,7 +412,7 @@ mod tests {
         // outside a pool and outside keep_warm it is rayon's join
         assert_eq!(join(|| 1, || "b"), (1, "b"));
         assert_eq!(with_threads(2, || join(|| 2, || 3)).unwrap(), (2, 3));
-        with_spinner(|| {
+        with_spinner(&Arc::default(), || {
             let me = rayon::current_thread_index();
             // `a` waits for `b` to start, so `b` can only have run on the spinner (the wait is
             // bounded, so a spinner kept off its CPU fails the test instead of hanging it)
@@ -446,7 +446,7 @@ mod tests {
 
     #[test]
     fn join_resumes_a_panic_of_either_closure_after_both_have_run() {
-        with_spinner(|| {
+        with_spinner(&Arc::default(), || {
             let done = AtomicBool::new(false);
             let in_b = std::panic::catch_unwind(AssertUnwindSafe(|| {
                 join(|| done.store(true, Ordering::Relaxed), || panic!("in b"))
@@ -480,25 +480,13 @@ mod tests {
     #[test]
     fn a_spinner_that_finds_no_work_gives_up_and_the_pool_still_runs_parallel_work() {
         let spinning = Arc::new(AtomicUsize::new(0));
-        with_threads(2, || {
-            keep_warm_counted(Arc::clone(&spinning), || {
-                // work on offer until the other worker is seen spinning, then none: it stops
-                let until = Instant::now() + Duration::from_secs(10);
-                while spinning.load(Ordering::Relaxed) != 1 && Instant::now() < until {
-                    let _: u64 = (0..1000u64).into_par_iter().sum();
-                }
-                assert_eq!(
-                    spinning.load(Ordering::Relaxed),
-                    1,
-                    "the other worker spins"
-                );
-                assert!(becomes(&spinning, 0), "the idle spinner gave up");
-                // and parallel work still gets done (by a woken worker)
-                let sum: u64 = (0..10_000u64).into_par_iter().sum();
-                assert_eq!(sum, 49_995_000);
-            });
-        })
-        .unwrap();
+        // work on offer until the other worker is seen spinning, then none: it stops
+        with_spinner(&spinning, || {
+            assert!(becomes(&spinning, 0), "the idle spinner gave up");
+            // and parallel work still gets done (by a woken worker)
+            let sum: u64 = (0..10_000u64).into_par_iter().sum();
+            assert_eq!(sum, 49_995_000);
+        });
         assert_eq!(spinning.load(Ordering::Relaxed), 0);
     }
 }
