@@ -59,6 +59,9 @@ fn hanging_sheet() -> Lab {
 #[test]
 fn a_strip_cut_off_falls_freely_instead_of_hanging_from_stale_attachments() {
     let mut run = Run::new(&hanging_sheet());
+    // the attachments are off by default (they cost more than they save); this checks that when
+    // asked for they follow the tear
+    run.stepper.provot.params.attachments = true;
     // a few steps first, so the pass has built its attachments for the whole cloth
     for _ in 0..30 {
         run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
@@ -110,6 +113,7 @@ fn the_parallel_attachment_pass_gives_the_same_cloth_on_one_and_two_threads() {
     let run_on = |threads: usize| {
         on_threads(threads, || {
             let mut run = Run::new(&lab);
+            run.stepper.provot.params.attachments = true;
             for _ in 0..250 {
                 run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
             }

@@ -7,16 +7,19 @@
 //! tangentially), and a sagging chain needs many sweeps to be pulled back up. The pass has three
 //! parts:
 //!
-//! 1. **Long-range attachments** (Kim, Chentanez, Müller 2012): every free point stays within
+//! 1. **Long-range attachments** (Kim, Chentanez, Müller 2012), off unless
+//!    [`ProvotParams::attachments`] asks for them: every free point stays within
 //!    (1 + limit) · d of each of its [`ATTACHMENTS`] nearest pins, d the shortest-path rest
 //!    distance through the constrained springs. The spring constraints imply these (triangle
 //!    inequality along the path), so the feasible set is unchanged; one Jacobi pass over the
 //!    points (each point moved only by itself, vectorised over x/y/z copies, see `kernels`) takes
 //!    out the global sag before the sweeps. Distances are recomputed whenever a spring tears or
 //!    the pins change, so a torn-off piece is not held to a pin it no longer hangs from.
-//!    Measured: on 50² pinned2/pinned4 they barely change the sweeps per step (the slow cases are
-//!    local), on 100² they cut the worst step's sweeps by a third; they cost one pass over the
-//!    points.
+//!    Measured against the sweeps below (session 14, cachegrind, one thread, pinned2 rescaled
+//!    with its two top corners pinned): without them 2.4–7.3 % fewer instructions at 35², 50²,
+//!    64², 70², 100² and 150² (pinned4 at 50²: 6.7 %), for 1–4 % more spring checks and fixes
+//!    and no more sweeps in the worst step. Once the sweeps ran as a worklist with
+//!    over-relaxation, the pass over the points cost more than the sweeps it saved.
 //! 2. **Gauss–Seidel sweeps**, alternately forward and backward, run as a worklist: a first check
 //!    of every spring (squared lengths, a vector loop over x/y/z copies of the positions) queues
 //!    the springs over the bound, and later checks visit only the springs at points that moved
@@ -96,7 +99,8 @@ pub struct ProvotParams {
     pub over_relax: f64,
     pub slack: f64,
     pub max_sweeps: u32,
-    /// run the long-range attachment pass before the sweeps
+    /// run the long-range attachment pass before the sweeps (off by default: see the module
+    /// notes)
     pub attachments: bool,
 }
 
@@ -106,7 +110,7 @@ impl Default for ProvotParams {
             over_relax: OVER_RELAX,
             slack: SLACK,
             max_sweeps: MAX_SWEEPS,
-            attachments: true,
+            attachments: false,
         }
     }
 }
@@ -143,6 +147,8 @@ pub struct Provot {
     /// what the latest [`Provot::run`] did
     pub last: ProvotReport,
     key: Option<CacheKey>,
+    /// the cache holds the attachments (`params.attachments` when it was built)
+    attached: bool,
     limit: f64,
     /// the sweep order's slots: ends, and the Springs index (u32::MAX: a slot without a
     /// constrained spring)
@@ -405,10 +411,10 @@ impl Provot {
     /// changed since the last call.
     fn refresh(&mut self, cloth: &Cloth, limit: f64) {
         let key = CacheKey::of(cloth);
-        if self.key != Some(key) {
+        if self.key != Some(key) || self.attached != self.params.attachments {
             self.build_springs(cloth);
             self.build_attachments(cloth);
-            self.key = Some(key);
+            (self.key, self.attached) = (Some(key), self.params.attachments);
             self.limit = f64::NAN;
         }
         if self.limit.to_bits() != limit.to_bits() {
@@ -452,8 +458,8 @@ impl Provot {
                 })
                 .collect();
             let n = cloth.point_count();
-            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
-            for p in 0..n {
+            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n * self.attached as usize];
+            for p in (0..n).filter(|_| self.attached) {
                 for s in 0..ATTACHMENTS {
                     if self.lra_pin[p * ATTACHMENTS + s] != u32::MAX {
                         self.slot_radius[s * n + p] =
@@ -589,8 +595,15 @@ impl Provot {
         }
     }
 
+    /// The attachments, or none (empty pins and slots) when the params leave them out.
     fn build_attachments(&mut self, cloth: &Cloth) {
         let n = cloth.point_count();
+        if !self.params.attachments {
+            (self.pins.clear(), self.pin_pos.clear());
+            (self.lra_pin.clear(), self.lra_dist.clear());
+            self.slots_used = 0;
+            return;
+        }
         self.pins = (0..n as u32)
             .filter(|&p| cloth.pinned[p as usize])
             .collect();
@@ -640,7 +653,7 @@ impl Provot {
         let words = self.a.len().div_ceil(64);
         self.this_round.clear();
         self.this_round.resize(words, 0);
-        let attach = self.params.attachments && !self.pins.is_empty();
+        let attach = self.attached && !self.pins.is_empty();
         report.spring_checks = self.constrained as u64;
         if self.runs.is_empty() {
             if attach {
