@@ -1011,13 +1011,15 @@ unsafe fn spring_loop_avx2<
             _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
             _mm256_mul_pd(dz, dz),
         );
+        // `lengths`: the quotient beside the root, not after it
         let l = _mm256_sqrt_pd(l2);
-        let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l, zero);
-        let inv_l = _mm256_and_pd(positive, _mm256_div_pd(one, l));
+        let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l2, zero);
+        let inv_l2 = _mm256_and_pd(positive, _mm256_div_pd(one, l2));
+        let inv_l = _mm256_mul_pd(l, inv_l2);
         // a NaN rest length: no live spring in the slot
         let rest = ld(e.rest);
         let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
-        let mut f = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
+        let mut s = _mm256_mul_pd(_mm256_mul_pd(k, _mm256_sub_pd(l, rest)), inv_l);
         if DAMPED {
             let du = _mm256_sub_pd(ld(pb[3]), ld(pa[3]));
             let dv = _mm256_sub_pd(ld(pb[4]), ld(pa[4]));
@@ -1026,10 +1028,10 @@ unsafe fn spring_loop_avx2<
                 _mm256_add_pd(_mm256_mul_pd(dx, du), _mm256_mul_pd(dy, dv)),
                 _mm256_mul_pd(dz, dw),
             );
-            f = _mm256_add_pd(f, _mm256_mul_pd(_mm256_mul_pd(kd, dot), inv_l));
+            s = _mm256_add_pd(s, _mm256_mul_pd(_mm256_mul_pd(kd, dot), inv_l2));
         }
         // dead slots' lanes (NaN there) zeroed
-        ([dx, dy, dz], _mm256_and_pd(live, _mm256_mul_pd(f, inv_l)))
+        ([dx, dy, dz], _mm256_and_pd(live, s))
     };
     // the four slots' forces into their ends' sums
     let mut apply = |t: usize, mask: Option<__m256i>, d: [__m256d; 3], s: __m256d| {
@@ -1088,7 +1090,21 @@ unsafe fn spring_loop_avx2<
     }
 }
 
-/// The formula of `forces::spring_force`, slot by slot into `force`, then the sums.
+/// l, 1/l and 1/l² of a spring from l² (0 for both inverses when l² is 0), as the AVX2 loop
+/// rounds them: 1/l² is divided while the root is taken, and 1/l = l · 1/l², so the divider's
+/// two operations run side by side instead of one after the other. The force's scale is then
+/// k (l − rest) / l + kd (d · Δv) / l², the generic pass's (k (l − rest) + kd (d · Δv) / l) / l.
+/// Against `1 / l` after the root (session 14, warp_bench, one and two threads, 32² to 256²,
+/// best of 10 alternating runs each): 1.02–1.05 × the steps per second at every size.
+#[inline(always)]
+fn lengths(l2: f64) -> (f64, f64, f64) {
+    let l = l2.sqrt();
+    let inv_l2 = if l2 > 0.0 { 1.0 / l2 } else { 0.0 };
+    (l, l * inv_l2, inv_l2)
+}
+
+/// The formula of `forces::spring_force` (its inverse lengths as `lengths` rounds them), slot by
+/// slot into `force`, then the sums.
 #[inline(always)]
 fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mut [f64]; 3]) {
     let m = e.rest.len();
@@ -1101,14 +1117,13 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
         let (ua, va, wa, ub, vb, wb) = (&ua[..m], &va[..m], &wa[..m], &ub[..m], &vb[..m], &wb[..m]);
         for t in 0..m {
             let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
-            let l = (dx * dx + dy * dy + dz * dz).sqrt();
-            let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
+            let (l, inv_l, inv_l2) = lengths(dx * dx + dy * dy + dz * dz);
             let dot = dx * (ub[t] - ua[t]) + dy * (vb[t] - va[t]) + dz * (wb[t] - wa[t]);
             // a NaN rest length: no live spring in the slot
             let s = if rest[t].is_nan() {
                 0.0
             } else {
-                (k * (l - rest[t]) + kd * dot * inv_l) * inv_l
+                k * (l - rest[t]) * inv_l + kd * dot * inv_l2
             };
             fx[t] = dx * s;
             fy[t] = dy * s;
@@ -1117,12 +1132,11 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
     } else {
         for t in 0..m {
             let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
-            let l = (dx * dx + dy * dy + dz * dz).sqrt();
-            let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
+            let (l, inv_l, _) = lengths(dx * dx + dy * dy + dz * dz);
             let s = if rest[t].is_nan() {
                 0.0
             } else {
-                (k * (l - rest[t])) * inv_l
+                k * (l - rest[t]) * inv_l
             };
             fx[t] = dx * s;
             fy[t] = dy * s;
@@ -1150,7 +1164,8 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
 /// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums
 /// in other rows), which takes 8 of its 46 vector operations per eight springs out. Measured
-/// against `vsqrtpd` + `vdivpd` (correctly rounded, the portable path's bits when unfused): CPU
+/// against `vsqrtpd` + `vdivpd` (correctly rounded; before session 14 the portable path's bits
+/// when unfused, `lengths` since): CPU
 /// time per step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here
 /// against 31.5 / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with
 /// neither.
