@@ -16,10 +16,10 @@
 //!    out the global sag before the sweeps. Distances are recomputed whenever a spring tears or
 //!    the pins change, so a torn-off piece is not held to a pin it no longer hangs from.
 //!    Measured against the sweeps below (session 14, cachegrind, one thread, pinned2 rescaled
-//!    with its two top corners pinned): without them 2.4–7.3 % fewer instructions at 35², 50²,
-//!    64², 70², 100² and 150² (pinned4 at 50²: 6.7 %), for 1–4 % more spring checks and fixes
-//!    and no more sweeps in the worst step. Once the sweeps ran as a worklist with
-//!    over-relaxation, the pass over the points cost more than the sweeps it saved.
+//!    with its two top corners pinned): without them 0.6–7.3 % fewer instructions at 35², 50²,
+//!    64², 70², 100² and 150² (pinned4 at 50²: 6.7 %), for 1–2 % more spring checks and 1–8 %
+//!    more fixes, the worst step's sweeps fewer or within 2 %. Once the sweeps ran as a worklist
+//!    with over-relaxation, the pass over the points cost more than the sweeps it saved.
 //! 2. **Gauss–Seidel sweeps**, alternately forward and backward, run as a worklist: a first check
 //!    of every spring (squared lengths, a vector loop over x/y/z copies of the positions) queues
 //!    the springs over the bound, and later checks visit only the springs at points that moved
