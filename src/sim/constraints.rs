@@ -599,8 +599,10 @@ impl Provot {
     fn build_attachments(&mut self, cloth: &Cloth) {
         let n = cloth.point_count();
         if !self.params.attachments {
-            (self.pins.clear(), self.pin_pos.clear());
-            (self.lra_pin.clear(), self.lra_dist.clear());
+            self.pins.clear();
+            self.pin_pos.clear();
+            self.lra_pin.clear();
+            self.lra_dist.clear();
             self.slots_used = 0;
             return;
         }
