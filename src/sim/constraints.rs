@@ -203,6 +203,12 @@ pub struct Provot {
     /// those springs' bits (CSR): a fix queues a word at a time
     point_words_offsets: Vec<u32>,
     point_words: Vec<WordBits>,
+    /// on one-region orders of at most [`MERGED_MAX_SLOTS`] slots, per slot the words of the
+    /// springs at the ends a fix of it moves, both ends merged, ascending (CSR), and where its
+    /// own word sits in that list: a fix then ORs each word once (see `build_merged`)
+    slot_words_offsets: Vec<u32>,
+    slot_words: Vec<WordBits>,
+    slot_own: Vec<u16>,
     /// the worklist: bitsets over the slots to check in this round and in the next
     this_round: Vec<u64>,
     next_round: Vec<u64>,
@@ -299,6 +305,11 @@ impl CacheKey {
 
 /// The grid families in the order a row sweeps them: (di, dj) from the `b` end to the `a` end.
 const FAMILIES: [(i64, i64); 6] = [(1, 0), (0, 1), (1, 1), (-1, 1), (2, 0), (0, 2)];
+
+/// Orders of one region with at most this many slots get per-slot word lists
+/// (`Provot::build_merged`): 6 × [`SPLIT_MIN_POINTS`], so every grid that is not split (about
+/// 230 bytes a slot: 2.7 MB more peak memory on pinned2's 50², 5.6 MB at 63 × 64).
+pub const MERGED_MAX_SLOTS: usize = 6 * SPLIT_MIN_POINTS;
 
 /// From this many points on, a grid is swept as two halves and the band between them, the halves
 /// on two threads when there are two (below it, one region: the band's extra rounds would cost
@@ -593,6 +604,79 @@ impl Provot {
                 };
             }
         }
+        self.build_merged();
+    }
+
+    /// The per-slot word lists, where the order is one region of at most [`MERGED_MAX_SLOTS`]
+    /// slots (else none): for slot k the entries of the word lists of the ends a fix of k moves
+    /// (a pinned end's springs are not queued, as it does not move), merged by word. Where both
+    /// ends have springs in one word, which is most words (their neighbours' springs lie in the
+    /// same rows and families), the fix ORs it once instead of twice, from one list: pinned2
+    /// (50², one thread, 2,000 steps, cachegrind) 1.878 → 1.645 G instructions, the same
+    /// bits. Split grids keep only the per-end lists: at 256² these would take ~90 MB.
+    fn build_merged(&mut self) {
+        self.slot_words_offsets.clear();
+        self.slot_words.clear();
+        self.slot_own.clear();
+        let one_region = self.regions[1].is_empty() && self.regions[2].is_empty();
+        if !one_region || self.a.len() > MERGED_MAX_SLOTS {
+            return;
+        }
+        let list = |p: u32| {
+            let p = p as usize;
+            &self.point_words
+                [self.point_words_offsets[p] as usize..self.point_words_offsets[p + 1] as usize]
+        };
+        self.slot_words_offsets.push(0);
+        for k in 0..self.a.len() {
+            let start = self.slot_words.len();
+            if self.spring[k] != u32::MAX {
+                let none: &[WordBits] = &[];
+                let a = if self.wa[k] != 0.0 {
+                    list(self.a[k])
+                } else {
+                    none
+                };
+                let b = if self.wb[k] != 0.0 {
+                    list(self.b[k])
+                } else {
+                    none
+                };
+                // both ascending by word: merge
+                let (mut i, mut j) = (0, 0);
+                while i < a.len() || j < b.len() {
+                    let e = match (a.get(i), b.get(j)) {
+                        (Some(x), Some(y)) if x.word == y.word => {
+                            (i, j) = (i + 1, j + 1);
+                            WordBits {
+                                bits: x.bits | y.bits,
+                                word: x.word,
+                            }
+                        }
+                        (Some(x), Some(y)) if x.word < y.word => {
+                            i += 1;
+                            *x
+                        }
+                        (Some(x), None) => {
+                            i += 1;
+                            *x
+                        }
+                        (_, Some(y)) => {
+                            j += 1;
+                            *y
+                        }
+                        (None, None) => unreachable!(),
+                    };
+                    self.slot_words.push(e);
+                }
+            }
+            let mine = &self.slot_words[start..];
+            let own = mine.partition_point(|e| (e.word as usize) < k / 64);
+            debug_assert!(self.spring[k] == u32::MAX || mine[own].word as usize == k / 64);
+            self.slot_own
+                .push(u16::try_from(own).expect("under 65,536 words at a slot"));
+            self.slot_words_offsets.push(self.slot_words.len() as u32);
+        }
     }
 
     /// The attachments, or none (empty pins and slots) when the params leave them out.
@@ -819,9 +903,9 @@ impl Provot {
     /// its springs with their bits, in order, and each slot where its own word and its region
     /// sit in its ends' lists (`Cuts`): which side of k, or which region, a word's springs lie
     /// on depends only on the slot, so a fix ORs whole words (about ten per end) into the right
-    /// queues instead of placing a dozen springs per end one by one. (A list per slot, both
-    /// ends merged, was ~10 % faster on pinned2 but took 2.5 × the memory: ~150 bytes a slot,
-    /// 60 MB at 256².)
+    /// queues instead of placing a dozen springs per end one by one. Orders that are not split
+    /// (every grid under [`SPLIT_MIN_POINTS`]) keep a list per slot instead, both ends merged
+    /// (`build_merged`): ~230 bytes a slot, which split grids up to 256² could not afford.
     fn sweeps(&mut self, pos: &mut [DVec3], report: &mut ProvotReport) -> bool {
         let words = self.this_round.len();
         self.next_round.clear();
@@ -837,6 +921,11 @@ impl Provot {
             over_relax: self.params.over_relax,
             offsets: &self.point_words_offsets,
             words: &self.point_words,
+            merged: (!self.slot_own.is_empty()).then_some(Merged {
+                offsets: &self.slot_words_offsets,
+                words: &self.slot_words,
+                own: &self.slot_own,
+            }),
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;
         assert!(
@@ -1044,6 +1133,15 @@ struct Slots<'a> {
     over_relax: f64,
     offsets: &'a [u32],
     words: &'a [WordBits],
+    merged: Option<Merged<'a>>,
+}
+
+/// `Provot::slot_words` and the rest, borrowed.
+#[derive(Clone, Copy)]
+struct Merged<'a> {
+    offsets: &'a [u32],
+    words: &'a [WordBits],
+    own: &'a [u16],
 }
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
@@ -1214,6 +1312,35 @@ impl<'a, 's> Sweep<'a, 's> {
         } else {
             (before_k, after_k)
         };
+        if let Some(m) = sl.merged {
+            if aim.wa != 0.0 {
+                pos.add(a, c * aim.wa as f64);
+            }
+            if aim.wb != 0.0 {
+                pos.add(b, c * -aim.wb as f64);
+            }
+            let list = &m.words[m.offsets[k] as usize..m.offsets[k + 1] as usize];
+            let own = m.own[k] as usize;
+            let (lower, upper) = (&list[..own], &list[own + 1..]);
+            let (ahead, behind) = if FORWARD {
+                (upper, lower)
+            } else {
+                (lower, upper)
+            };
+            // SAFETY (the four `queue_into`s): one region, which `this` and `next` cover from
+            // `base` (its first word) on; the lists hold only its words, k's own among them
+            for e in ahead {
+                unsafe { queue_into(self.this, e.word as usize - base, e.bits) };
+            }
+            for e in behind {
+                unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
+            }
+            let mine = list[own].bits;
+            debug_assert!(own_word < words);
+            unsafe { queue_into(self.this, own_word, mine & own_ahead) };
+            unsafe { queue_into(self.next, own_word, mine & own_behind) };
+            return behind.len() as u64 | (mine & own_behind);
+        }
         let mut queued = 0;
         for (p, w, cuts) in [(a, aim.wa, aim.cuts[0]), (b, -aim.wb, aim.cuts[1])] {
             let w = w as f64;
@@ -1657,6 +1784,54 @@ mod tests {
             pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
         }
         assert!(pinned_ends > 0 && with_elsewhere > 0);
+    }
+
+    #[test]
+    fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_moving_ends() {
+        // pins on the top edge and one inside, so some slots have an end a fix does not move
+        let mut c = cloth(20, 15, vec![[0, 14], [19, 14], [9, 7]]);
+        c.springs.kill(5);
+        let mut p = Provot::default();
+        p.refresh(&c, LIMIT);
+        assert!(p.regions[1].is_empty() && p.slot_own.len() == p.a.len());
+        let live = |k: usize| p.spring[k] != u32::MAX;
+        let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
+        for s in (0..p.a.len()).filter(|&s| live(s)) {
+            at[p.a[s] as usize].push(s);
+            at[p.b[s] as usize].push(s);
+        }
+        let mut pinned_ends = 0;
+        for k in (0..p.a.len()).filter(|&k| live(k)) {
+            let mut want: Vec<usize> = Vec::new();
+            for (point, w) in [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])] {
+                if w != 0.0 {
+                    want.extend(at[point as usize].iter().filter(|&&s| s != k));
+                }
+            }
+            (want.sort_unstable(), want.dedup());
+            let list = &p.slot_words
+                [p.slot_words_offsets[k] as usize..p.slot_words_offsets[k + 1] as usize];
+            // one entry a word, ascending, so the words before and after k's own entry are the
+            // springs behind and ahead of k in a forward round
+            assert!(list.windows(2).all(|e| e[0].word < e[1].word), "slot {k}");
+            assert_eq!(
+                list[p.slot_own[k] as usize].word as usize,
+                k / 64,
+                "slot {k}"
+            );
+            let got: Vec<usize> = list
+                .iter()
+                .flat_map(|e| {
+                    (0..64)
+                        .filter(move |b| e.bits >> b & 1 == 1)
+                        .map(move |b| e.word as usize * 64 + b)
+                })
+                .filter(|&s| s != k)
+                .collect();
+            assert_eq!(got, want, "slot {k}");
+            pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
+        }
+        assert!(pinned_ends > 0);
     }
 
     #[test]
