@@ -468,9 +468,10 @@ impl Provot {
                     cuts: self.cuts_of[k],
                 })
                 .collect();
-            let n = cloth.point_count();
-            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n * self.attached as usize];
-            for p in (0..n).filter(|_| self.attached) {
+            // no attachment slots when the cache holds no attachments
+            let n = cloth.point_count() * usize::from(self.attached);
+            self.slot_radius = vec![f64::INFINITY; ATTACHMENTS * n];
+            for p in 0..n {
                 for s in 0..ATTACHMENTS {
                     if self.lra_pin[p * ATTACHMENTS + s] != u32::MAX {
                         self.slot_radius[s * n + p] =
@@ -613,7 +614,8 @@ impl Provot {
     /// ends have springs in one word, which is most words (their neighbours' springs lie in the
     /// same rows and families), the fix ORs it once instead of twice, from one list: pinned2
     /// (50², one thread, 2,000 steps, cachegrind) 1.878 → 1.645 G instructions, the same
-    /// bits. Split grids keep only the per-end lists: at 256² these would take ~90 MB.
+    /// bits. Split grids keep only the per-end lists: at 256² these would take ~90 MB (230 bytes
+    /// a slot).
     fn build_merged(&mut self) {
         self.slot_words_offsets.clear();
         self.slot_words.clear();

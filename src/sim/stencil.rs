@@ -1164,11 +1164,10 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
 /// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums
 /// in other rows), which takes 8 of its 46 vector operations per eight springs out. Measured
-/// against `vsqrtpd` + `vdivpd` (correctly rounded; before session 14 the portable path's bits
-/// when unfused, `lengths` since): CPU
-/// time per step at 32² / 64² / 128², median of 8 alternating runs, 29.5 / 127 / 605 µs here
-/// against 31.5 / 132 / 627 with the square root and fused products, 34.3 / 135 / 643 with
-/// neither.
+/// against `vsqrtpd` + `vdivpd` (correctly rounded; the portable path's bits when unfused, before
+/// session 14 changed them to `lengths`): CPU time per step at 32² / 64² / 128², median of 8
+/// alternating runs, 29.5 / 127 / 605 µs here against 31.5 / 132 / 627 with the square root and
+/// fused products, 34.3 / 135 / 643 with neither.
 ///
 /// A horizontal family's `b` ends lie in its own `a` range, dx slots back: each vector of `a`-end
 /// sums is held in registers until the next vector's forces are in, then stored less the forces
