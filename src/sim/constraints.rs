@@ -1305,15 +1305,6 @@ impl<'a, 's> Sweep<'a, 's> {
         // d.length() as the plain pass computes it: the square root of the same dot product
         let l = l2.sqrt();
         let c = d * (sl.over_relax * (l - aim.target) / l);
-        let (base, words) = (self.base, self.this.len());
-        // k's word, and within it the bits after and before k's
-        let (own_word, bit) = (k / 64 - base, k % 64);
-        let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
-        let (own_ahead, own_behind) = if FORWARD {
-            (after_k, before_k)
-        } else {
-            (before_k, after_k)
-        };
         if let Some(m) = sl.merged {
             if aim.wa != 0.0 {
                 pos.add(a, c * aim.wa as f64);
@@ -1322,26 +1313,8 @@ impl<'a, 's> Sweep<'a, 's> {
                 pos.add(b, c * -aim.wb as f64);
             }
             let list = &m.words[m.offsets[k] as usize..m.offsets[k + 1] as usize];
-            let own = m.own[k] as usize;
-            let (lower, upper) = (&list[..own], &list[own + 1..]);
-            let (ahead, behind) = if FORWARD {
-                (upper, lower)
-            } else {
-                (lower, upper)
-            };
-            // SAFETY (the four `queue_into`s): one region, which `this` and `next` cover from
-            // `base` (its first word) on; the lists hold only its words, k's own among them
-            for e in ahead {
-                unsafe { queue_into(self.this, e.word as usize - base, e.bits) };
-            }
-            for e in behind {
-                unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
-            }
-            let mine = list[own].bits;
-            debug_assert!(own_word < words);
-            unsafe { queue_into(self.this, own_word, mine & own_ahead) };
-            unsafe { queue_into(self.next, own_word, mine & own_behind) };
-            return behind.len() as u64 | (mine & own_behind);
+            // SAFETY: one region, so the list holds only its words, k's own at `own`
+            return unsafe { self.queue_region::<FORWARD>(k, list, m.own[k] as usize) };
         }
         let mut queued = 0;
         for (p, w, cuts) in [(a, aim.wa, aim.cuts[0]), (b, -aim.wb, aim.cuts[1])] {
@@ -1356,33 +1329,58 @@ impl<'a, 's> Sweep<'a, 's> {
                 cuts.own as usize,
                 cuts.own_end as usize,
             );
-            let (lower, upper) = (&list[first..own], &list[own + 1..end]);
-            let (ahead, behind) = if FORWARD {
-                (upper, lower)
-            } else {
-                (lower, upper)
-            };
-            // SAFETY (the four `queue_into`s): entries `first..end` of p's list are the words
-            // of k's region (`Cuts`), which `this` and `next` cover from `base` on, and k's own
-            // word is one of them
-            for e in ahead {
-                unsafe { queue_into(self.this, e.word as usize - base, e.bits) };
-            }
-            for e in behind {
-                unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
-            }
-            // every entry of a list has a bit (a point lists only words holding its springs)
-            queued |= behind.len() as u64;
-            let mine = list[own].bits;
-            debug_assert!(own_word < words);
-            unsafe { queue_into(self.this, own_word, mine & own_ahead) };
-            unsafe { queue_into(self.next, own_word, mine & own_behind) };
-            queued |= mine & own_behind;
+            // SAFETY: entries `first..end` of p's list are the words of k's region (`Cuts`),
+            // k's own word at `own`
+            queued |= unsafe { self.queue_region::<FORWARD>(k, &list[first..end], own - first) };
             for e in list[..first].iter().chain(&list[end..]) {
                 self.out[e.word as usize - self.out_base] |= e.bits;
             }
         }
         queued
+    }
+
+    /// Queues the springs of `list` (words of k's region, ascending, k's own word at `own`)
+    /// for a fix of slot `k`: those ahead of k in this round's order into this round, those
+    /// behind into the next; nonzero when something went to the next.
+    ///
+    /// # Safety
+    /// Every word of `list` is in this sweep's region (which `this` and `next` cover from
+    /// `base` on), and `list[own]` is k's word.
+    #[inline(always)]
+    unsafe fn queue_region<const FORWARD: bool>(
+        &mut self,
+        k: usize,
+        list: &[WordBits],
+        own: usize,
+    ) -> u64 {
+        let base = self.base;
+        // k's word, and within it the bits after and before k's
+        let (own_word, bit) = (k / 64 - base, k % 64);
+        let (after_k, before_k) = ((!1u64) << bit, (1u64 << bit) - 1);
+        let (own_ahead, own_behind) = if FORWARD {
+            (after_k, before_k)
+        } else {
+            (before_k, after_k)
+        };
+        let (lower, upper) = (&list[..own], &list[own + 1..]);
+        let (ahead, behind) = if FORWARD {
+            (upper, lower)
+        } else {
+            (lower, upper)
+        };
+        debug_assert!(own_word < self.this.len() && list[own].word as usize == k / 64);
+        // SAFETY (the four `queue_into`s): the caller's promise
+        for e in ahead {
+            unsafe { queue_into(self.this, e.word as usize - base, e.bits) };
+        }
+        for e in behind {
+            unsafe { queue_into(self.next, e.word as usize - base, e.bits) };
+        }
+        let mine = list[own].bits;
+        unsafe { queue_into(self.this, own_word, mine & own_ahead) };
+        unsafe { queue_into(self.next, own_word, mine & own_behind) };
+        // every entry of a list has a bit (a point lists only words holding its springs)
+        behind.len() as u64 | (mine & own_behind)
     }
 }
 
