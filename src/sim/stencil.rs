@@ -661,7 +661,7 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
     };
     let start = (f == 0).then_some(k.model.weight);
     #[cfg(target_arch = "x86_64")]
-    if crate::sim::simd::widest_is_avx2() {
+    if crate::sim::simd::widest_is_avx2() && avx2_fma() {
         if let Some(block) = buf.at_fixed_stride() {
             let run = FixedRun {
                 a: ia,
@@ -672,7 +672,7 @@ fn family(k: &Kernel, f: usize, w: Window, je: usize, buf: &mut TaskBuffers) {
                 b_ends,
                 start,
             };
-            // SAFETY: the CPU has AVX2 (checked above)
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
             return unsafe { spring_block_avx2(block, &run, damped) };
         }
     }
@@ -804,12 +804,20 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
             // long (asserted)
             return unsafe { spring_row_avx512(e, damped, t) };
         }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU has AVX2 (checked above)
+        if avx2_fma() {
+            // SAFETY: the CPU has AVX2 and FMA (checked above)
             return unsafe { spring_row_avx2(e, damped, t) };
         }
     }
     spring_row_portable(e, damped, t, force)
+}
+
+/// Whether the CPU has what the AVX2 spring loop needs: AVX2 and FMA (every AVX2 CPU but a few
+/// VIA ones; elsewhere the portable path gives the same bits, its fused operations through
+/// `f64::mul_add`).
+#[cfg(target_arch = "x86_64")]
+fn avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
 /// [`spring_row_portable`]'s operations four slots at a time (the last ones masked), each
@@ -817,10 +825,20 @@ fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
 /// IEEE operations in the same order for every point, so the same bits as the portable path.
 /// A horizontal family's `b` ends are held in registers as in [`spring_loop`].
 ///
+/// Multiply-adds are fused where one feeds the other: l² and the damping dot product (dx²,
+/// then + dy², then + dz²), the damping term into the scale, and a vertical family's d · s into
+/// both ends' sums (a horizontal family's d · s is needed rounded, for the shifted subtraction).
+/// That takes 8 of the damped vertical loop's 111 instructions per eight slots out (and 11 of
+/// its 76 arithmetic operations); the loop waits on Zen 3's 64-entry floating-point scheduler,
+/// full in 95 % of its cycles (`llvm-mca -mcpu=znver3`), so fewer operations are what counts.
+/// warp_bench, 6 alternating runs (session 15): 1.034 × at 256², 1.035 × at 64², 1.054 × at
+/// 32² on one thread, 1.039 × at 128² on two.
+///
 /// # Safety
-/// The CPU must have AVX2, and every slice `e` and the sums hold must be `e.rest.len()` long.
+/// The CPU must have AVX2 and FMA, and every slice `e` and the sums hold must be
+/// `e.rest.len()` long.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn spring_row_avx2(e: &Ends, damped: bool, targets: Targets) {
     let mut targets = targets;
     let sum = targets.sum.each_mut().map(|c| c.as_mut_ptr());
@@ -866,9 +884,9 @@ struct FixedRun<'a> {
 /// The pointers all come from `block`, so they may reach any of its arrays.
 ///
 /// # Safety
-/// The CPU must have AVX2.
+/// The CPU must have AVX2 and FMA.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn spring_block_avx2(block: &mut [f64], run: &FixedRun, damped: bool) {
     let m = run.rest.len();
     // every slot the loop touches: state 0..6 and sums 6..9, at a..a + m and b..b + m
@@ -889,7 +907,7 @@ unsafe fn spring_block_avx2(block: &mut [f64], run: &FixedRun, damped: bool) {
         kd: run.kd,
         start: run.start,
     };
-    // SAFETY: the CPU has AVX2; every stream lies in `block` (asserted) at the layout
+    // SAFETY: the CPU has AVX2 and FMA; every stream lies in `block` (asserted) at the layout
     // `spring_loop_avx2_fixed` assumes, and each_case! calls the loop of the case `run` has
     unsafe {
         each_case!(@ spring_loop_avx2_fixed, (&streams), damped, run.b_ends, run.start.is_some())
@@ -903,7 +921,7 @@ unsafe fn spring_block_avx2(block: &mut [f64], run: &FixedRun, damped: bool) {
 /// # Safety
 /// As [`spring_loop_avx2`], with that layout.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn spring_loop_avx2_fixed<const DAMPED: bool, const DX: usize, const START: bool>(
     e: &Streams,
 ) {
@@ -916,7 +934,7 @@ unsafe fn spring_loop_avx2_fixed<const DAMPED: bool, const DX: usize, const STAR
 /// # Safety
 /// As [`spring_loop_avx2`].
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn spring_loop_avx2_any<const DAMPED: bool, const DX: usize, const START: bool>(
     e: &Streams,
 ) {
@@ -945,11 +963,12 @@ struct Streams {
 /// [`spring_block_avx2`] gives), which keeps the loop's pointers in registers.
 ///
 /// # Safety
-/// The CPU must have AVX2; every stream of `e` must hold `e.m` slots (the sums of a horizontal
-/// family's `b` ends are its `a` sums: `sb` is not read then); the case must be `e`'s; with
-/// `FIXED` the streams must lie as `spring_block_avx2` lays them, in one allocation.
+/// The CPU must have AVX2 and FMA; every stream of `e` must hold `e.m` slots (the sums of a
+/// horizontal family's `b` ends are its `a` sums: `sb` is not read then); the case must be
+/// `e`'s; with `FIXED` the streams must lie as `spring_block_avx2` lays them, in one
+/// allocation.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 #[inline]
 unsafe fn spring_loop_avx2<
     const DAMPED: bool,
@@ -1007,10 +1026,7 @@ unsafe fn spring_loop_avx2<
         let dx = _mm256_sub_pd(ld(pb[0]), ld(pa[0]));
         let dy = _mm256_sub_pd(ld(pb[1]), ld(pa[1]));
         let dz = _mm256_sub_pd(ld(pb[2]), ld(pa[2]));
-        let l2 = _mm256_add_pd(
-            _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
-            _mm256_mul_pd(dz, dz),
-        );
+        let l2 = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
         // `lengths`: the quotient beside the root, not after it
         let l = _mm256_sqrt_pd(l2);
         let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l2, zero);
@@ -1024,11 +1040,8 @@ unsafe fn spring_loop_avx2<
             let du = _mm256_sub_pd(ld(pb[3]), ld(pa[3]));
             let dv = _mm256_sub_pd(ld(pb[4]), ld(pa[4]));
             let dw = _mm256_sub_pd(ld(pb[5]), ld(pa[5]));
-            let dot = _mm256_add_pd(
-                _mm256_add_pd(_mm256_mul_pd(dx, du), _mm256_mul_pd(dy, dv)),
-                _mm256_mul_pd(dz, dw),
-            );
-            s = _mm256_add_pd(s, _mm256_mul_pd(_mm256_mul_pd(kd, dot), inv_l2));
+            let dot = _mm256_fmadd_pd(dz, dw, _mm256_fmadd_pd(dy, dv, _mm256_mul_pd(dx, du)));
+            s = _mm256_fmadd_pd(_mm256_mul_pd(kd, dot), inv_l2, s);
         }
         // dead slots' lanes (NaN there) zeroed
         ([dx, dy, dz], _mm256_and_pd(live, s))
@@ -1048,12 +1061,12 @@ unsafe fn spring_loop_avx2<
             for c in 0..3 {
                 let p = sa[c].add(t);
                 let sum_a = if START { start[c] } else { load(p) };
-                let fv = _mm256_mul_pd(d[c], s);
                 if DX == 0 {
-                    store(p, _mm256_add_pd(sum_a, fv));
+                    store(p, _mm256_fmadd_pd(d[c], s, sum_a));
                     let p = sb[c].add(t);
-                    store(p, _mm256_sub_pd(load(p), fv));
+                    store(p, _mm256_fnmadd_pd(d[c], s, load(p)));
                 } else {
+                    let fv = _mm256_mul_pd(d[c], s);
                     if t > 0 {
                         let done = finish(held[c], held_force[c], fv);
                         _mm256_storeu_pd(sa[c].add(t - 4), done);
@@ -1113,50 +1126,64 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
     let [fx, fy, fz] = force;
     let (fx, fy, fz) = (&mut fx[..m], &mut fy[..m], &mut fz[..m]);
     let (xa, ya, za, xb, yb, zb) = (&xa[..m], &ya[..m], &za[..m], &xb[..m], &yb[..m], &zb[..m]);
-    if damped {
-        let (ua, va, wa, ub, vb, wb) = (&ua[..m], &va[..m], &wa[..m], &ub[..m], &vb[..m], &wb[..m]);
-        for t in 0..m {
-            let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
-            let (l, inv_l, inv_l2) = lengths(dx * dx + dy * dy + dz * dz);
-            let dot = dx * (ub[t] - ua[t]) + dy * (vb[t] - va[t]) + dz * (wb[t] - wa[t]);
-            // a NaN rest length: no live spring in the slot
-            let s = if rest[t].is_nan() {
-                0.0
-            } else {
-                k * (l - rest[t]) * inv_l + kd * dot * inv_l2
-            };
-            fx[t] = dx * s;
-            fy[t] = dy * s;
-            fz[t] = dz * s;
-        }
-    } else {
-        for t in 0..m {
-            let (dx, dy, dz) = (xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]);
-            let (l, inv_l, _) = lengths(dx * dx + dy * dy + dz * dz);
-            let s = if rest[t].is_nan() {
-                0.0
-            } else {
-                k * (l - rest[t]) * inv_l
-            };
-            fx[t] = dx * s;
-            fy[t] = dy * s;
-            fz[t] = dz * s;
+    let d = |t: usize| [xb[t] - xa[t], yb[t] - ya[t], zb[t] - za[t]];
+    // the vertical families' forces go into their sums fused (see `spring_loop_avx2`), so they
+    // keep d · s unrounded: each slot's scale s in fx, d recomputed from the positions
+    let fused_sums = matches!(targets.b, BEnds::Row(_));
+    for t in 0..m {
+        let [dx, dy, dz] = d(t);
+        let (l, inv_l, inv_l2) = lengths(squared_length(dx, dy, dz));
+        // a NaN rest length: no live spring in the slot
+        let s = if rest[t].is_nan() {
+            0.0
+        } else if damped {
+            let dot = dz.mul_add(
+                wb[t] - wa[t],
+                dy.mul_add(vb[t] - va[t], dx * (ub[t] - ua[t])),
+            );
+            (kd * dot).mul_add(inv_l2, k * (l - rest[t]) * inv_l)
+        } else {
+            k * (l - rest[t]) * inv_l
+        };
+        if fused_sums {
+            fx[t] = s;
+        } else {
+            (fx[t], fy[t], fz[t]) = (dx * s, dy * s, dz * s);
         }
     }
-    // every point gets one a-end and one b-end force per family, so two passes give the fused
-    // loop's order: its a slot's force, then minus its b slot's
-    let f = [&*fx, &*fy, &*fz];
     let a = targets.a;
-    for (c, (s, f)) in targets.sum.iter_mut().zip(f).enumerate() {
+    for (c, sum) in targets.sum.iter_mut().enumerate() {
         if let Some(w) = targets.start {
-            s[a..a + m].fill(w[c]);
-        }
-        add(&mut s[a..a + m], f);
-        match targets.b {
-            BEnds::Row(b) => sub(&mut s[b..b + m], f),
-            BEnds::SameRow(dx) => sub(&mut s[a..a + m - dx], &f[dx..]),
+            sum[a..a + m].fill(w[c]);
         }
     }
+    // every point gets one a-end and one b-end force per family, so passes over the a range,
+    // then the b range give the fused loop's order: its a slot's force, then minus its b slot's
+    match targets.b {
+        BEnds::Row(b) => {
+            for (c, sum) in targets.sum.iter_mut().enumerate() {
+                for t in 0..m {
+                    sum[a + t] = d(t)[c].mul_add(fx[t], sum[a + t]);
+                }
+                for t in 0..m {
+                    sum[b + t] = (-d(t)[c]).mul_add(fx[t], sum[b + t]);
+                }
+            }
+        }
+        BEnds::SameRow(dx) => {
+            let f = [&*fx, &*fy, &*fz];
+            for (s, f) in targets.sum.iter_mut().zip(f) {
+                add(&mut s[a..a + m], f);
+                sub(&mut s[a..a + m - dx], &f[dx..]);
+            }
+        }
+    }
+}
+
+/// |d|² as the AVX2 loop rounds it: dx², then + dy², then + dz², each fused.
+#[inline(always)]
+fn squared_length(dx: f64, dy: f64, dz: f64) -> f64 {
+    dz.mul_add(dz, dy.mul_add(dy, dx * dx))
 }
 
 /// [`spring_row_portable`] eight slots at a time (the last ones masked), each force added to its
@@ -1773,7 +1800,7 @@ mod tests {
                     // the AVX2 path does the portable path's operations: the same bits, also
                     // where the CPU would take the AVX-512 path
                     #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx2") {
+                    if avx2_fma() {
                         let mut sum_2 = start.clone();
                         let targets = Targets {
                             sum: sum_2.each_mut().map(|s| &mut s[..]),
@@ -1781,7 +1808,8 @@ mod tests {
                             b: b_ends,
                             start: from,
                         };
-                        // SAFETY: the CPU has AVX2 (checked above); every slice is m long
+                        // SAFETY: the CPU has AVX2 and FMA (checked above); every slice is m
+                        // long
                         unsafe { spring_row_avx2(&ends, damped, targets) };
                         let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                         for c in 0..3 {
@@ -1879,7 +1907,7 @@ mod tests {
                         );
                     }
                     #[cfg(target_arch = "x86_64")]
-                    if std::arch::is_x86_feature_detected!("avx2") {
+                    if avx2_fma() {
                         let mut vector = block.clone();
                         let run = FixedRun {
                             a: ia,
@@ -1890,7 +1918,7 @@ mod tests {
                             b_ends,
                             start,
                         };
-                        // SAFETY: the CPU has AVX2 (checked above)
+                        // SAFETY: the CPU has AVX2 and FMA (checked above)
                         unsafe { spring_block_avx2(&mut vector, &run, damped) };
                         let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                         assert_eq!(
