@@ -828,11 +828,12 @@ fn avx2_fma() -> bool {
 /// Multiply-adds are fused where one feeds the other: l² and the damping dot product (dx²,
 /// then + dy², then + dz²), the damping term into the scale, and a vertical family's d · s into
 /// both ends' sums (a horizontal family's d · s is needed rounded, for the shifted subtraction).
-/// That takes 8 of the damped vertical loop's 111 instructions per eight slots out (and 11 of
-/// its 76 arithmetic operations); the loop waits on Zen 3's 64-entry floating-point scheduler,
-/// full in 95 % of its cycles (`llvm-mca -mcpu=znver3`), so fewer operations are what counts.
-/// warp_bench, 6 alternating runs (session 15): 1.034 × at 256², 1.035 × at 64², 1.054 × at
-/// 32² on one thread, 1.039 × at 128² on two.
+/// That took 8 of the damped vertical loop's 111 instructions per eight slots out, and the
+/// damped scale without 1/l (`lengths`) two more. Nothing else moved this loop in session 15:
+/// not a shorter chain after the root, not one division for both vectors, not three vectors a
+/// trip or one, not the forces stored and summed in a second pass (docs/speed.md); operations
+/// taken out did. warp_bench, 6 alternating runs: fused 1.034 × at 256², 1.035 × at 64²,
+/// 1.054 × at 32² on one thread, 1.039 × at 128² on two.
 ///
 /// # Safety
 /// The CPU must have AVX2 and FMA, and every slice `e` and the sums hold must be
@@ -1031,18 +1032,19 @@ unsafe fn spring_loop_avx2<
         let l = _mm256_sqrt_pd(l2);
         let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l2, zero);
         let inv_l2 = _mm256_and_pd(positive, _mm256_div_pd(one, l2));
-        let inv_l = _mm256_mul_pd(l, inv_l2);
         // a NaN rest length: no live spring in the slot
         let rest = ld(e.rest);
         let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
-        let mut s = _mm256_mul_pd(_mm256_mul_pd(k, _mm256_sub_pd(l, rest)), inv_l);
-        if DAMPED {
+        let stretch = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
+        let s = if DAMPED {
             let du = _mm256_sub_pd(ld(pb[3]), ld(pa[3]));
             let dv = _mm256_sub_pd(ld(pb[4]), ld(pa[4]));
             let dw = _mm256_sub_pd(ld(pb[5]), ld(pa[5]));
             let dot = _mm256_fmadd_pd(dz, dw, _mm256_fmadd_pd(dy, dv, _mm256_mul_pd(dx, du)));
-            s = _mm256_fmadd_pd(_mm256_mul_pd(kd, dot), inv_l2, s);
-        }
+            _mm256_mul_pd(_mm256_fmadd_pd(stretch, l, _mm256_mul_pd(kd, dot)), inv_l2)
+        } else {
+            _mm256_mul_pd(stretch, _mm256_mul_pd(l, inv_l2))
+        };
         // dead slots' lanes (NaN there) zeroed
         ([dx, dy, dz], _mm256_and_pd(live, s))
     };
@@ -1106,9 +1108,12 @@ unsafe fn spring_loop_avx2<
 /// l, 1/l and 1/l² of a spring from l² (0 for both inverses when l² is 0), as the AVX2 loop
 /// rounds them: 1/l² is divided while the root is taken, and 1/l = l · 1/l², so the divider's
 /// two operations run side by side instead of one after the other. The force's scale is then
-/// k (l − rest) / l + kd (d · Δv) / l², the generic pass's (k (l − rest) + kd (d · Δv) / l) / l.
-/// Against `1 / l` after the root (session 14, warp_bench, one and two threads, 32² to 256²,
-/// best of 10 alternating runs each): 1.02–1.05 × the steps per second at every size.
+/// k (l − rest) / l undamped and (k (l − rest) · l + kd (d · Δv)) / l² damped (one fused
+/// multiply-add, no 1/l: an operation fewer per slot), the generic pass's
+/// (k (l − rest) + kd (d · Δv) / l) / l. Against `1 / l` after the root (session 14,
+/// warp_bench, one and two threads, 32² to 256², best of 10 alternating runs each): 1.02–1.05 ×
+/// the steps per second at every size; the damped scale without 1/l (session 15, 8 alternating
+/// runs, one thread): medians 1.017–1.043 × from 32² to 256².
 #[inline(always)]
 fn lengths(l2: f64) -> (f64, f64, f64) {
     let l = l2.sqrt();
@@ -1141,7 +1146,7 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
                 wb[t] - wa[t],
                 dy.mul_add(vb[t] - va[t], dx * (ub[t] - ua[t])),
             );
-            (kd * dot).mul_add(inv_l2, k * (l - rest[t]) * inv_l)
+            (k * (l - rest[t])).mul_add(l, kd * dot) * inv_l2
         } else {
             k * (l - rest[t]) * inv_l
         };
