@@ -403,24 +403,117 @@ impl Lanes {
     }
 }
 
-widest_simd! {
-    /// [`spring_sums`] over one family's slots `first..` (slot p: between points p and
-    /// p − offset, live rest length `rest_live[p]`, NaN where there is no live spring), all of
-    /// stiffness `k`.
-    fn family_sums(
-        pos: &[DVec3],
-        offset: usize,
-        first: usize,
-        rest_live: &[f64],
-        k: f64,
-    ) -> SpringSums {
-        let n = pos.len().min(rest_live.len());
-        if first >= n {
-            return SpringSums::NONE;
+/// [`spring_sums`] over one family's slots `first..` (slot p: between points p and p − offset,
+/// live rest length `rest_live[p]`, NaN where there is no live spring), all of stiffness `k`.
+fn family_sums(
+    pos: &[DVec3],
+    offset: usize,
+    first: usize,
+    rest_live: &[f64],
+    k: f64,
+) -> SpringSums {
+    let n = pos.len().min(rest_live.len());
+    if first >= n {
+        return SpringSums::NONE;
+    }
+    // one slice per stream, all of one length, so the loops carry no bounds checks
+    let (a, b) = (&pos[first..n], &pos[first - offset..n - offset]);
+    let rest_live = &rest_live[first..n];
+    #[cfg(target_arch = "x86_64")]
+    if crate::sim::simd::widest_is_avx2() {
+        // SAFETY: the CPU has AVX2; the slices are of one length
+        return unsafe { family_sums_avx2(a, b, rest_live, k) };
+    }
+    family_sums_compiled(a, b, rest_live, k)
+}
+
+/// [`family_sums`]' lane operations eight slots a time in two vectors (slot t in lane t % 8, as
+/// [`Lanes::add`] has it), the positions transposed in registers instead of copied to the
+/// stack one coordinate at a time; the last slots through [`Lanes::push`]. The same operations
+/// per lane in the same order, so the same bits. Measured (session 15, warp_bench, one thread,
+/// `--set sim.steps_per_frame=1600` beside the lab's 16 to isolate the statistics): the frame's
+/// statistics were 10 % of a 128² step and 6 % of a 256² step, at 1.75 ns a spring; the
+/// compiled loop spent most of that copying each slot's three coordinates through the stack.
+///
+/// # Safety
+/// The CPU must have AVX2, and `a`, `b` and `rest_live` must be of one length.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn family_sums_avx2(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) -> SpringSums {
+    use crate::sim::simd::load_xyz4_avx2;
+    use std::arch::x86_64::*;
+    let m = a.len();
+    assert!(b.len() == m && rest_live.len() == m);
+    let (zero, one, kv) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0), _mm256_set1_pd(k));
+    // lanes 0..4 and 4..8 of Lanes' e, num, den and active
+    let mut e = [zero; 2];
+    let mut num = [zero; 2];
+    let mut den = [one; 2];
+    let mut active = [zero; 2];
+    let full = m - m % LANES;
+    let mut t = 0;
+    while t < full {
+        for h in 0..2 {
+            let s = t + 4 * h;
+            // SAFETY: slots s .. s + 4 lie in the slices (s + 4 <= full <= m)
+            let (pa, pb, r) = unsafe {
+                (
+                    load_xyz4_avx2(a.as_ptr().add(s)),
+                    load_xyz4_avx2(b.as_ptr().add(s)),
+                    _mm256_loadu_pd(rest_live.as_ptr().add(s)),
+                )
+            };
+            let d: [__m256d; 3] = std::array::from_fn(|c| _mm256_sub_pd(pb[c], pa[c]));
+            let l2 = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(d[0], d[0]), _mm256_mul_pd(d[1], d[1])),
+                _mm256_mul_pd(d[2], d[2]),
+            );
+            let stretch = _mm256_sub_pd(_mm256_sqrt_pd(l2), r);
+            let live = _mm256_cmp_pd::<_CMP_ORD_Q>(r, r);
+            let energy = _mm256_mul_pd(_mm256_mul_pd(kv, stretch), stretch);
+            e[h] = _mm256_add_pd(e[h], _mm256_and_pd(live, energy));
+            // `push`'s live & (rest > 0) & (stretch · den > num · rest): a NaN rest fails
+            // rest > 0 already
+            let larger = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(r, zero),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(
+                    _mm256_mul_pd(stretch, den[h]),
+                    _mm256_mul_pd(num[h], r),
+                ),
+            );
+            num[h] = _mm256_blendv_pd(num[h], stretch, larger);
+            den[h] = _mm256_blendv_pd(den[h], r, larger);
+            active[h] = _mm256_add_pd(active[h], _mm256_and_pd(live, one));
         }
-        // one slice per stream, all of one length, so the loop carries no bounds checks
-        let (a, b) = (&pos[first..n], &pos[first - offset..n - offset]);
-        let rest_live = &rest_live[first..n];
+        t += LANES;
+    }
+    let lanes = |v: [__m256d; 2]| {
+        let mut out = [0.0; LANES];
+        // SAFETY: out holds two vectors
+        unsafe {
+            _mm256_storeu_pd(out.as_mut_ptr(), v[0]);
+            _mm256_storeu_pd(out.as_mut_ptr().add(4), v[1]);
+        }
+        out
+    };
+    let mut sums = Lanes {
+        e: lanes(e),
+        num: lanes(num),
+        den: lanes(den),
+        active: lanes(active),
+    };
+    for t in full..m {
+        let d = b[t] - a[t];
+        let r = rest_live[t];
+        let stretch = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt() - r;
+        sums.push(t % LANES, k, stretch, r, !r.is_nan());
+    }
+    sums.total()
+}
+
+widest_simd! {
+    /// [`family_sums`] as the compiler vectorises it.
+    fn family_sums_compiled(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) -> SpringSums {
         let m = a.len();
         // blocks of BLOCK slots, so the lane loop has a fixed length and becomes vector code
         let mut lanes = Lanes::START;
@@ -486,6 +579,46 @@ mod tests {
     use super::*;
     use crate::lab::Lab;
     use crate::sim::build::{build_cloth, SplitMix64};
+
+    #[test]
+    fn the_avx2_family_sums_give_the_bits_of_the_compiled_ones() {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let mut rng = SplitMix64(11);
+            // lengths around the eight-slot trips, dead slots, and springs at rest (strain 0)
+            for m in [0, 1, 7, 8, 9, 13, 64, 301] {
+                let mut point = || {
+                    DVec3::new(
+                        rng.uniform(-1.0, 1.0),
+                        rng.uniform(-1.0, 1.0),
+                        rng.uniform(-1.0, 1.0),
+                    )
+                };
+                let a: Vec<DVec3> = (0..m).map(|_| point()).collect();
+                let b: Vec<DVec3> = (0..m).map(|_| point()).collect();
+                let rest: Vec<f64> = (0..m)
+                    .map(|t| match t % 5 {
+                        0 => f64::NAN,
+                        1 => b[t].distance(a[t]),
+                        _ => 0.2 + t as f64 * 1e-3,
+                    })
+                    .collect();
+                let compiled = family_sums_compiled(&a, &b, &rest, 40.0);
+                // SAFETY: the CPU has AVX2 (checked above); the slices are of one length
+                let vector = unsafe { family_sums_avx2(&a, &b, &rest, 40.0) };
+                let bits = |s: &SpringSums| {
+                    (
+                        s.k_stretch2.to_bits(),
+                        s.max_strain.0.to_bits(),
+                        s.max_strain.1.to_bits(),
+                        s.active,
+                    )
+                };
+                assert_eq!(bits(&vector), bits(&compiled), "{m} slots");
+                assert_eq!(vector.active, m - m.div_ceil(5), "{m} slots");
+            }
+        }
+    }
 
     /// A 70 × 70 cloth (28,702 springs, so the sums run in two pieces) stretched unevenly,
     /// moving, with every 17th spring torn; `stencil` false drops the stencil, so the sums take
