@@ -161,19 +161,32 @@ pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
 /// force kernel's; they are refreshed here when a spring tore since): no allocation once warm.
 pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut LiveRest) {
     let m = scene.point_mass;
-    let p = point_sums(&cloth.pos, &cloth.vel, scene.gravity);
+    let points = |h: usize| point_half(&cloth.pos, &cloth.vel, scene.gravity, h);
     let mut drift = 0.0f64;
     for k in (0..cloth.point_count()).filter(|&k| cloth.pinned[k]) {
         drift = drift.max(cloth.pos[k].distance(cloth.rest_pos[k]));
     }
     let s = &cloth.springs;
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
-    let e = match &s.stencil {
+    let (p, e) = match &s.stencil {
         Some(st) => {
             live.refresh(st, s);
-            stencil_sums(&cloth.pos, st, live, k_of)
+            let live = &*live;
+            // each half of the points with one half of the families, so the point sums are not
+            // a serial part of the frame on two threads (at 128² they were a third of the
+            // statistics' time there, session 15)
+            let half = |h: usize| (points(h), stencil_half(&cloth.pos, st, live, k_of, h));
+            let ((p0, e0), (p1, e1)) = if cloth.pos.len() * FAMILIES > SPRINGS_PER_PIECE {
+                par::join(|| half(0), || half(1))
+            } else {
+                (half(0), half(1))
+            };
+            (p0.then(p1), e0.then(e1))
         }
-        None => spring_sums_split(&cloth.pos, s, 0..s.len(), k_of),
+        None => (
+            points(0).then(points(1)),
+            spring_sums_split(&cloth.pos, s, 0..s.len(), k_of),
+        ),
     };
     stats.points = cloth.point_count();
     stats.springs = s.len();
@@ -228,6 +241,28 @@ widest_simd! {
             max_v2: max_v2.iter().fold(0.0, |a, &b| a.max(b)),
             min_y: min_y.iter().fold(f64::INFINITY, |a, &b| a.min(b)),
             coordinates: coordinates.iter().sum(),
+        }
+    }
+}
+
+/// [`point_sums`] over half the points (`h` = 0: the first, 1: the rest, split at a multiple of
+/// [`LANES`] by the count alone); `measure_with` adds the halves in that order.
+fn point_half(pos: &[DVec3], vel: &[DVec3], g: DVec3, h: usize) -> PointSums {
+    let n = pos.len().min(vel.len());
+    let mid = (n / 2).next_multiple_of(LANES).min(n);
+    let r = if h == 0 { 0..mid } else { mid..n };
+    point_sums(&pos[r.clone()], &vel[r], g)
+}
+
+impl PointSums {
+    /// `self` then `later` (the points after it), in that order.
+    fn then(self, later: PointSums) -> PointSums {
+        PointSums {
+            v2: self.v2 + later.v2,
+            g_dot_x: self.g_dot_x + later.g_dot_x,
+            max_v2: self.max_v2.max(later.max_v2),
+            min_y: self.min_y.min(later.min_y),
+            coordinates: self.coordinates + later.coordinates,
         }
     }
 }
@@ -306,27 +341,27 @@ fn spring_sums_split(
     first.then(second)
 }
 
-/// The spring sums of a cloth on the stencil's grid, family by family over contiguous slots: both
-/// ends' positions stream in order instead of being gathered (warp_bench 64², one thread: the
-/// sums take 5.7 % of the run instead of [`spring_sums`]'s 8.7 %). The first three families and
-/// the last three are summed apart (on two threads where there are two and the grid is large)
-/// and added in that order, so the bits are the same on any thread count.
-fn stencil_sums(pos: &[DVec3], st: &Stencil, live: &LiveRest, k_of: [f64; 3]) -> SpringSums {
+/// The spring sums of half the families (`h` = 0: the first three present, 1: the rest) of a
+/// cloth on the stencil's grid, family by family over contiguous slots: both ends' positions
+/// stream in order instead of being gathered (warp_bench 64², one thread: the sums take 5.7 % of
+/// the run instead of [`spring_sums`]'s 8.7 %). `measure_with` sums the two halves apart (on two
+/// threads where there are two and the grid is large) and adds them in that order, so the bits
+/// are the same on any thread count.
+fn stencil_half(
+    pos: &[DVec3],
+    st: &Stencil,
+    live: &LiveRest,
+    k_of: [f64; 3],
+    h: usize,
+) -> SpringSums {
     let mut present = st.families(live);
     let families: [Option<FamilySlots>; FAMILIES] = std::array::from_fn(|_| present.next());
-    let sum = |fams: &[Option<FamilySlots>]| {
-        fams.iter().flatten().fold(SpringSums::NONE, |sum, f| {
-            let k = k_of[f.kind as usize];
-            sum.then(family_sums(pos, f.offset, f.first, f.rest_live, k))
-        })
-    };
     let (first, second) = families.split_at(FAMILIES / 2);
-    let (a, b) = if pos.len() * FAMILIES > SPRINGS_PER_PIECE {
-        par::join(|| sum(first), || sum(second))
-    } else {
-        (sum(first), sum(second))
-    };
-    a.then(b)
+    let half = if h == 0 { first } else { second };
+    half.iter().flatten().fold(SpringSums::NONE, |sum, f| {
+        let k = k_of[f.kind as usize];
+        sum.then(family_sums(pos, f.offset, f.first, f.rest_live, k))
+    })
 }
 
 /// One family's slots as [`family_sums`] reads them (all slices of one length): the ends and
