@@ -465,10 +465,11 @@ fn family_sums(
 /// [`family_sums`]' lane operations eight slots a time in two vectors (slot t in lane t % 8, as
 /// [`Lanes::add`] has it), the positions transposed in registers instead of copied to the
 /// stack one coordinate at a time; the last slots through [`Lanes::push`]. The same operations
-/// per lane in the same order, so the same bits. Measured (session 15, warp_bench, one thread,
-/// `--set sim.steps_per_frame=1600` beside the lab's 16 to isolate the statistics): the frame's
-/// statistics were 10 % of a 128² step and 6 % of a 256² step, at 1.75 ns a spring; the
-/// compiled loop spent most of that copying each slot's three coordinates through the stack.
+/// per lane in the same order, so the same bits. Measured (session 15, warp_bench on one thread
+/// with `steps_per_frame = 1600` beside the lab's 16, to isolate the statistics): the frame's
+/// statistics were 10 % of a 128² step and 6 % of a 256² step, at 1.75 ns a spring, the
+/// compiled loop copying each slot's three coordinates through the stack; this loop took the
+/// 256² step's statistics from 82 to 47 µs (best of three).
 ///
 /// # Safety
 /// The CPU must have AVX2, and `a`, `b` and `rest_live` must be of one length.
