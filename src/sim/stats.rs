@@ -464,7 +464,7 @@ fn family_sums(
 
 /// [`family_sums`]' lane operations eight slots a time in two vectors (slot t in lane t % 8, as
 /// [`Lanes::add`] has it), the positions transposed in registers instead of copied to the
-/// stack one coordinate at a time; the last slots through [`Lanes::push`]. The same operations
+/// stack one coordinate at a time; the last slots through [`Lanes::add`]. The same operations
 /// per lane in the same order, so the same bits. Measured (session 15, warp_bench on one thread
 /// with `steps_per_frame = 1600` beside the lab's 16, to isolate the statistics): the frame's
 /// statistics were 10 % of a 128² step and 6 % of a 256² step, at 1.75 ns a spring, the
@@ -538,11 +538,10 @@ unsafe fn family_sums_avx2(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) 
         den: lanes(den),
         active: lanes(active),
     };
-    for t in full..m {
-        let d = b[t] - a[t];
-        let r = rest_live[t];
-        let stretch = (d.x * d.x + d.y * d.y + d.z * d.z).sqrt() - r;
-        sums.push(t % LANES, k, stretch, r, !r.is_nan());
+    // the last slots through the compiled loop's own block code (`full` is a multiple of LANES,
+    // so its lanes are theirs)
+    if full < m {
+        sums.add(&Slots { a, b, rest_live, k }, full, m - full);
     }
     sums.total()
 }
