@@ -1030,11 +1030,8 @@ unsafe fn spring_loop_avx2<
         let l2 = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
         // `lengths`: the quotient beside the root, not after it
         let l = _mm256_sqrt_pd(l2);
-        let positive = _mm256_cmp_pd::<_CMP_GT_OQ>(l2, zero);
-        let inv_l2 = _mm256_and_pd(positive, _mm256_div_pd(one, l2));
-        // a NaN rest length: no live spring in the slot
+        let inv_l2 = _mm256_div_pd(one, l2);
         let rest = ld(e.rest);
-        let live = _mm256_cmp_pd::<_CMP_ORD_Q>(rest, rest);
         let stretch = _mm256_mul_pd(k, _mm256_sub_pd(l, rest));
         let s = if DAMPED {
             let du = _mm256_sub_pd(ld(pb[3]), ld(pa[3]));
@@ -1045,8 +1042,9 @@ unsafe fn spring_loop_avx2<
         } else {
             _mm256_mul_pd(stretch, _mm256_mul_pd(l, inv_l2))
         };
-        // dead slots' lanes (NaN there) zeroed
-        ([dx, dy, dz], _mm256_and_pd(live, s))
+        // `zero_if_nan`: dead slots (a NaN rest length) and coincident ends (0 · ∞) give NaN
+        let defined = _mm256_cmp_pd::<_CMP_ORD_Q>(s, s);
+        ([dx, dy, dz], _mm256_and_pd(defined, s))
     };
     // the four slots' forces into their ends' sums
     let mut apply = |t: usize, mask: Option<__m256i>, d: [__m256d; 3], s: __m256d| {
@@ -1105,8 +1103,8 @@ unsafe fn spring_loop_avx2<
     }
 }
 
-/// l, 1/l and 1/l² of a spring from l² (0 for both inverses when l² is 0), as the AVX2 loop
-/// rounds them: 1/l² is divided while the root is taken, and 1/l = l · 1/l², so the divider's
+/// l, 1/l and 1/l² of a spring from l² (∞ and NaN when l² is 0: see `zero_if_nan`), as the AVX2
+/// loop rounds them: 1/l² is divided while the root is taken, and 1/l = l · 1/l², so the divider's
 /// two operations run side by side instead of one after the other. The force's scale is then
 /// k (l − rest) / l undamped and (k (l − rest) · l + kd (d · Δv)) / l² damped (one fused
 /// multiply-add, no 1/l: an operation fewer per slot), the generic pass's
@@ -1117,8 +1115,26 @@ unsafe fn spring_loop_avx2<
 #[inline(always)]
 fn lengths(l2: f64) -> (f64, f64, f64) {
     let l = l2.sqrt();
-    let inv_l2 = if l2 > 0.0 { 1.0 / l2 } else { 0.0 };
+    let inv_l2 = 1.0 / l2;
     (l, l * inv_l2, inv_l2)
+}
+
+/// A force's scale, or 0 where it is NaN. The scale is NaN exactly where the slot must pull with
+/// no force: a slot with no live spring (its rest length is NaN, `LiveRest`) and a spring whose
+/// ends coincide (l = 0: k (l − rest) · l and d · Δv are 0, times 1/l² = ∞). One test on the
+/// scale instead of one for l² > 0 and one for the rest length takes two of the AVX2 loop's
+/// operations per four slots out: warp_bench on one thread, 10 alternating rounds (session 16),
+/// medians 1.064 / 1.056 / 1.023 × the steps per second at 256² / 128² / 64², the same bits on
+/// every lab. A state already past divergence (non-finite positions, or
+/// ends 1e154 m apart) gets no spring force where it used to get NaN; the stepper reports it
+/// from the positions all the same.
+#[inline(always)]
+fn zero_if_nan(s: f64) -> f64 {
+    if s.is_nan() {
+        0.0
+    } else {
+        s
+    }
 }
 
 /// The formula of `forces::spring_force` (its inverse lengths as `lengths` rounds them), slot by
@@ -1138,10 +1154,7 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
     for t in 0..m {
         let [dx, dy, dz] = d(t);
         let (l, inv_l, inv_l2) = lengths(squared_length(dx, dy, dz));
-        // a NaN rest length: no live spring in the slot
-        let s = if rest[t].is_nan() {
-            0.0
-        } else if damped {
+        let s = zero_if_nan(if damped {
             let dot = dz.mul_add(
                 wb[t] - wa[t],
                 dy.mul_add(vb[t] - va[t], dx * (ub[t] - ua[t])),
@@ -1149,7 +1162,7 @@ fn spring_row_portable(e: &Ends, damped: bool, mut targets: Targets, force: [&mu
             (k * (l - rest[t])).mul_add(l, kd * dot) * inv_l2
         } else {
             k * (l - rest[t]) * inv_l
-        };
+        });
         if fused_sums {
             fx[t] = s;
         } else {
@@ -1765,7 +1778,13 @@ mod tests {
             (0..n).map(|_| rng.uniform(lo, hi)).collect()
         };
         let a: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
-        let b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
+        let mut b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
+        // every seventh spring's ends coincide (l = 0: no force, whatever the velocities)
+        for t in (4..m).step_by(7) {
+            for c in 0..3 {
+                b[c][t] = a[c][t];
+            }
+        }
         // dead springs' rest lengths are NaN
         let rest: Vec<f64> = v(m, 0.5, 2.0)
             .into_iter()
@@ -1848,6 +1867,14 @@ mod tests {
                                  {x} vs {y}"
                             );
                         }
+                    }
+                    // neither a dead slot nor coincident ends make a NaN
+                    for c in 0..3 {
+                        assert!(
+                            sum[c].iter().all(|x| x.is_finite()),
+                            "axis {c}: {:?}",
+                            sum[c]
+                        );
                     }
                     // untouched outside the a and b ranges
                     let touched = |p: usize| {
