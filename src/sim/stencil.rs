@@ -1119,15 +1119,15 @@ fn lengths(l2: f64) -> (f64, f64, f64) {
     (l, l * inv_l2, inv_l2)
 }
 
-/// A force's scale, or 0 where it is NaN. The scale is NaN exactly where the slot must pull with
-/// no force: a slot with no live spring (its rest length is NaN, `LiveRest`) and a spring whose
-/// ends coincide (l = 0: k (l − rest) · l and d · Δv are 0, times 1/l² = ∞). One test on the
-/// scale instead of one for l² > 0 and one for the rest length takes two of the AVX2 loop's
-/// operations per four slots out: warp_bench on one thread, 10 alternating rounds (session 16),
-/// medians 1.064 / 1.056 / 1.023 × the steps per second at 256² / 128² / 64², the same bits on
-/// every lab. A state already past divergence (non-finite positions, or
-/// ends 1e154 m apart) gets no spring force where it used to get NaN; the stepper reports it
-/// from the positions all the same.
+/// A force's scale, or 0 where it is NaN. On a finite state the scale is NaN exactly where the
+/// slot must give no force: a slot with no live spring (its rest length is NaN, `LiveRest`) and
+/// a spring whose ends coincide (l = 0: k (l − rest) · l and d · Δv are 0, times 1/l² = ∞). One
+/// test on the scale instead of one for l² > 0 and one for the rest length takes two of the AVX2
+/// loop's operations per four slots out: warp_bench on one thread, 10 alternating rounds
+/// (session 16), medians 1.064 / 1.056 / 1.023 × the steps per second at 256² / 128² / 64², the
+/// same bits on every lab. A state already past divergence (non-finite positions, or ends
+/// 1e154 m apart) gets no spring force where it used to get NaN; the stepper reports it from the
+/// positions all the same.
 #[inline(always)]
 fn zero_if_nan(s: f64) -> f64 {
     if s.is_nan() {
