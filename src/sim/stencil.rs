@@ -1779,7 +1779,8 @@ mod tests {
         };
         let a: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
         let mut b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
-        // every seventh spring's ends coincide (l = 0: no force, whatever the velocities)
+        // every seventh spring's ends coincide (l = 0: its scale is 0 · ∞, which must not reach
+        // the sums as a NaN)
         for t in (4..m).step_by(7) {
             for c in 0..3 {
                 b[c][t] = a[c][t];
