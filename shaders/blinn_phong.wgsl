@@ -2,9 +2,6 @@
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    if obj.flags.x < 0.5 {
-        return plain_color(in);
-    }
     let n = facing_normal(in.normal, in.world);
     return vec4<f32>(blinn_phong(n, in.world, obj.color.rgb), 1.0);
 }

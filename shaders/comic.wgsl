@@ -6,9 +6,6 @@ const BANDS: f32 = 4.0;
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    if obj.flags.x < 0.5 {
-        return plain_color(in);
-    }
     let n = facing_normal(in.normal, in.world);
     let l = normalize(g.light_position.xyz - in.world);
     let v = normalize(g.eye.xyz - in.world);

@@ -21,7 +21,7 @@ struct Globals {
 struct Object {
     // linear RGB
     color: vec4<f32>,
-    // x: 1 when the look applies (cloth, sphere), 0 for plain objects; y: 1 to displace vertices
+    // y: 1 to displace vertices (the displacement look on cloth and solids); x, z, w unused
     flags: vec4<f32>,
 };
 
@@ -119,10 +119,17 @@ fn bumped_normal(in: VertexOut) -> vec3<f32> {
     return facing_normal(nd, in.world);
 }
 
-// Plain objects (the plane, and colliders under the wireframe look): ambient + diffuse.
+// Plain objects (the plane, and colliders under the wireframe look): ambient + diffuse. They have
+// a pipeline of their own rather than a branch in each look: on Mesa 22.3's lavapipe a fragment
+// shader that branches on a uniform between two lit paths leaks memory on every draw.
 fn plain_color(in: VertexOut) -> vec4<f32> {
     let n = facing_normal(in.normal, in.world);
     let albedo = obj.color.rgb;
     let c = vec3<f32>(g.coeffs.x * g.coeffs.y) * albedo + diffuse_term(n, in.world) * albedo;
     return vec4<f32>(c, 1.0);
+}
+
+@fragment
+fn fs_plain(in: VertexOut) -> @location(0) vec4<f32> {
+    return plain_color(in);
 }

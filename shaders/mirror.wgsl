@@ -3,9 +3,6 @@
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    if obj.flags.x < 0.5 {
-        return plain_color(in);
-    }
     let n = facing_normal(in.normal, in.world);
     let incoming = normalize(in.world - g.eye.xyz);
     let r = reflect(incoming, n);

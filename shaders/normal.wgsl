@@ -3,8 +3,5 @@
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    if obj.flags.x < 0.5 {
-        return plain_color(in);
-    }
     return vec4<f32>(facing_normal(in.normal, in.world) * 0.5 + vec3<f32>(0.5), 1.0);
 }

@@ -2,8 +2,5 @@
 
 @fragment
 fn fs_main(in: VertexOut) -> @location(0) vec4<f32> {
-    if obj.flags.x < 0.5 {
-        return plain_color(in);
-    }
     return vec4<f32>(textureSample(color_texture, linear_sampler, in.uv).rgb, 1.0);
 }

@@ -44,6 +44,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Before any thread starts: the environment is only safe to change while nothing reads it.
+    clothlab::render::quiet_graphics_environment();
     let cli = Cli::parse();
     if cli.command.is_some() {
         end_quietly_on_a_closed_pipe();

@@ -210,3 +210,66 @@ fn a_missing_lab_exits_2_naming_the_file() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no/such/lab.toml"), "{}", stderr(&o));
 }
+
+/// Runs clothlab without a desktop session: no XDG_RUNTIME_DIR, no display.
+fn clothlab_without_desktop(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(args)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("DISPLAY")
+        .env_remove("NODEVICE_SELECT")
+        .output()
+        .expect("run clothlab")
+}
+
+/// Lines of stderr that clothlab did not mean to print: the graphics stack's own complaints.
+fn stray_lines(o: &Output) -> Vec<String> {
+    stderr(o)
+        .lines()
+        .filter(|l| !l.starts_with("clothlab") && !l.trim().is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn headless_commands_print_no_stray_lines_without_a_desktop_session() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("sphere.png");
+    let sphere = lab("sphere.toml");
+    let mut render = vec!["render", sphere.to_str().unwrap(), "--at", "0.05"];
+    render.extend(SMALL);
+    render.extend(["--size", "64x48", "--png", png.to_str().unwrap()]);
+    let o = clothlab_without_desktop(&render);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stray_lines(&o), Vec::<String>::new(), "render");
+    assert!(png.exists());
+
+    let sheet = dir.path().join("sheet.png");
+    let mut sweep = vec!["sweep", sphere.to_str().unwrap(), "--at", "0.05"];
+    sweep.extend(["--vary", "cloth.nx=8", "--vary", "cloth.ny=8"]);
+    sweep.extend(["--vary", "cloth.ks=500,5000", "--png", sheet.to_str().unwrap()]);
+    let o = clothlab_without_desktop(&sweep);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(stray_lines(&o), Vec::<String>::new(), "sweep");
+}
+
+#[test]
+fn a_backend_name_wgpu_does_not_know_is_an_error_naming_the_variable() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("x.png");
+    let p2 = lab("pinned2.toml");
+    let o = Command::new(env!("CARGO_BIN_EXE_clothlab"))
+        .args(["render", p2.to_str().unwrap(), "--size", "8x8", "--png"])
+        .arg(&png)
+        .env("WGPU_BACKEND", "glide")
+        .env("XDG_RUNTIME_DIR", dir.path())
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        stderr(&o).trim_end(),
+        "clothlab: graphics device: WGPU_BACKEND=glide names no graphics backend; \
+         use vulkan, gl or a comma list"
+    );
+}

@@ -158,15 +158,16 @@ pub fn main(args: Args) -> CmdResult {
             .frames
             .unwrap_or_else(|| (at * args.fps).round() as u32 + 1)
             .max(1);
-        let mut frames = Vec::with_capacity(count as usize);
+        // Each frame is encoded as it is made; the file appears only once the last is in.
+        let mut gif = image_out::GifFile::create(path, args.fps)?;
         for k in 0..count {
             if let Err(why) = sim.advance_to(k as f64 / args.fps) {
                 eprintln!("clothlab: {}: {why}", args.lab.display());
                 return Ok(exit::DIVERGED);
             }
-            frames.push(frame(&sim, &mut renderer)?);
+            gif.push(frame(&sim, &mut renderer)?)?;
         }
-        image_out::write_gif(path, &frames, args.fps)?;
+        gif.finish()?;
         return Ok(exit::OK);
     }
 

@@ -1,16 +1,16 @@
-//! PNG and GIF files of rendered frames, encoded in memory and written atomically.
+//! PNG and GIF files of rendered frames, written atomically; GIFs are encoded as their frames come.
 
 use std::path::Path;
 
-use image::codecs::gif::{GifEncoder, Repeat};
-use image::{Delay, Frame, ImageEncoder, RgbaImage};
+use image::{ImageEncoder, RgbaImage};
 
-use crate::out::atomic::write_atomic;
+use crate::out::atomic::{write_atomic, AtomicFile};
 
 /// Why an image file could not be made.
 #[derive(Debug)]
 pub enum ImageOutError {
     Encode(image::ImageError),
+    Gif(String),
     Write(std::path::PathBuf, std::io::Error),
 }
 
@@ -18,6 +18,7 @@ impl std::fmt::Display for ImageOutError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ImageOutError::Encode(e) => write!(f, "encoding image: {e}"),
+            ImageOutError::Gif(e) => write!(f, "encoding GIF: {e}"),
             ImageOutError::Write(p, e) => write!(f, "writing {}: {e}", p.display()),
         }
     }
@@ -50,28 +51,96 @@ pub fn write_png(path: &Path, img: &RgbaImage) -> Result<(), ImageOutError> {
     write_atomic(path, &bytes).map_err(|e| ImageOutError::Write(path.to_path_buf(), e))
 }
 
-/// GIF bytes of an animation shown at `fps` frames per second, looping forever.
-pub fn encode_gif(frames: &[RgbaImage], fps: f64) -> Result<Vec<u8>, ImageOutError> {
-    let mut bytes = Vec::new();
-    {
-        // speed 10 of 30: the quantiser's middle ground, fast enough for long clips.
-        let mut enc = GifEncoder::new_with_speed(&mut bytes, 10);
-        enc.set_repeat(Repeat::Infinite)
-            .map_err(ImageOutError::Encode)?;
-        // GIF delays are in hundredths of a second.
-        let delay = Delay::from_numer_denom_ms((1000.0 / fps.max(0.01)).round() as u32, 1);
-        for f in frames {
-            enc.encode_frame(Frame::from_parts(f.clone(), 0, 0, delay))
-                .map_err(ImageOutError::Encode)?;
-        }
-    }
-    Ok(bytes)
+/// An animation encoded frame by frame as it is made, looping forever: only the frame being
+/// quantised is held, so a long clip costs no more memory than a short one.
+pub struct GifStream<W: std::io::Write> {
+    out: Option<W>,
+    encoder: Option<gif::Encoder<W>>,
+    /// Hundredths of a second each frame is shown (GIF's unit).
+    delay: u16,
 }
 
-/// Writes an animation as a GIF file, atomically.
-pub fn write_gif(path: &Path, frames: &[RgbaImage], fps: f64) -> Result<(), ImageOutError> {
-    let bytes = encode_gif(frames, fps)?;
-    write_atomic(path, &bytes).map_err(|e| ImageOutError::Write(path.to_path_buf(), e))
+impl<W: std::io::Write> GifStream<W> {
+    /// Frames shown at `fps` frames per second.
+    pub fn new(out: W, fps: f64) -> GifStream<W> {
+        GifStream {
+            out: Some(out),
+            encoder: None,
+            delay: (100.0 / fps.max(0.01)).round().min(u16::MAX as f64) as u16,
+        }
+    }
+
+    /// Quantises and writes one frame; every frame must have the first one's size.
+    pub fn push(&mut self, frame: RgbaImage) -> Result<(), ImageOutError> {
+        let (w, h) = (frame.width(), frame.height());
+        let (Ok(w), Ok(h)) = (u16::try_from(w), u16::try_from(h)) else {
+            return Err(ImageOutError::Gif(format!(
+                "a GIF frame is at most 65535 pixels a side, not {w}×{h}"
+            )));
+        };
+        if self.encoder.is_none() {
+            let out = self.out.take().expect("writer until the first frame");
+            let mut enc = gif::Encoder::new(out, w, h, &[]).map_err(gif_error)?;
+            enc.set_repeat(gif::Repeat::Infinite).map_err(gif_error)?;
+            self.encoder = Some(enc);
+        }
+        let mut pixels = frame.into_raw();
+        // speed 10 of 30: the quantiser's middle ground, fast enough for long clips.
+        let mut f = gif::Frame::from_rgba_speed(w, h, &mut pixels, 10);
+        f.delay = self.delay;
+        f.dispose = gif::DisposalMethod::Background;
+        let enc = self.encoder.as_mut().expect("made above");
+        enc.write_frame(&f).map_err(gif_error)
+    }
+
+    /// Writes the trailer and hands back the writer; a GIF needs at least one frame.
+    pub fn finish(self) -> Result<W, ImageOutError> {
+        match self.encoder {
+            Some(enc) => enc.into_inner().map_err(gif_error),
+            None => Err(ImageOutError::Gif("an animation needs at least one frame".into())),
+        }
+    }
+}
+
+fn gif_error(e: gif::EncodingError) -> ImageOutError {
+    ImageOutError::Gif(e.to_string())
+}
+
+/// GIF bytes of an animation shown at `fps` frames per second, looping forever.
+pub fn encode_gif(frames: &[RgbaImage], fps: f64) -> Result<Vec<u8>, ImageOutError> {
+    let mut gif = GifStream::new(Vec::new(), fps);
+    for f in frames {
+        gif.push(f.clone())?;
+    }
+    gif.finish()
+}
+
+/// A GIF file written as its frames come and put in place atomically by `GifFile::finish`.
+pub struct GifFile {
+    path: std::path::PathBuf,
+    gif: GifStream<AtomicFile>,
+}
+
+impl GifFile {
+    pub fn create(path: &Path, fps: f64) -> Result<GifFile, ImageOutError> {
+        let file = AtomicFile::create(path).map_err(|e| ImageOutError::Write(path.into(), e))?;
+        Ok(GifFile {
+            path: path.to_path_buf(),
+            gif: GifStream::new(file, fps),
+        })
+    }
+
+    pub fn push(&mut self, frame: RgbaImage) -> Result<(), ImageOutError> {
+        self.gif.push(frame)
+    }
+
+    pub fn finish(self) -> Result<(), ImageOutError> {
+        let path = self.path;
+        self.gif
+            .finish()?
+            .commit()
+            .map_err(|e| ImageOutError::Write(path, e))
+    }
 }
 
 #[cfg(test)]
@@ -99,7 +168,11 @@ mod tests {
         let frames: Vec<_> = (0..5).map(frame).collect();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("anim.gif");
-        write_gif(&path, &frames, 25.0).unwrap();
+        let mut gif = GifFile::create(&path, 25.0).unwrap();
+        for f in &frames {
+            gif.push(f.clone()).unwrap();
+        }
+        gif.finish().unwrap();
         let file = std::fs::File::open(&path).unwrap();
         let dec = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(file)).unwrap();
         let got = dec.into_frames().collect_frames().unwrap();

@@ -86,6 +86,32 @@ impl fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
+/// Keeps the graphics stack from probing for a window system that an offscreen renderer never
+/// uses: Mesa's Vulkan device-select layer connects to Wayland to rank devices, and without a
+/// desktop session that prints `error: XDG_RUNTIME_DIR is invalid...` on every adapter query.
+/// A user who picks a device through the layer (`MESA_VK_DEVICE_SELECT`) keeps it. Call before
+/// any other thread starts: changing the environment races with threads reading it.
+pub fn quiet_graphics_environment() {
+    let set = |k: &str| std::env::var_os(k).is_some();
+    if !set("MESA_VK_DEVICE_SELECT") && !set("NODEVICE_SELECT") {
+        std::env::set_var("NODEVICE_SELECT", "1");
+    }
+}
+
+/// The backends to ask for: `WGPU_BACKEND` (a comma list: vulkan, gl, ...) when it names some,
+/// every backend when it is unset or empty, and an error naming the variable when it names none.
+fn backends_from_env() -> Result<wgpu::Backends, RenderError> {
+    match std::env::var("WGPU_BACKEND") {
+        Ok(v) if !v.trim().is_empty() => match wgpu::Backends::from_env() {
+            Some(b) if !b.is_empty() => Ok(b),
+            _ => Err(RenderError::Device(format!(
+                "WGPU_BACKEND={v} names no graphics backend; use vulkan, gl or a comma list"
+            ))),
+        },
+        _ => Ok(wgpu::InstanceDescriptor::new_without_display_handle().backends),
+    }
+}
+
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Bytes between object slots of the dynamic uniform buffer (WebGPU's offset alignment).
@@ -203,6 +229,8 @@ pub struct Renderer {
     /// indexed like `Shader::ALL`
     looks: Vec<wgpu::RenderPipeline>,
     lines: wgpu::RenderPipeline,
+    /// Planes (and nothing else): ambient + diffuse in the collider colour, whatever the look.
+    plain: wgpu::RenderPipeline,
     textures: Option<LoadedTextures>,
     target: Option<Target>,
     cloth_vertices: GrowBuffer,
@@ -220,8 +248,9 @@ impl Renderer {
 
     /// Like `new`, reading the WGSL files from `source`.
     pub fn with_shaders(source: &ShaderSource) -> Result<Renderer, RenderError> {
-        let instance =
-            wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+        let mut desc = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        desc.backends = backends_from_env()?;
+        let instance = wgpu::Instance::new(desc);
         let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
             power_preference: wgpu::PowerPreference::HighPerformance,
             force_fallback_adapter: false,
@@ -382,6 +411,7 @@ impl Renderer {
         };
         let mut looks = Vec::new();
         let mut lines = None;
+        let mut plain = None;
         for &shader in Shader::ALL {
             let module = shaders::compile(&device, source, shader)?;
             let tri = wgpu::PrimitiveTopology::TriangleList;
@@ -393,6 +423,13 @@ impl Renderer {
                 tri,
             ));
             if shader == Shader::Wireframe {
+                plain = Some(pipeline(
+                    &module,
+                    "vs_main",
+                    "fs_plain",
+                    &[Some(mesh_layout.clone())],
+                    tri,
+                ));
                 lines = Some(pipeline(
                     &module,
                     "vs_line",
@@ -417,6 +454,7 @@ impl Renderer {
             sampler,
             looks,
             lines: lines.expect("Shader::ALL lists wireframe"),
+            plain: plain.expect("Shader::ALL lists wireframe"),
             textures: None,
             target: None,
             colliders: None,
@@ -503,13 +541,14 @@ impl Renderer {
                 multiview_mask: None,
             });
             pass.set_bind_group(0, frame_group, &[]);
-            pass.set_pipeline(look);
             for (vb, ib, count, slot) in &self.colliders.as_ref().expect("ensured").parts {
+                pass.set_pipeline(if *slot == SLOT_PLAIN { &self.plain } else { look });
                 pass.set_bind_group(1, &self.objects_group, &[slot * OBJECT_SLOT as u32]);
                 pass.set_vertex_buffer(0, vb.slice(..));
                 pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
                 pass.draw_indexed(0..*count, 0, 0..1);
             }
+            pass.set_pipeline(look);
             pass.set_bind_group(1, &self.objects_group, &[SLOT_CLOTH * OBJECT_SLOT as u32]);
             if cloth_count > 0 {
                 pass.set_vertex_buffer(0, self.cloth_vertices.buffer.slice(..));
@@ -608,15 +647,16 @@ impl Renderer {
         self.queue
             .write_buffer(&self.globals, 0, bytemuck::bytes_of(&g));
         let displace = flag(view.shader == Shader::Displacement);
+        // Planes are never displaced: they are drawn plain whatever the look.
         let slots = [
-            (SLOT_CLOTH, view.cloth_color, 1.0),
-            (SLOT_SOLID, view.collider_color, 1.0),
+            (SLOT_CLOTH, view.cloth_color, displace),
+            (SLOT_SOLID, view.collider_color, displace),
             (SLOT_PLAIN, view.collider_color, 0.0),
         ];
-        for (slot, color, looked) in slots {
+        for (slot, color, displaced) in slots {
             let o = ObjectUniform {
                 color: f4(color, 1.0),
-                flags: [looked, displace * looked, 0.0, 0.0],
+                flags: [0.0, displaced, 0.0, 0.0],
             };
             self.queue.write_buffer(
                 &self.objects,
