@@ -273,3 +273,45 @@ fn a_backend_name_wgpu_does_not_know_is_an_error_naming_the_variable() {
          use vulkan, gl or a comma list"
     );
 }
+
+/// The cloth's pixels: view.cloth_color is reddish (0.8, 0.3, 0.3), colliders and background grey.
+fn is_cloth(p: &image::Rgba<u8>) -> bool {
+    p[0] as u16 > p[2] as u16 + 30
+}
+
+#[test]
+fn every_shipped_lab_frames_its_cloth_at_the_default_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let labs = Path::new(env!("CARGO_MANIFEST_DIR")).join("labs");
+    let mut names: Vec<String> = std::fs::read_dir(&labs)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".toml") && n != "reference.toml")
+        .collect();
+    names.sort();
+    assert!(names.len() >= 10, "{names:?}");
+    let (w, h) = (120u32, 90u32);
+    for name in &names {
+        let png = dir.path().join(format!("{name}.png"));
+        let lab = labs.join(name);
+        let size = format!("{w}x{h}");
+        let args = ["render", lab.to_str().unwrap(), "--size", &size, "--png", png.to_str().unwrap()];
+        let o = clothlab(&args, dir.path());
+        if o.status.code() == Some(3) {
+            continue; // a lab that diverges on purpose (stiff.toml) has no picture at its end
+        }
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+        let img = image::open(&png).unwrap().to_rgba8();
+        let (mut x0, mut x1, mut y0, mut y1) = (w, 0, h, 0);
+        for (x, y, p) in img.enumerate_pixels() {
+            if is_cloth(p) {
+                (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+            }
+        }
+        let span = (x1.saturating_sub(x0) + 1).max(y1.saturating_sub(y0) + 1) as f64;
+        assert!(
+            span >= 0.5 * h.min(w) as f64,
+            "{name}: the cloth spans {span} px of the frame's {h}"
+        );
+    }
+}

@@ -129,6 +129,7 @@ impl Lab {
             "view.shader" => Value::from(v.shader.name()),
             "view.yaw" => float(v.yaw),
             "view.pitch" => float(v.pitch),
+            "view.fit" => Value::from(v.fit),
             "view.distance" => float(v.distance),
             "view.target" => vec3(v.target),
             "view.fov" => float(v.fov),
@@ -245,6 +246,10 @@ impl Lab {
                     .expect("cloth table")
                     .remove("pinned");
             }
+        }
+        // A distance given is a camera placed by hand: it stops the framing.
+        if p.field.path == "view.distance" {
+            doc["view"]["fit"] = toml_edit::value(false);
         }
         if p.field.path == "cloth.thickness"
             && self.self_collision.thickness == self.cloth.thickness

@@ -233,6 +233,9 @@ pub struct ViewSpec {
     pub yaw: f64,
     /// degrees above the horizon
     pub pitch: f64,
+    /// the renderer places the camera (target, distance) to frame the scene; the two below
+    /// are then not used
+    pub fit: bool,
     /// metres from target
     pub distance: f64,
     pub target: [f64; 3],

@@ -254,6 +254,11 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
             .expect("schema lists the shaders"),
         yaw: v.f64("yaw"),
         pitch: v.f64("pitch"),
+        fit: if v.given("fit") {
+            v.bool("fit")
+        } else {
+            !v.given("distance")
+        },
         distance: v.f64("distance"),
         target: v.vec3("target"),
         fov: v.f64("fov"),

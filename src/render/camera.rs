@@ -1,7 +1,8 @@
 //! The orbit camera of `[view]`: where the eye is and the matrix that takes world points to clip
-//! space (WebGPU depth 0..1). Tests use `project` to find the pixel a world point lands on.
+//! space (WebGPU depth 0..1), and the framing of a scene (`view.fit`). Tests use `project` to find
+//! the pixel a world point lands on.
 
-use glam::{Mat4, Vec3, Vec4Swizzles};
+use glam::{DVec3, Mat4, Vec3, Vec4Swizzles};
 
 use crate::lab::ViewSpec;
 
@@ -65,6 +66,73 @@ impl Camera {
     }
 }
 
+/// Of the frame's smaller half-extent, the share the framed scene may fill: a margin for the
+/// cloth's motion after it was framed and for the points' spacing.
+const FILL: f64 = 0.85;
+
+/// The orbit basis of yaw and pitch: the unit vector from target to eye, and right and up.
+fn basis(yaw_deg: f64, pitch_deg: f64) -> (DVec3, DVec3, DVec3) {
+    let (yaw, pitch) = (yaw_deg.to_radians(), pitch_deg.to_radians());
+    let back = DVec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos());
+    let up_hint = if back.y.abs() > 0.999 {
+        DVec3::NEG_Z
+    } else {
+        DVec3::Y
+    };
+    let right = up_hint.cross(back).normalize();
+    (back, right, back.cross(right))
+}
+
+/// `view` with its target and distance chosen so that `points` fill the frame (aspect
+/// `width / height`) from the view's yaw, pitch and field of view; `view` itself when it has
+/// no points to frame. Every point lands inside the frame, with a margin (`FILL`).
+pub fn framed(view: &ViewSpec, points: &[DVec3], width: u32, height: u32) -> ViewSpec {
+    let mut out = view.clone();
+    if points.is_empty() {
+        return out;
+    }
+    let (back, right, up) = basis(view.yaw, view.pitch);
+    let ty = (view.fov.to_radians() * 0.5).tan() * FILL;
+    let tx = ty * width as f64 / height.max(1) as f64;
+    let (lo, hi) = points.iter().fold(
+        (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    let mut target = (lo + hi) * 0.5;
+    let mut distance = 0.0;
+    // The nearest eye on the line through `target` that sees every point, then the target moved
+    // to the middle of what it sees; twice is enough for the shift to settle.
+    for _ in 0..3 {
+        distance = points
+            .iter()
+            .map(|p| {
+                let q = *p - target;
+                let z = q.dot(back);
+                z + (q.dot(right).abs() / tx).max(q.dot(up).abs() / ty)
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+            .max(1e-3);
+        let (mut u, mut v) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+        for p in points {
+            let q = *p - target;
+            let depth = (distance - q.dot(back)).max(1e-9);
+            let (x, y) = (q.dot(right) / depth, q.dot(up) / depth);
+            u = (u.0.min(x), u.1.max(x));
+            v = (v.0.min(y), v.1.max(y));
+        }
+        target += (right * (u.0 + u.1) + up * (v.0 + v.1)) * 0.5 * distance;
+    }
+    // Never closer than a little past the near plane to the nearest point.
+    let nearest = points
+        .iter()
+        .map(|p| (*p - target).dot(back))
+        .fold(f64::NEG_INFINITY, f64::max);
+    out.target = target.to_array();
+    out.distance = distance.max(nearest + 2.0 * NEAR as f64);
+    out.fit = false;
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -91,5 +159,32 @@ mod tests {
         assert!(y_hi < 50.0, "a higher point is nearer the top of the image");
         let (x_right, _, _) = cam.project(cam.target + Vec3::X * 0.1, 100, 100).unwrap();
         assert!(x_right > 50.0, "+x is to the right seen from +z");
+    }
+
+    #[test]
+    fn a_framed_scene_lands_inside_the_frame_and_fills_its_limiting_side() {
+        let mut view = Lab::default().view;
+        view.yaw = 35.0;
+        view.pitch = 28.0;
+        // A flat sheet 1 m wide and a post 0.6 m tall beside it, far from the origin.
+        let mut points: Vec<DVec3> = (0..=10)
+            .flat_map(|i| (0..=10).map(move |j| DVec3::new(i as f64 * 0.1, 2.0, j as f64 * 0.1)))
+            .collect();
+        points.extend((0..=6).map(|k| DVec3::new(1.3, 1.4 + k as f64 * 0.1, 0.5)));
+        let (w, h) = (160, 120);
+        let framed = framed(&view, &points, w, h);
+        assert!(!framed.fit);
+        let cam = Camera::orbit(&framed, w, h);
+        let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
+        for p in &points {
+            let (x, y, z) = cam.project(p.as_vec3(), w, h).expect("in front of the eye");
+            assert!((0.0..1.0).contains(&z), "depth {z}");
+            (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
+        }
+        assert!(x0 >= 0.0 && x1 <= w as f32 && y0 >= 0.0 && y1 <= h as f32, "{x0} {x1} {y0} {y1}");
+        // One side is filled to the margin; the picture is centred.
+        let fill = ((x1 - x0) / w as f32).max((y1 - y0) / h as f32);
+        assert!((fill as f64 - FILL).abs() < 0.03, "fills {fill}");
+        assert!(((x0 + x1) / 2.0 - 80.0).abs() < 2.0 && ((y0 + y1) / 2.0 - 60.0).abs() < 2.0);
     }
 }

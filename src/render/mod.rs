@@ -237,6 +237,44 @@ pub struct Renderer {
     cloth_indices: GrowBuffer,
     line_vertices: GrowBuffer,
     colliders: Option<ColliderMeshes>,
+    framing: Option<Framing>,
+}
+
+/// Where `view.fit` put the camera, kept while the scene and the camera's angles stay the same,
+/// so that the view holds still while the cloth moves in it.
+struct Framing {
+    key: (Vec<Collider>, [u64; 3], (u32, u32), usize),
+    target: [f64; 3],
+    distance: f64,
+}
+
+/// What a framing looks at: the cloth's points, the solids' mesh vertices, and the cloth's
+/// shadow on each plane it is above (where it will land), since a plane itself has no extent.
+fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> Vec<DVec3> {
+    let mut points: Vec<DVec3> = cloth.pos.iter().copied().filter(|p| p.is_finite()).collect();
+    let n = points.len();
+    for c in colliders {
+        match c {
+            Collider::Plane { point, normal, .. } => {
+                let nn = normal.normalize_or_zero();
+                for k in 0..n {
+                    let h = (points[k] - *point).dot(nn);
+                    if h > 0.0 {
+                        points.push(points[k] - nn * h);
+                    }
+                }
+            }
+            _ => {
+                let m = mesh::collider_mesh(c, view.sphere_lat, view.sphere_lon, DVec3::ZERO);
+                points.extend(
+                    m.vertices
+                        .iter()
+                        .map(|v| DVec3::from_array(v.position.map(f64::from))),
+                );
+            }
+        }
+    }
+    points
 }
 
 impl Renderer {
@@ -458,12 +496,49 @@ impl Renderer {
             textures: None,
             target: None,
             colliders: None,
+            framing: None,
         })
     }
 
     /// The adapter in words, e.g. "llvmpipe (LLVM 15.0.6, 256 bits) (Cpu, Gl)".
     pub fn adapter(&self) -> &str {
         &self.adapter
+    }
+
+    /// Frames the scene again at the next frame (the TUI's `f`): a fitted view is otherwise
+    /// chosen once, from the first frame of a scene, and kept while the cloth moves.
+    pub fn reframe(&mut self) {
+        self.framing = None;
+    }
+
+    /// The view a frame is drawn with: `frame.view`, or where `view.fit` places the camera.
+    pub fn view_for(&mut self, frame: &FrameInput) -> ViewSpec {
+        let view = frame.view;
+        if !view.fit {
+            return view.clone();
+        }
+        let key = (
+            frame.colliders.to_vec(),
+            [view.yaw, view.pitch, view.fov].map(f64::to_bits),
+            (frame.width, frame.height),
+            frame.cloth.pos.len(),
+        );
+        if self.framing.as_ref().is_none_or(|f| f.key != key) {
+            let points = scene_points(frame.cloth, frame.colliders, view);
+            let fitted = camera::framed(view, &points, frame.width, frame.height);
+            self.framing = Some(Framing {
+                key,
+                target: fitted.target,
+                distance: fitted.distance,
+            });
+        }
+        let f = self.framing.as_ref().expect("set above");
+        ViewSpec {
+            target: f.target,
+            distance: f.distance,
+            fit: false,
+            ..view.clone()
+        }
     }
 
     /// Renders one frame and reads it back as RGBA8 (sRGB).
@@ -477,7 +552,7 @@ impl Renderer {
                 max,
             });
         }
-        let view = frame.view;
+        let view = &self.view_for(frame);
         self.ensure_textures(view)?;
         self.ensure_target(w, h);
         self.ensure_colliders(frame.colliders, view);

@@ -73,6 +73,7 @@ pub fn view(shader: Shader) -> ViewSpec {
     v.yaw = 20.0;
     v.pitch = 25.0;
     v.distance = 1.6;
+    v.fit = false;
     v.light_position = [0.5, 2.0, 2.0];
     v
 }
