@@ -1,13 +1,15 @@
 //! The terminal lab's state machine against the real lab format (`Lab::set`/`get`, `lab::edit`):
 //! an edit goes live or rebuilds, saving keeps comments and is atomic, external changes reload,
-//! a broken file keeps the last good lab, and a change under unsaved edits asks before it wins.
+//! a broken file keeps the last good lab until it is valid again, a failed save keeps the edits,
+//! and a change under unsaved edits asks before it wins.
 
 use std::path::{Path, PathBuf};
 
 use clothlab::lab::{self, Lab};
 use clothlab::sim::{Scene, Stats};
 use clothlab::tui::app::{App, SPEED_RANGE};
-use clothlab::tui::keymap::{Action, InputMode};
+use clothlab::tui::keymap::{action_for, Action, InputMode};
+use clothlab::tui::prompt::LineEdit;
 use clothlab::tui::sim_thread::{SimMsg, Snapshot};
 use clothlab::tui::ui;
 use clothlab::tui::watch::WatchEvent;
@@ -109,15 +111,12 @@ fn keys_edit_through_the_editor_and_wind_toggles() {
     app.apply(Action::EditorMove(ks as i32));
     app.apply(Action::EditorBeginInput);
     assert_eq!(app.mode(), InputMode::EditorInput);
-    assert_eq!(
-        app.editor.as_ref().unwrap().input.as_deref(),
-        Some("5000.0")
-    );
-    for _ in 0..6 {
-        app.apply(Action::EditorBackspace);
-    }
+    let input = app.editor.as_ref().unwrap().input.clone().unwrap();
+    assert_eq!(input.text(), "5000.0");
+    assert!(input.is_selected(), "the old value starts selected");
+    // Typing replaces the selected value.
     for c in "1200".chars() {
-        app.apply(Action::EditorType(c));
+        app.apply(Action::EditorLine(LineEdit::Insert(c)));
     }
     app.apply(Action::EditorCommit);
     assert_eq!(app.lab.cloth.ks, 1200.0);
@@ -205,6 +204,265 @@ fn an_invalid_external_change_names_line_and_column_and_keeps_the_last_good_lab(
     app.on_file_changed(WatchEvent::Changed(LAB.replace("5000.0", "700.0")));
     assert_eq!(app.banner, None);
     assert_eq!(app.lab.cloth.ks, 700.0);
+}
+
+#[test]
+fn a_file_put_back_as_it_was_clears_its_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    let broken = format!("{LAB}[cloth");
+    app.on_file_changed(WatchEvent::Changed(broken.clone()));
+    let error = app.banner.clone().expect("the error banner");
+    assert!(
+        error.starts_with(&format!("{}:10:", path.display()))
+            && error.ends_with("(still running the last good lab)"),
+        "{error}"
+    );
+    // The same text as the running lab: nothing to reload, but the error is gone.
+    app.on_file_changed(WatchEvent::Changed(LAB.to_string()));
+    assert_eq!(app.banner, None);
+    assert_eq!(
+        app.status.as_deref(),
+        Some(&*format!(
+            "{} is valid again (as before the error)",
+            path.display()
+        ))
+    );
+    assert!(sent(&mut app).is_empty(), "the running lab is not touched");
+    // With unsaved edits, a valid file that differs asks (conflict) and the error is gone too.
+    app.apply_edit("cloth.ks", "800");
+    app.on_file_changed(WatchEvent::Changed(broken));
+    assert!(app.banner.is_some());
+    app.on_file_changed(WatchEvent::Changed(LAB.replace("nx = 12", "nx = 14")));
+    assert_eq!(app.banner, None);
+    assert_eq!(app.mode(), InputMode::Conflict);
+}
+
+#[test]
+fn the_value_prompt_replaces_or_edits_the_old_value_with_line_keys() {
+    use crossterm::event::{KeyCode, KeyEvent, KeyModifiers};
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.apply(Action::OpenEditor);
+    let row = app
+        .editor
+        .as_ref()
+        .unwrap()
+        .rows
+        .iter()
+        .position(|r| r.path == "cloth.bending_scale")
+        .unwrap();
+    app.apply(Action::EditorMove(row as i32));
+    let press = |app: &mut App, code: KeyCode, mods: KeyModifiers| {
+        let a = action_for(app.mode(), KeyEvent::new(code, mods)).expect("a prompt key");
+        app.apply(a);
+    };
+    let typ = |app: &mut App, s: &str| {
+        for c in s.chars() {
+            press(app, KeyCode::Char(c), KeyModifiers::NONE);
+        }
+    };
+    let prompt = |app: &App| app.editor.as_ref().unwrap().input.as_ref().unwrap().text();
+    let none = KeyModifiers::NONE;
+    // Typing over the selected old value (0.2) replaces it: 20000, not 0.220000.
+    press(&mut app, KeyCode::Enter, none);
+    assert_eq!(prompt(&app), "0.2");
+    typ(&mut app, "20000");
+    assert_eq!(prompt(&app), "20000");
+    press(&mut app, KeyCode::Enter, none);
+    assert_eq!(app.lab.cloth.bending_scale, 20000.0);
+    // An arrow keeps the old value: End, then a digit appends; Home, Delete edits the front.
+    press(&mut app, KeyCode::Enter, none);
+    press(&mut app, KeyCode::End, none);
+    typ(&mut app, "5");
+    assert_eq!(prompt(&app), "20000.05");
+    press(&mut app, KeyCode::Home, none);
+    press(&mut app, KeyCode::Delete, none);
+    press(&mut app, KeyCode::Right, none);
+    typ(&mut app, ".");
+    assert_eq!(prompt(&app), "0.000.05");
+    // Alt-Backspace deletes back to the punctuation, Ctrl-W to the start of the word, Ctrl-U
+    // everything before the cursor.
+    press(&mut app, KeyCode::End, none);
+    press(&mut app, KeyCode::Backspace, KeyModifiers::ALT);
+    assert_eq!(prompt(&app), "0.000.");
+    press(&mut app, KeyCode::Char('w'), KeyModifiers::CONTROL);
+    assert_eq!(prompt(&app), "");
+    typ(&mut app, "0.25");
+    press(&mut app, KeyCode::Left, none);
+    press(&mut app, KeyCode::Char('u'), KeyModifiers::CONTROL);
+    assert_eq!(prompt(&app), "5");
+    press(&mut app, KeyCode::Enter, none);
+    assert_eq!(app.lab.cloth.bending_scale, 5.0);
+    // Esc leaves the value as it was.
+    press(&mut app, KeyCode::Enter, none);
+    typ(&mut app, "7");
+    press(&mut app, KeyCode::Esc, none);
+    assert_eq!(app.lab.cloth.bending_scale, 5.0);
+    assert_eq!(app.mode(), InputMode::EditorList);
+}
+
+/// The status line's text on a 100 × 30 screen, and whether it is drawn red.
+fn status_line(app: &App) -> (String, bool) {
+    let mut t = ratatui::Terminal::new(ratatui::backend::TestBackend::new(100, 30)).unwrap();
+    t.draw(|f| ui::draw(f, app)).unwrap();
+    let buf = t.backend().buffer();
+    let text: String = (0..100)
+        .map(|x| buf[(x, 29)].symbol().to_string())
+        .collect();
+    (
+        text.trim().to_string(),
+        buf[(2, 29)].bg == ratatui::style::Color::Red,
+    )
+}
+
+/// A failed save: the status line says why in red, the edits stay unsaved, the file on disk and
+/// the folder are as before (no temp file).
+fn assert_save_fails(app: &mut App, path: &Path, before: Option<&str>, why: &str) {
+    let edits = app.edits.clone();
+    assert!(!edits.is_empty());
+    app.save();
+    let err = app.status_error.clone().expect("a save error");
+    assert!(
+        err.starts_with(&format!("cannot save {}: ", path.display()))
+            && err.contains(why)
+            && err.ends_with(&format!("; {} edit(s) kept, unsaved", edits.len())),
+        "{err}"
+    );
+    assert_eq!(app.edits, edits, "the edits are kept");
+    let (shown, red) = status_line(app);
+    assert!(shown.starts_with("✗ cannot save") && red, "{shown}");
+    assert_eq!(std::fs::read_to_string(path).ok().as_deref(), before);
+    if let Some(dir) = path.parent().filter(|d| d.is_dir()) {
+        for e in std::fs::read_dir(dir).unwrap() {
+            let name = e.unwrap().file_name();
+            assert!(
+                !name.to_string_lossy().contains(".tmp-"),
+                "{name:?} left behind"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_save_into_a_removed_or_replaced_folder_fails_and_keeps_the_edits() {
+    let dir = tempfile::tempdir().unwrap();
+    let labs = dir.path().join("labs");
+    std::fs::create_dir(&labs).unwrap();
+    let (mut app, path) = open(&labs);
+    app.apply_edit("cloth.ks", "800");
+    // The folder removed under the running lab.
+    std::fs::remove_dir_all(&labs).unwrap();
+    assert_save_fails(&mut app, &path, None, "No such file or directory");
+    // The folder replaced by a file: no root can write into that.
+    std::fs::write(&labs, "not a folder").unwrap();
+    assert_save_fails(&mut app, &path, None, "Not a directory");
+    // The folder back: the same edits save.
+    std::fs::remove_file(&labs).unwrap();
+    std::fs::create_dir(&labs).unwrap();
+    std::fs::write(&path, LAB).unwrap();
+    app.save();
+    assert_eq!(app.status_error, None);
+    assert!(app.edits.is_empty());
+    assert_eq!(lab::load(&path).unwrap().cloth.ks, 800.0);
+}
+
+#[cfg(unix)]
+#[test]
+fn a_save_into_a_read_only_folder_fails_and_keeps_the_edits() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o555)).unwrap();
+    // Root (and CAP_DAC_OVERRIDE) writes through permissions: then there is nothing to test.
+    let probe = dir.path().join("probe");
+    if std::fs::write(&probe, "").is_ok() {
+        std::fs::remove_file(&probe).unwrap();
+        std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+        eprintln!(
+            "SKIPPED the read-only folder case: this user writes into read-only folders \
+             (root); the removed / replaced folder and full disk tests cover the failure"
+        );
+        return;
+    }
+    assert_save_fails(&mut app, &path, Some(LAB), "Permission denied");
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+}
+
+/// A tiny tmpfs mounted for the test, unmounted after.
+struct TinyFs(PathBuf);
+
+impl Drop for TinyFs {
+    fn drop(&mut self) {
+        let _ = std::process::Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_save_onto_a_full_disk_fails_and_keeps_the_edits() {
+    let dir = tempfile::tempdir().unwrap();
+    let mnt = dir.path().join("mnt");
+    std::fs::create_dir(&mnt).unwrap();
+    let mounted = std::process::Command::new("mount")
+        .args(["-t", "tmpfs", "-o", "size=64k", "tmpfs"])
+        .arg(&mnt)
+        .output();
+    match mounted {
+        Ok(o) if o.status.success() => {}
+        Ok(o) => {
+            eprintln!(
+                "SKIPPED the full disk case: cannot mount a tmpfs ({})",
+                String::from_utf8_lossy(&o.stderr).trim()
+            );
+            return;
+        }
+        Err(e) => {
+            eprintln!("SKIPPED the full disk case: no mount command ({e})");
+            return;
+        }
+    }
+    let _fs = TinyFs(mnt.clone());
+    let (mut app, path) = open(&mnt);
+    app.apply_edit("cloth.ks", "800");
+    // Fill the disk: write until it refuses.
+    {
+        use std::io::Write;
+        let mut filler = std::fs::File::create(mnt.join("filler")).unwrap();
+        let block = vec![0u8; 4096];
+        while filler
+            .write_all(&block)
+            .and_then(|_| filler.sync_all())
+            .is_ok()
+        {}
+    }
+    assert_save_fails(&mut app, &path, Some(LAB), "No space left on device");
+    // Room again: the same edits save.
+    std::fs::remove_file(mnt.join("filler")).unwrap();
+    app.save();
+    assert_eq!(app.status_error, None);
+    assert_eq!(lab::load(&path).unwrap().cloth.ks, 800.0);
+}
+
+#[test]
+fn a_lab_whose_file_is_broken_is_not_saved_over_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, path) = open(dir.path());
+    app.apply_edit("cloth.ks", "800");
+    let broken = format!("{LAB}[cloth");
+    std::fs::write(&path, &broken).unwrap();
+    app.on_file_changed(WatchEvent::Changed(broken.clone()));
+    app.save();
+    assert_eq!(
+        app.status_error.as_deref(),
+        Some(&*format!(
+            "not saved: {} has an error on disk (see above); fix it there first, 1 edit(s) kept",
+            path.display()
+        ))
+    );
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), broken);
+    assert_eq!(app.edits.len(), 1);
 }
 
 #[test]

@@ -322,3 +322,282 @@ fn the_graphics_flag_is_checked_and_named_on_screen() {
     let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
     assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
 }
+
+/// A copy of a shipped lab in a fresh folder, and the session's command line running the lab in
+/// it (`wrap` gets the clothlab command and makes the pane's command).
+struct Lab {
+    dir: tempfile::TempDir,
+    lab: std::path::PathBuf,
+}
+
+impl Lab {
+    /// None (after saying why) where tmux or the shipped lab is missing.
+    fn copy(name: &str) -> Option<Lab> {
+        if Command::new("tmux").arg("-V").output().is_err() {
+            eprintln!("SKIPPED: tmux is not installed");
+            return None;
+        }
+        let shipped = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("labs")
+            .join(name);
+        if !shipped.exists() {
+            eprintln!("SKIPPED: labs/{name} is missing");
+            return None;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let lab = dir.path().join(name);
+        std::fs::copy(&shipped, &lab).unwrap();
+        std::fs::create_dir_all(dir.path().join("xdg")).unwrap();
+        Some(Lab { dir, lab })
+    }
+
+    /// The clothlab command opening this lab.
+    fn command(&self) -> String {
+        format!(
+            "env XDG_RUNTIME_DIR={} {} {}",
+            self.dir.path().join("xdg").display(),
+            env!("CARGO_BIN_EXE_clothlab"),
+            self.lab.display()
+        )
+    }
+
+    /// A detached tmux session of `w` × `h` running `cmd`.
+    fn session(&self, tag: &str, w: u16, h: u16, cmd: &str) -> Tmux {
+        let session = format!("clothlab-e2e-{tag}-{}", std::process::id());
+        let (w, h) = (w.to_string(), h.to_string());
+        Tmux::run(&["new-session", "-d", "-s", &session, "-x", &w, "-y", &h, cmd]);
+        Tmux { session }
+    }
+}
+
+/// Whether the lab's error banner is on screen.
+fn error_banner(screen: &str) -> bool {
+    screen.contains("┌ error ")
+}
+
+#[test]
+fn a_file_put_back_as_it_was_clears_its_error() {
+    let Some(l) = Lab::copy("pinned2.toml") else {
+        return;
+    };
+    let cmd = format!("{}; echo CLOTHLAB-EXITED:$?; sleep 60", l.command());
+    let t = l.session("putback", 160, 48, &cmd);
+    t.wait_for("the side panel", |s| {
+        panel_number(s, "sim time").is_some_and(|x| x > 0.0)
+    });
+    let original = std::fs::read_to_string(&l.lab).unwrap();
+    let break_it = || {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(&l.lab)
+            .unwrap();
+        f.write_all(b"[cloth").unwrap();
+    };
+    // Appended `[cloth`: the error, with the file's name and line.
+    break_it();
+    let broken = t.wait_for("the error banner", error_banner);
+    let lines = original.lines().count() + 1;
+    assert!(broken.contains(&format!(":{lines}:")), "{broken}");
+    // Put back in place, byte for byte: the error goes, and the status line says why.
+    std::fs::write(&l.lab, &original).unwrap();
+    let fixed = t.wait_for("the error to clear", |s| !error_banner(s));
+    assert!(
+        fixed.contains("is valid again (as before the error)"),
+        "{fixed}"
+    );
+    // Broken again, then put back by renaming a new file over it (as many editors save).
+    break_it();
+    t.wait_for("the error banner again", error_banner);
+    let fresh = l.dir.path().join("pinned2.toml.new");
+    std::fs::write(&fresh, &original).unwrap();
+    std::fs::rename(&fresh, &l.lab).unwrap();
+    let fixed = t.wait_for("the error to clear again", |s| !error_banner(s));
+    assert!(fixed.contains("is valid again"), "{fixed}");
+    assert!(fixed.contains(" running "), "{fixed}");
+    t.keys(&["q"]);
+    let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
+    assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
+}
+
+#[test]
+fn the_value_prompt_replaces_the_old_value_and_edits_like_a_shell() {
+    let Some(l) = Lab::copy("pinned2.toml") else {
+        return;
+    };
+    let cmd = format!("{}; echo CLOTHLAB-EXITED:$?; sleep 60", l.command());
+    let t = l.session("prompt", 160, 48, &cmd);
+    t.wait_for("the side panel", |s| panel_number(s, "sim time").is_some());
+    t.keys(&["e"]);
+    t.wait_for("the editor", |s| s.contains(" parameters "));
+    let mut at = selected_field(&t.capture());
+    for _ in 0..200 {
+        if at.as_deref() == Some("cloth.bending_scale") {
+            break;
+        }
+        t.keys(&["Down"]);
+        let moved = t.wait_for("the selection to move", |s| selected_field(s) != at);
+        at = selected_field(&moved);
+    }
+    assert_eq!(at.as_deref(), Some("cloth.bending_scale"));
+    let prompt_is = |want: &str| {
+        let want = format!("cloth.bending_scale = {want}");
+        move |s: &str| prompt_line(s).is_some_and(|p| p.starts_with(&want))
+    };
+    // Enter, then typing: the selected old value is replaced, 20000 and not 0.220000.
+    t.keys(&["Enter"]);
+    t.wait_for("the prompt with the old value", prompt_is("0.2 "));
+    t.keys(&["2", "0", "0", "0", "0"]);
+    t.wait_for("the typed value", prompt_is("20000 "));
+    t.keys(&["Enter"]);
+    t.wait_for("the value set", |s| {
+        s.contains("cloth.bending_scale = 20000 (live)")
+    });
+    // An arrow keeps the old value; Home, Delete and End edit it in place.
+    t.keys(&["Enter"]);
+    t.wait_for("the prompt", prompt_is("20000.0 "));
+    t.keys(&["Left"]);
+    t.keys(&["5"]);
+    t.wait_for("a digit before the last", prompt_is("20000.50 "));
+    t.keys(&["Home"]);
+    t.keys(&["DC"]);
+    t.wait_for("Delete at the start", prompt_is("0000.50 "));
+    t.keys(&["End"]);
+    t.keys(&["M-BSpace"]);
+    t.wait_for("Alt-Backspace to the point", prompt_is("0000. "));
+    t.keys(&["C-w"]);
+    t.wait_for("Ctrl-W to the start", prompt_is(" "));
+    t.keys(&["1", "2", "3", "Left", "C-u"]);
+    t.wait_for("Ctrl-U before the cursor", prompt_is("3 "));
+    t.keys(&["Enter"]);
+    t.wait_for("the value set", |s| {
+        s.contains("cloth.bending_scale = 3 (live)")
+    });
+    t.keys(&["q"]);
+    let done = t.wait_for("exit", |s| s.contains("CLOTHLAB-EXITED:"));
+    assert!(done.contains("CLOTHLAB-EXITED:0"), "{done}");
+}
+
+/// The pane after the lab ended: back at the shell, nothing of the lab left, the terminal in
+/// line mode with its cursor.
+fn assert_restored(t: &Tmux, screen: &str) {
+    assert!(
+        !screen.contains("sim time"),
+        "the lab left on screen:\n{screen}"
+    );
+    assert!(
+        !screen.contains("▀"),
+        "the preview left on screen:\n{screen}"
+    );
+    let flags = Tmux::run(&[
+        "display-message",
+        "-p",
+        "-t",
+        &t.session,
+        "#{alternate_on} #{cursor_flag}",
+    ]);
+    assert_eq!(flags.trim(), "0 1", "main screen, cursor shown");
+    // `stty` (run by the pane's shell after the lab) lists icanon and echo, not -icanon / -echo.
+    assert!(screen.contains("LINE-MODE: icanon echo"), "{screen}");
+}
+
+#[test]
+fn signals_and_ctrl_c_restore_the_terminal_with_the_documented_status() {
+    let Some(l) = Lab::copy("pinned2.toml") else {
+        return;
+    };
+    for (how, status) in [("TERM", 143), ("HUP", 129), ("INT", 130), ("C-c", 0)] {
+        let pid_file = l.dir.path().join(format!("pid-{how}"));
+        // The inner shell writes its pid and becomes clothlab (exec), so the pid is the lab's.
+        let cmd = format!(
+            "sh -c 'echo $$ > {}; exec {}'; echo CLOTHLAB-EXITED:$?; \
+             echo LINE-MODE: $(stty -a | tr ' ;' '\\n\\n' | grep -x -e icanon -e echo | tr '\\n' ' '); \
+             sleep 60",
+            pid_file.display(),
+            l.command()
+        );
+        let t = l.session(&format!("sig{how}"), 120, 36, &cmd);
+        t.wait_for("the side panel", |s| {
+            panel_number(s, "sim time").is_some_and(|x| x > 0.0)
+        });
+        if how == "C-c" {
+            t.keys(&["C-c"]);
+        } else {
+            let pid = std::fs::read_to_string(&pid_file).unwrap();
+            let ok = Command::new("kill")
+                .args([&format!("-{how}"), pid.trim()])
+                .status()
+                .unwrap();
+            assert!(ok.success());
+        }
+        let done = t.wait_for("exit", |s| s.contains("LINE-MODE:"));
+        assert!(
+            done.contains(&format!("CLOTHLAB-EXITED:{status}\n")),
+            "{how}: exit status {status}\n{done}"
+        );
+        assert_restored(&t, &done);
+    }
+    let text = std::fs::read_to_string(&l.lab).unwrap();
+    assert!(clothlab::lab::load(&l.lab).is_ok(), "{text}");
+}
+
+#[test]
+fn closing_the_terminal_ends_the_lab_with_129_and_a_whole_file() {
+    let Some(l) = Lab::copy("pinned2.toml") else {
+        return;
+    };
+    let label = l.lab.display().to_string();
+    // Closed without a SIGHUP reaching the lab (its shell ignores SIGHUP and so passes none on),
+    // then closed and SIGHUP sent after (as an interactive shell passes it to its jobs).
+    for (round, hup) in [(0, false), (1, true)] {
+        let before = std::fs::read_to_string(&l.lab).unwrap();
+        let pid_file = l.dir.path().join(format!("pid-{round}"));
+        let status_file = l.dir.path().join(format!("status-{round}"));
+        // The wrapping shell ignores SIGHUP so that it outlives the pane and records the
+        // status; the inner one writes its pid and becomes the lab.
+        let cmd = format!(
+            "sh -c 'trap \"\" HUP; sh -c \"echo \\$\\$ > {}; exec {}\"; echo $? > {}'",
+            pid_file.display(),
+            l.command(),
+            status_file.display()
+        );
+        let t = l.session(&format!("hangup{round}"), 120, 36, &cmd);
+        t.wait_for("the side panel", |s| {
+            panel_number(s, "sim time").is_some_and(|x| x > 0.0)
+        });
+        // An edit and a save just before the terminal goes: the file is the saved one, whole.
+        t.keys(&["w"]);
+        t.wait_for("the wind to change", |s| s.contains("wind.enabled = "));
+        t.keys(&["C-s"]);
+        t.wait_for("the save", |s| s.contains("saved 1 edit(s)"));
+        let wind = clothlab::lab::load(&l.lab).unwrap().wind.enabled;
+        let pid = std::fs::read_to_string(&pid_file).unwrap();
+        Tmux::run(&["kill-session", "-t", &t.session]);
+        if hup {
+            // It may have ended already (the closed terminal): then kill finds no process.
+            let _ = Command::new("kill").args(["-HUP", pid.trim()]).status();
+        }
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let status = loop {
+            match std::fs::read_to_string(&status_file) {
+                Ok(s) if s.ends_with('\n') => break s,
+                _ => {}
+            }
+            assert!(Instant::now() < deadline, "the lab did not end within 60 s");
+            std::thread::sleep(Duration::from_millis(100));
+        };
+        assert_eq!(status.trim(), "129", "round {round} (SIGHUP sent: {hup})");
+        let want = clothlab::lab::edit::apply_edits(
+            &before,
+            &label,
+            &[("wind.enabled".to_string(), wind.to_string())],
+        )
+        .unwrap();
+        assert_eq!(std::fs::read_to_string(&l.lab).unwrap(), want);
+        let names: Vec<_> = std::fs::read_dir(l.dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(!names.iter().any(|n| n.contains(".tmp-")), "{names:?}");
+    }
+}

@@ -7,9 +7,10 @@ use clothlab::sim::build::build_cloth;
 use clothlab::sim::{Scene, Stats};
 use clothlab::tui::app::{App, Conflict, PreviewMode};
 use clothlab::tui::editor::{Editor, FieldRow};
+use clothlab::tui::prompt::{LineEdit, LineInput};
 use clothlab::tui::ui;
 use ratatui::backend::TestBackend;
-use ratatui::style::Color;
+use ratatui::style::{Color, Modifier};
 use ratatui::Terminal;
 
 /// Two real schema fields, one live and one rebuild, keep the editor snapshot small.
@@ -116,11 +117,126 @@ fn editor_open_with_value_prompt() {
         row("cloth.ks", "5000.0", "N/m", "spring constant", Effect::Live),
     ]);
     ed.selected = 1;
-    ed.input = Some("800".into());
+    // Just opened on cloth.ks: the old value selected, the cursor after it.
+    ed.input = Some(LineInput::with_selected("5000.0"));
+    a.editor = Some(ed.clone());
+    let t = draw(&a, 100, 30);
+    let (x, y) = find(&t, "cloth.ks = 5000.0").expect("the prompt");
+    let buf = t.backend().buffer();
+    let value = x + "cloth.ks = ".len() as u16;
+    for i in 0..6 {
+        assert_eq!(
+            buf[(value + i, y)].style().bg,
+            ui::SELECTION_STYLE.bg,
+            "selected"
+        );
+    }
+    let cursor = &buf[(value + 6, y)];
+    assert_eq!(cursor.symbol(), " ");
+    assert!(
+        cursor.modifier.contains(Modifier::REVERSED),
+        "the cursor after the value"
+    );
+    assert!(text(&t).contains("Enter sets · Esc cancels"));
+    insta::assert_snapshot!(text(&t));
+    // After ← ←: nothing selected, the cursor on the `.`.
+    let mut line = LineInput::with_selected("5000.0");
+    line.apply(LineEdit::Left);
+    line.apply(LineEdit::Left);
+    ed.input = Some(line);
     a.editor = Some(ed);
-    let s = text(&draw(&a, 100, 30));
-    assert!(s.contains("cloth.ks = 800█"));
-    insta::assert_snapshot!(s);
+    let t = draw(&a, 100, 30);
+    let buf = t.backend().buffer();
+    for i in 0..6 {
+        let cell = &buf[(value + i, y)];
+        assert_ne!(cell.style().bg, ui::SELECTION_STYLE.bg, "not selected");
+        assert_eq!(
+            cell.modifier.contains(Modifier::REVERSED),
+            i == 4,
+            "cursor at {i}"
+        );
+    }
+    assert_eq!(buf[(value + 4, y)].symbol(), ".");
+}
+
+#[test]
+fn a_long_value_scrolls_to_keep_the_cursor_in_sight() {
+    let mut a = app();
+    let long = format!(
+        "[{}]",
+        (0..40)
+            .map(|i| format!("[{i}, 49]"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let mut ed = Editor::with_rows(vec![FieldRow {
+        path: "cloth.pinned".into(),
+        unit: String::new(),
+        doc: "pinned points".into(),
+        effect: Effect::Rebuild,
+        value: long.clone(),
+    }]);
+    ed.input = Some(LineInput::new(&long));
+    a.editor = Some(ed.clone());
+    let prompt = |a: &App| -> String {
+        let s = text(&draw(a, 100, 30));
+        let line = s
+            .lines()
+            .find(|l| l.contains("cloth.pinned = "))
+            .unwrap_or("");
+        line.to_string()
+    };
+    // The end of the value and the cursor after it are in sight, the start is not.
+    let p = prompt(&a);
+    assert!(
+        p.contains("cloth.pinned = 49], [39, 49]]   Enter sets"),
+        "{p}"
+    );
+    let mut line = LineInput::new(&long);
+    line.apply(LineEdit::Start);
+    ed.input = Some(line);
+    a.editor = Some(ed);
+    let p = prompt(&a);
+    assert!(
+        p.contains("cloth.pinned = [[0, 49], [1, 4  Enter sets"),
+        "{p}"
+    );
+}
+
+/// Where `needle` starts on the screen (cell column, row).
+fn find(t: &Terminal<TestBackend>, needle: &str) -> Option<(u16, u16)> {
+    let buf = t.backend().buffer();
+    let want: Vec<char> = needle.chars().collect();
+    for y in 0..buf.area.height {
+        let row: Vec<String> = (0..buf.area.width)
+            .map(|x| buf[(x, y)].symbol().to_string())
+            .collect();
+        for x in 0..row.len().saturating_sub(want.len() - 1) {
+            if want
+                .iter()
+                .enumerate()
+                .all(|(i, c)| row[x + i] == c.to_string())
+            {
+                return Some((x as u16, y));
+            }
+        }
+    }
+    None
+}
+
+#[test]
+fn the_side_charts_are_closed_boxes() {
+    let t = draw(&app(), 100, 30);
+    // The energy chart's bottom border is the row right above the speed chart's title.
+    let (x, y) = find(&t, "┌ steps/s (peak 2700)").expect("the speed chart");
+    let (ex, ey) = find(&t, "┌ kinetic energy").expect("the energy chart");
+    assert_eq!(ex, x);
+    let buf = t.backend().buffer();
+    assert_eq!(buf[(x, y - 1)].symbol(), "└");
+    assert_eq!(buf[(x + 39, y - 1)].symbol(), "┘");
+    assert!(ey < y - 1);
+    // And the speed chart's own bottom, above the status line.
+    assert_eq!(buf[(x, 28)].symbol(), "└");
 }
 
 #[test]
@@ -135,11 +251,59 @@ fn error_banner_keeps_the_last_good_lab() {
     insta::assert_snapshot!(s);
 }
 
+/// Every help line whole: key and description, none cut at the box's edge.
+const HELP_TEXTS: [&str; 6] = [
+    "work-precision study of this lab",
+    "graphics: half-blocks, kitty, sixel",
+    "q, Esc, Ctrl-C  quit",
+    "replaces the selected old value",
+    "delete the word / the number before",
+    "Saving the file in an editor reloads it here.",
+];
+
 #[test]
 fn help() {
     let mut a = app();
     a.help = true;
-    insta::assert_snapshot!(text(&draw(&a, 100, 30)));
+    let s = text(&draw(&a, 100, 30));
+    for t in HELP_TEXTS {
+        assert!(s.contains(t), "{t}\n{s}");
+    }
+    insta::assert_snapshot!(s);
+}
+
+#[test]
+fn help_at_200_columns_fits_its_text_in_the_preview() {
+    let mut a = app();
+    a.help = true;
+    let s = text(&draw(&a, 200, 60));
+    for t in HELP_TEXTS {
+        assert!(s.contains(t), "{t}\n{s}");
+    }
+    assert!(!s.contains("more "), "no scrolling needed");
+    insta::assert_snapshot!(s);
+}
+
+#[test]
+fn help_at_80_columns_takes_the_screen_and_scrolls() {
+    let mut a = app();
+    a.help = true;
+    let area = ratatui::layout::Rect::new(0, 0, 80, 24);
+    let max = ui::help_scroll_max(&a, area);
+    assert!(max > 0, "24 rows are too few for the whole help");
+    let s = text(&draw(&a, 80, 24));
+    assert!(s.contains("work-precision study of this lab"), "{s}");
+    assert!(s.contains(" ↓ more "), "{s}");
+    insta::assert_snapshot!(s);
+    // Scrolled to the end: the last lines are in sight.
+    a.help_scroll = max;
+    let s = text(&draw(&a, 80, 24));
+    assert!(
+        s.contains("Saving the file in an editor reloads it here."),
+        "{s}"
+    );
+    assert!(s.contains(" ↑ more "), "{s}");
+    assert!(!s.contains("space, p"), "{s}");
 }
 
 #[test]

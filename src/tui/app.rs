@@ -80,11 +80,17 @@ pub struct App {
 
     pub editor: Option<Editor>,
     pub help: bool,
+    /// the help box's first line shown, when it is taller than the screen (the loop clamps it)
+    pub help_scroll: u16,
     pub conflict: Option<Conflict>,
     /// an error to show until the next successful change
     pub banner: Option<String>,
+    /// the lab file on disk does not parse (its error is the banner): the next valid text clears it
+    pub file_broken: bool,
     /// a passing message for the status line
     pub status: Option<String>,
+    /// a passing error for the status line (a failed save), drawn in red; it wins over `status`
+    pub status_error: Option<String>,
 
     /// the real-time factor the simulation aims for (`[` halves it, `]` doubles it)
     pub speed: f64,
@@ -132,9 +138,12 @@ impl App {
             needs_render: true,
             editor: None,
             help: false,
+            help_scroll: 0,
             conflict: None,
             banner: None,
+            file_broken: false,
             status: None,
+            status_error: None,
             speed: 1.0,
             outbox: vec![],
             sent: 0,
@@ -229,7 +238,13 @@ impl App {
             Action::OpenEditor => {
                 self.editor = Some(Editor::with_rows(editor::rows_for(&self.lab, &self.fields)));
             }
-            Action::ToggleHelp => self.help = !self.help,
+            Action::ToggleHelp => {
+                self.help = !self.help;
+                self.help_scroll = 0;
+            }
+            Action::HelpScroll(d) => {
+                self.help_scroll = (self.help_scroll as i32 + d).clamp(0, u16::MAX as i32) as u16;
+            }
             Action::CycleGraphics => {
                 self.graphics.cycle();
                 self.encoded = None;
@@ -269,22 +284,17 @@ impl App {
                     e.begin_input();
                 }
             }
-            Action::EditorType(c) => {
-                if let Some(s) = self.editor.as_mut().and_then(|e| e.input.as_mut()) {
-                    s.push(c);
-                }
-            }
-            Action::EditorBackspace => {
-                if let Some(s) = self.editor.as_mut().and_then(|e| e.input.as_mut()) {
-                    s.pop();
+            Action::EditorLine(edit) => {
+                if let Some(line) = self.editor.as_mut().and_then(|e| e.input.as_mut()) {
+                    line.apply(edit);
                 }
             }
             Action::EditorCommit => {
                 let Some(e) = &mut self.editor else { return };
-                let (Some(row), Some(value)) = (e.selected_row().cloned(), e.input.take()) else {
+                let (Some(row), Some(line)) = (e.selected_row().cloned(), e.input.take()) else {
                     return;
                 };
-                self.apply_edit(&row.path, value.trim());
+                self.apply_edit(&row.path, line.text().trim());
             }
             Action::KeepMine => {
                 if let Some(c) = self.conflict.take() {
@@ -377,6 +387,16 @@ impl App {
             self.status = Some("nothing to save".into());
             return;
         }
+        if self.file_broken {
+            // Writing the last good text plus the edits would throw away what is being typed
+            // into the file elsewhere.
+            self.status_error = Some(format!(
+                "not saved: {file} has an error on disk (see above); fix it there first, {} edit(s) kept",
+                self.edits.len(),
+                file = self.file_label()
+            ));
+            return;
+        }
         let base = self.base_text.clone().unwrap_or_default();
         let file = self.file_label();
         let text = match crate::lab::edit::apply_edits(&base, &file, &self.edits) {
@@ -387,9 +407,14 @@ impl App {
             }
         };
         if let Err(e) = crate::lab::edit::save(&path, &text) {
-            self.banner = Some(format!("{file}: cannot save: {e}"));
+            // The file on disk is untouched (atomic save) and the edits stay, unsaved, to retry.
+            self.status_error = Some(format!(
+                "cannot save {file}: {e}; {} edit(s) kept, unsaved",
+                self.edits.len()
+            ));
             return;
         }
+        self.status_error = None;
         self.status = Some(format!("saved {} edit(s) to {file}", self.edits.len()));
         self.edits.clear();
         self.base_text = Some(text);
@@ -404,18 +429,27 @@ impl App {
             }
             WatchEvent::Changed(t) => t,
         };
-        if self.base_text.as_deref() == Some(text.as_str()) {
-            return; // our own save, or a touch without change
-        }
         let file = self.file_label();
+        if self.base_text.as_deref() == Some(text.as_str()) {
+            // Our own save, a touch, or the file put back as it was: valid, and nothing to run.
+            if std::mem::take(&mut self.file_broken) {
+                self.banner = None;
+                self.status = Some(format!("{file} is valid again (as before the error)"));
+            }
+            return;
+        }
         let parsed = match &self.lab_path {
             Some(p) if p.extension().is_some_and(|e| e == "json") => crate::lab::load(p),
             _ => crate::lab::parse_toml(&text, &file),
         };
+        if parsed.is_ok() && std::mem::take(&mut self.file_broken) {
+            self.banner = None;
+        }
         match parsed {
             Err(e) => {
                 // The last good lab keeps running; the error says where the file is wrong.
                 self.banner = Some(format!("{e} (still running the last good lab)"));
+                self.file_broken = true;
             }
             Ok(lab) if !self.edits.is_empty() => {
                 self.conflict = Some(Conflict { text, lab });

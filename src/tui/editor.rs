@@ -3,6 +3,7 @@
 
 use crate::lab::schema::{Effect, Field};
 use crate::lab::Lab;
+use crate::tui::prompt::LineInput;
 
 /// One line of the editor: a concrete path (array tables indexed, `sphere[0].radius`).
 #[derive(Clone, Debug, PartialEq)]
@@ -21,7 +22,7 @@ pub struct Editor {
     pub rows: Vec<FieldRow>,
     pub selected: usize,
     /// Some while the user types a new value for the selected row
-    pub input: Option<String>,
+    pub input: Option<LineInput>,
 }
 
 impl Editor {
@@ -45,9 +46,12 @@ impl Editor {
         self.rows.get(self.selected)
     }
 
-    /// Starts the prompt pre-filled with the current value, as editors of config usually do.
+    /// Starts the prompt with the current value selected: typing replaces it, an arrow key keeps
+    /// it to change it in place.
     pub fn begin_input(&mut self) {
-        self.input = self.selected_row().map(|r| r.value.clone());
+        self.input = self
+            .selected_row()
+            .map(|r| LineInput::with_selected(&r.value));
     }
 
     /// Re-reads every value from `lab` after a change, keeping the cursor.
@@ -207,6 +211,8 @@ mod tests {
         e.move_by(10);
         assert_eq!(e.selected, 2);
         e.begin_input();
-        assert_eq!(e.input.as_deref(), Some("1"));
+        let input = e.input.as_ref().unwrap();
+        assert_eq!(input.text(), "1");
+        assert!(input.is_selected());
     }
 }

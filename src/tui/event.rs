@@ -1,5 +1,5 @@
 //! The UI's one event channel: keys and resizes from the terminal, settled file changes from the
-//! watcher, and "a frame is ready" from the simulation thread.
+//! watcher, "a frame is ready" from the simulation thread, and the signals that end the lab.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
@@ -17,6 +17,8 @@ pub enum Event {
     LabFile(WatchEvent),
     /// the simulation thread published a snapshot
     FrameReady,
+    /// SIGTERM, SIGHUP or SIGINT: end as `q` does (`signals`)
+    Signal(i32),
 }
 
 /// Reads terminal input on its own thread until `stop` is set or the receiver is gone.

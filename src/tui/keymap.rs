@@ -2,6 +2,8 @@
 
 use crossterm::event::{KeyCode, KeyEvent, KeyEventKind, KeyModifiers};
 
+use crate::tui::prompt::LineEdit;
+
 /// What the UI is listening for right now; overlays take keys before the main view.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum InputMode {
@@ -48,10 +50,12 @@ pub enum Action {
     Save,
     /// close the topmost overlay (help, editor) or cancel typing
     Close,
+    /// scroll the help box by this many lines (when it does not fit)
+    HelpScroll(i32),
     EditorMove(i32),
     EditorBeginInput,
-    EditorType(char),
-    EditorBackspace,
+    /// a key in the value prompt: type, delete or move the cursor
+    EditorLine(LineEdit),
     EditorCommit,
     KeepMine,
     TakeTheirs,
@@ -132,6 +136,10 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
         InputMode::Help => match key.code {
             KeyCode::Char('q') => Some(Action::Quit),
             KeyCode::Char('?') | KeyCode::Esc => Some(Action::Close),
+            KeyCode::Up | KeyCode::Char('k') => Some(Action::HelpScroll(-1)),
+            KeyCode::Down | KeyCode::Char('j') => Some(Action::HelpScroll(1)),
+            KeyCode::PageUp => Some(Action::HelpScroll(-10)),
+            KeyCode::PageDown => Some(Action::HelpScroll(10)),
             _ => None,
         },
         InputMode::EditorList => match key.code {
@@ -149,9 +157,7 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
         InputMode::EditorInput => match key.code {
             KeyCode::Esc => Some(Action::Close),
             KeyCode::Enter => Some(Action::EditorCommit),
-            KeyCode::Backspace => Some(Action::EditorBackspace),
-            KeyCode::Char(c) if !ctrl => Some(Action::EditorType(c)),
-            _ => None,
+            code => line_edit(code, key.modifiers).map(Action::EditorLine),
         },
         InputMode::Conflict => match key.code {
             KeyCode::Char('m') => Some(Action::KeepMine),
@@ -159,6 +165,31 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
             _ => None,
         },
     }
+}
+
+/// The value prompt's keys, as in a shell's line editor (readline): Ctrl-U, Ctrl-K, Ctrl-W,
+/// Alt-Backspace, Ctrl-A / Ctrl-E besides Home / End and the arrows.
+fn line_edit(code: KeyCode, mods: KeyModifiers) -> Option<LineEdit> {
+    let ctrl = mods.contains(KeyModifiers::CONTROL);
+    let alt = mods.contains(KeyModifiers::ALT);
+    Some(match code {
+        // Terminals send Ctrl-Backspace as Ctrl-H (read as Ctrl+h) or as Backspace with Ctrl.
+        KeyCode::Backspace if alt || ctrl => LineEdit::KillAlnumWordBack,
+        KeyCode::Char('h') if ctrl => LineEdit::DeleteBack,
+        KeyCode::Backspace => LineEdit::DeleteBack,
+        KeyCode::Delete => LineEdit::DeleteForward,
+        KeyCode::Left => LineEdit::Left,
+        KeyCode::Right => LineEdit::Right,
+        KeyCode::Home => LineEdit::Start,
+        KeyCode::End => LineEdit::End,
+        KeyCode::Char('u') if ctrl => LineEdit::KillToStart,
+        KeyCode::Char('k') if ctrl => LineEdit::KillToEnd,
+        KeyCode::Char('w') if ctrl => LineEdit::KillWordBack,
+        KeyCode::Char('a') if ctrl => LineEdit::Start,
+        KeyCode::Char('e') if ctrl => LineEdit::End,
+        KeyCode::Char(c) if !ctrl && !alt => LineEdit::Insert(c),
+        _ => return None,
+    })
 }
 
 #[cfg(test)]
@@ -211,7 +242,7 @@ mod tests {
         for c in ['q', 'p', 'w', '5', '.', 'e'] {
             assert_eq!(
                 action_for(InputMode::EditorInput, key(KeyCode::Char(c))),
-                Some(Action::EditorType(c))
+                Some(Action::EditorLine(LineEdit::Insert(c)))
             );
         }
         assert_eq!(
@@ -226,6 +257,41 @@ mod tests {
         assert_eq!(
             action_for(InputMode::EditorInput, ctrl('c')),
             Some(Action::Quit)
+        );
+    }
+
+    #[test]
+    fn the_prompt_has_a_shells_line_editing_keys() {
+        let p = |k| action_for(InputMode::EditorInput, k);
+        let with = |code, m| KeyEvent::new(code, m);
+        let line = |e| Some(Action::EditorLine(e));
+        assert_eq!(p(ctrl('u')), line(LineEdit::KillToStart));
+        assert_eq!(p(ctrl('k')), line(LineEdit::KillToEnd));
+        assert_eq!(p(ctrl('w')), line(LineEdit::KillWordBack));
+        assert_eq!(p(ctrl('a')), line(LineEdit::Start));
+        assert_eq!(p(ctrl('e')), line(LineEdit::End));
+        assert_eq!(
+            p(with(KeyCode::Backspace, KeyModifiers::ALT)),
+            line(LineEdit::KillAlnumWordBack)
+        );
+        assert_eq!(
+            p(with(KeyCode::Backspace, KeyModifiers::CONTROL)),
+            line(LineEdit::KillAlnumWordBack)
+        );
+        assert_eq!(p(key(KeyCode::Backspace)), line(LineEdit::DeleteBack));
+        assert_eq!(p(ctrl('h')), line(LineEdit::DeleteBack));
+        assert_eq!(p(key(KeyCode::Delete)), line(LineEdit::DeleteForward));
+        assert_eq!(p(key(KeyCode::Home)), line(LineEdit::Start));
+        assert_eq!(p(key(KeyCode::End)), line(LineEdit::End));
+        assert_eq!(p(key(KeyCode::Left)), line(LineEdit::Left));
+        assert_eq!(p(key(KeyCode::Right)), line(LineEdit::Right));
+        // Other Ctrl / Alt chords type nothing.
+        assert_eq!(p(ctrl('x')), None);
+        assert_eq!(p(with(KeyCode::Char('b'), KeyModifiers::ALT)), None);
+        // Shifted letters are text.
+        assert_eq!(
+            p(with(KeyCode::Char('E'), KeyModifiers::SHIFT)),
+            line(LineEdit::Insert('E'))
         );
     }
 

@@ -10,6 +10,8 @@ pub mod event;
 pub mod graphics;
 pub mod keymap;
 pub mod preview;
+pub mod prompt;
+pub mod signals;
 pub mod sim_thread;
 pub mod study_view;
 pub mod ui;
@@ -35,12 +37,13 @@ const FRAME: Duration = Duration::from_millis(33);
 /// Quiet time after a file change before it is reloaded.
 const DEBOUNCE: Duration = Duration::from_millis(150);
 
-/// Restores the terminal when the UI ends, however it ends (ratatui's panic hook covers panics).
+/// Restores the terminal when the UI ends, however it ends (ratatui's panic hook covers panics,
+/// `signals` the signals that end it).
 struct TerminalGuard;
 
 impl Drop for TerminalGuard {
     fn drop(&mut self) {
-        ratatui::restore();
+        signals::restore_terminal();
     }
 }
 
@@ -112,6 +115,9 @@ pub fn main_with(lab_path: Option<PathBuf>, opts: Options) -> CmdResult {
         }
     };
 
+    // Before the terminal changes, so that a signal from here on finds it restored.
+    let signal_watch = signals::SignalWatch::start(tx.clone())
+        .map_err(|e| CmdError(format!("cannot watch for signals: {e}")))?;
     let mut terminal = ratatui::try_init()?;
     let _guard = TerminalGuard;
     // Ask the terminal for its graphics now, before the input thread reads stdin; the query
@@ -125,6 +131,22 @@ pub fn main_with(lab_path: Option<PathBuf>, opts: Options) -> CmdResult {
 
     let result = run_loop(&mut terminal, &mut app, &sim, &mut renderer, &rx);
     stop_input.store(true, Ordering::Relaxed);
+    // A terminal that was closed fails every write with EIO, with or without the SIGHUP (a
+    // shell that ignores SIGHUP sends none): the lab ends as for SIGHUP.
+    let hung_up = matches!(&result, Err(e) if e.raw_os_error() == Some(libc::EIO));
+    // ratatui's Terminal shows the cursor when dropped and prints when it cannot, and a print to
+    // a closed terminal panics (then aborts, in the panic hook): the guard shows it instead.
+    if terminal.show_cursor().is_err() {
+        std::mem::forget(terminal);
+    }
+    // After a signal the terminal may be gone and drawing on it fail: the signal is why the lab
+    // ends, not that error.
+    if let Some(sig) = signal_watch.received() {
+        return Ok(signals::exit_status(sig));
+    }
+    if hung_up {
+        return Ok(signals::exit_status(libc::SIGHUP));
+    }
     result?;
     Ok(exit::OK)
 }
@@ -135,7 +157,7 @@ fn run_loop(
     sim: &SimHandle,
     renderer: &mut Option<Renderer>,
     rx: &mpsc::Receiver<Event>,
-) -> Result<(), CmdError> {
+) -> std::io::Result<()> {
     let mut draws: std::collections::VecDeque<Instant> = Default::default();
     let mut esc = keymap::EscMerge::default();
     let mut last_pixel_frame = Instant::now();
@@ -152,6 +174,7 @@ fn run_loop(
         }
         let size = terminal.size()?;
         let area = ratatui::layout::Rect::new(0, 0, size.width, size.height);
+        app.help_scroll = app.help_scroll.min(ui::help_scroll_max(app, area));
         if let (Some(areas), Some(r), Some(cloth)) =
             (ui::areas(area), renderer.as_mut(), &app.cloth)
         {
@@ -228,9 +251,11 @@ fn run_loop(
                     }
                     if let Some(action) = keymap::action_for(app.mode(), k) {
                         app.status = None;
+                        app.status_error = None;
                         app.apply(action);
                     }
                 }
+                Ok(Event::Signal(_)) => return Ok(()),
                 Ok(Event::LabFile(ev)) => app.on_file_changed(ev),
                 Ok(Event::Resize) => app.needs_render = true,
                 Ok(Event::FrameReady) => {}

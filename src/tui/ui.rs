@@ -66,11 +66,16 @@ pub fn draw(f: &mut Frame, app: &App) {
     draw_chart(f, app, a.chart);
     draw_status(f, app, a.status);
     // Overlays cover the preview only, so the numbers stay in sight while editing; the error
-    // banner stays on top of the editor, since an edit is what usually causes it.
-    let mut top = a.preview_inner.y;
+    // banner stays on top of the editor, since an edit is what usually causes it. The help
+    // box alone may take the whole screen, when the preview is too small for it.
     if let Some(msg) = &app.banner {
         let h = BANNER_HEIGHT.min(a.preview_inner.height);
-        let r = Rect::new(a.preview_inner.x, top, a.preview_inner.width, h);
+        let r = Rect::new(
+            a.preview_inner.x,
+            a.preview_inner.y,
+            a.preview_inner.width,
+            h,
+        );
         f.render_widget(Clear, r);
         f.render_widget(
             Paragraph::new(msg.as_str())
@@ -79,28 +84,14 @@ pub fn draw(f: &mut Frame, app: &App) {
                 .white(),
             r,
         );
-        top += h;
     }
-    let below = Rect::new(
-        a.preview.x,
-        top,
-        a.preview.width,
-        a.preview.bottom().saturating_sub(top),
-    );
+    let below = overlay_area(app, &a);
     if app.editor.is_some() {
         draw_editor(f, app, below);
     } else if let Some(s) = &app.study {
         study_view::draw(f, s, below);
     } else if app.help {
-        // Sized to its text (longest line plus borders), centred in the preview.
-        let (w, h) = (50.min(below.width), 20.min(below.height));
-        let r = Rect::new(
-            below.x + (below.width - w) / 2,
-            below.y + (below.height - h) / 2,
-            w,
-            h,
-        );
-        draw_help(f, r);
+        draw_help(f, help_layout(area, below), app.help_scroll);
     }
     if let Some(c) = &app.conflict {
         let r = centered(area, 60, 30);
@@ -128,6 +119,20 @@ pub fn draw(f: &mut Frame, app: &App) {
             r,
         );
     }
+}
+
+/// The preview's part below the error banner, where the overlays go.
+fn overlay_area(app: &App, a: &Areas) -> Rect {
+    let mut top = a.preview_inner.y;
+    if app.banner.is_some() {
+        top += BANNER_HEIGHT.min(a.preview_inner.height);
+    }
+    Rect::new(
+        a.preview.x,
+        top,
+        a.preview.width,
+        a.preview.bottom().saturating_sub(top),
+    )
 }
 
 /// What a terminal below the minimum size shows instead of a squashed layout.
@@ -359,14 +364,10 @@ fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
     let w = area.width.saturating_sub(2) as usize;
     f.render_widget(
         Sparkline::default()
-            .block(
-                Block::new()
-                    .borders(Borders::TOP | Borders::LEFT | Borders::RIGHT)
-                    .title(format!(
-                        " kinetic energy (peak {:.3e} J) ",
-                        peak(&app.energy_history)
-                    )),
-            )
+            .block(Block::bordered().title(format!(
+                " kinetic energy (peak {:.3e} J) ",
+                peak(&app.energy_history)
+            )))
             .data(bars(&app.energy_history, w))
             .max(100)
             .style(Style::new().fg(Color::LightYellow)),
@@ -418,6 +419,15 @@ pub fn hints_for(width: u16) -> Vec<(&'static str, &'static str)> {
 }
 
 fn draw_status(f: &mut Frame, app: &App, area: Rect) {
+    // A failed save answers the key just pressed: it comes first.
+    if let Some(err) = &app.status_error {
+        let line = Line::from(Span::styled(
+            format!(" ✗ {err} "),
+            Style::new().white().on_red().bold(),
+        ));
+        f.render_widget(Paragraph::new(line), area);
+        return;
+    }
     // A coming explosion outranks hints and passing messages; the message still follows it.
     if let Some((warning, severe)) = app.warning() {
         let style = if severe {
@@ -489,52 +499,210 @@ fn draw_editor(f: &mut Frame, app: &App, area: Rect) {
     // A local selection state: drawing never changes the app.
     let mut state = TableState::default().with_selected(Some(ed.selected));
     f.render_stateful_widget(table, list, &mut state);
+    let rule = Block::new().borders(Borders::TOP);
+    let line_area = rule.inner(prompt);
+    f.render_widget(rule, prompt);
     let prompt_line = match (&ed.input, ed.selected_row()) {
-        (Some(text), Some(row)) => Line::from(vec![
-            Span::raw(format!(" {} = ", row.path)),
-            Span::styled(format!("{text}█"), Style::new().bold()),
-        ]),
+        (Some(input), Some(row)) => {
+            // A hint at the right while there is room for it and some text.
+            let hint = " Enter sets · Esc cancels ";
+            let hint_w = hint.chars().count() as u16;
+            let label = format!(" {} = ", row.path);
+            let fits = line_area.width >= label.chars().count() as u16 + 12 + hint_w;
+            if fits {
+                let r = Rect::new(
+                    line_area.right() - hint_w,
+                    line_area.y,
+                    hint_w,
+                    line_area.height,
+                );
+                f.render_widget(Paragraph::new(hint).dark_gray(), r);
+            }
+            let text_w = line_area
+                .width
+                .saturating_sub(if fits { hint_w } else { 0 });
+            let mut spans = vec![Span::raw(label.clone())];
+            spans.extend(prompt_text(
+                input,
+                (text_w as usize).saturating_sub(label.chars().count() + 1),
+            ));
+            Line::from(spans)
+        }
         (None, Some(row)) => Line::from(format!(" {}: {}", row.path, row.doc)).italic(),
         _ => Line::from(" (no fields)"),
     };
-    f.render_widget(
-        Paragraph::new(prompt_line).block(Block::new().borders(Borders::TOP)),
-        prompt,
-    );
+    f.render_widget(Paragraph::new(prompt_line), line_area);
 }
 
-fn draw_help(f: &mut Frame, area: Rect) {
-    f.render_widget(Clear, area);
-    let keys = [
-        ("space, p", "pause / resume"),
-        ("n", "one frame (while paused)"),
-        ("r", "reset the cloth"),
-        ("w", "wind on / off"),
-        ("s", "next shader"),
-        ("← →", "orbit around the target"),
-        ("↑ ↓", "camera up / down"),
-        ("+ -", "zoom in / out"),
-        ("[ ]", "half / double speed"),
-        ("e", "parameter editor"),
-        ("v", "work-precision study of this lab"),
-        ("g", "graphics: half-blocks, kitty, sixel"),
-        ("Ctrl-S", "save edits to the lab file"),
-        ("?", "this help"),
-        ("q, Esc, Ctrl-C", "quit"),
-    ];
-    let mut lines: Vec<Line> = keys
-        .iter()
-        .map(|(k, v)| {
-            Line::from(vec![
-                Span::styled(format!(" {k:<16}"), Style::new().bold()),
-                Span::raw(*v),
-            ])
-        })
-        .collect();
-    lines.push(Line::from(""));
-    lines.push(Line::from(" Saving the file in an editor reloads it here.").italic());
+/// The selection in the value prompt: the old value, which typing replaces.
+pub const SELECTION_STYLE: Style = Style::new().fg(Color::Black).bg(Color::LightCyan);
+/// The cursor in the value prompt: a reversed cell (a space past the end of the text).
+pub const CURSOR_STYLE: Style = Style::new().add_modifier(Modifier::REVERSED);
+
+/// The prompt's text in `width` columns: scrolled to keep the cursor in sight, the selection
+/// and the cursor drawn (values are ASCII, so a char is a column).
+fn prompt_text(input: &crate::tui::prompt::LineInput, width: usize) -> Vec<Span<'static>> {
+    let chars = input.chars();
+    let start = input.scroll_for(width);
+    let mut spans = vec![];
+    for (i, c) in chars.iter().enumerate().skip(start).take(width) {
+        let style = if i == input.cursor() {
+            CURSOR_STYLE
+        } else if input.is_selected() {
+            SELECTION_STYLE
+        } else {
+            Style::new().bold()
+        };
+        spans.push(Span::styled(c.to_string(), style));
+    }
+    if input.cursor() == chars.len() {
+        spans.push(Span::styled(" ", CURSOR_STYLE));
+    }
+    spans
+}
+
+/// The help's key table: key(s), what they do.
+const HELP_KEYS: [(&str, &str); 15] = [
+    ("space, p", "pause / resume"),
+    ("n", "one frame (while paused)"),
+    ("r", "reset the cloth"),
+    ("w", "wind on / off"),
+    ("s", "next shader"),
+    ("← →", "orbit around the target"),
+    ("↑ ↓", "camera up / down"),
+    ("+ -", "zoom in / out"),
+    ("[ ]", "half / double speed"),
+    ("e", "parameter editor"),
+    ("v", "work-precision study of this lab"),
+    ("g", "graphics: half-blocks, kitty, sixel"),
+    ("Ctrl-S", "save edits to the lab file"),
+    ("?", "this help"),
+    ("q, Esc, Ctrl-C", "quit"),
+];
+
+/// The value prompt's keys (the editor's Enter), after the main ones.
+const HELP_PROMPT_KEYS: [(&str, &str); 5] = [
+    ("typing", "replaces the selected old value"),
+    ("← → Home End", "move the cursor, keeping the value"),
+    ("Ctrl-U  Ctrl-K", "delete to the start / to the end"),
+    ("Ctrl-W  Alt-⌫", "delete the word / the number before"),
+    ("Enter  Esc", "set the value / cancel"),
+];
+
+const HELP_NOTE: &str = "Saving the file in an editor reloads it here.";
+/// The key column's width: the longest key and a gap.
+const HELP_KEY_W: usize = 16;
+
+/// The help's lines for a box `width` columns inside: descriptions wrap at words under their
+/// column when the box is narrower than the longest line.
+fn help_lines(width: usize) -> Vec<Line<'static>> {
+    let desc_w = width.saturating_sub(1 + HELP_KEY_W).max(8);
+    let table = |out: &mut Vec<Line<'static>>, rows: &[(&str, &str)]| {
+        for (k, v) in rows {
+            for (i, part) in wrap_words(v, desc_w).into_iter().enumerate() {
+                let key = if i == 0 { *k } else { "" };
+                out.push(Line::from(vec![
+                    Span::styled(format!(" {key:<HELP_KEY_W$}"), Style::new().bold()),
+                    Span::raw(part),
+                ]));
+            }
+        }
+    };
+    let mut out = vec![];
+    table(&mut out, &HELP_KEYS);
+    out.push(Line::from(""));
+    out.push(Line::from(" In the value prompt:").italic());
+    table(&mut out, &HELP_PROMPT_KEYS);
+    out.push(Line::from(""));
+    for part in wrap_words(HELP_NOTE, width.saturating_sub(1).max(8)) {
+        out.push(Line::from(format!(" {part}")).italic());
+    }
+    out
+}
+
+/// `text` in lines of at most `width` columns, broken at spaces (a longer word stands alone).
+fn wrap_words(text: &str, width: usize) -> Vec<String> {
+    let mut lines = vec![];
+    let mut line = String::new();
+    for word in text.split(' ') {
+        let needed = Span::raw(line.as_str()).width() + 1 + Span::raw(word).width();
+        if !line.is_empty() && needed > width {
+            lines.push(std::mem::take(&mut line));
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    lines.push(line);
+    lines
+}
+
+/// Where the help goes, its lines, and how far it can scroll.
+struct HelpLayout {
+    rect: Rect,
+    lines: Vec<Line<'static>>,
+    max_scroll: u16,
+}
+
+/// The help sized to its text (longest line, a space, borders): centred on the preview where it
+/// fits there, else over the whole screen but the status line, wrapped to its width and
+/// scrolled when still taller.
+fn help_layout(screen: Rect, below: Rect) -> HelpLayout {
+    let natural = help_lines(usize::MAX / 2);
+    let text_w = natural.iter().map(Line::width).max().unwrap_or(0) as u16 + 1;
+    let (w, h) = (text_w + 2, natural.len() as u16 + 2);
+    let room = if w <= below.width && h <= below.height {
+        below
+    } else {
+        Rect::new(
+            screen.x,
+            screen.y,
+            screen.width,
+            screen.height.saturating_sub(1),
+        )
+    };
+    let w = w.min(room.width);
+    let lines = help_lines(w.saturating_sub(3) as usize);
+    let h = (lines.len() as u16 + 2).min(room.height);
+    let max_scroll = (lines.len() as u16).saturating_sub(h.saturating_sub(2));
+    HelpLayout {
+        rect: Rect::new(
+            room.x + (room.width - w) / 2,
+            room.y + (room.height - h) / 2,
+            w,
+            h,
+        ),
+        lines,
+        max_scroll,
+    }
+}
+
+/// How far the help can scroll on a screen of `area` (0 when it fits): the event loop keeps
+/// `App::help_scroll` within it.
+pub fn help_scroll_max(app: &App, area: Rect) -> u16 {
+    match areas(area) {
+        Some(a) => help_layout(area, overlay_area(app, &a)).max_scroll,
+        None => 0,
+    }
+}
+
+fn draw_help(f: &mut Frame, layout: HelpLayout, scroll: u16) {
+    let scroll = scroll.min(layout.max_scroll);
+    let mut block = Block::bordered().title(" keys · ? or Esc closes ");
+    if layout.max_scroll > 0 {
+        let more = match (scroll > 0, scroll < layout.max_scroll) {
+            (true, true) => " ↑↓ more ",
+            (false, _) => " ↓ more ",
+            (true, false) => " ↑ more ",
+        };
+        block = block.title_bottom(Line::from(more).right_aligned());
+    }
+    f.render_widget(Clear, layout.rect);
     f.render_widget(
-        Paragraph::new(lines).block(Block::bordered().title(" keys · ? or Esc closes ")),
-        area,
+        Paragraph::new(layout.lines)
+            .scroll((scroll, 0))
+            .block(block),
+        layout.rect,
     );
 }
