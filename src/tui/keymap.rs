@@ -296,6 +296,16 @@ mod tests {
     }
 
     #[test]
+    fn the_help_scrolls_when_it_does_not_fit() {
+        let h = |code| action_for(InputMode::Help, key(code));
+        assert_eq!(h(KeyCode::Down), Some(Action::HelpScroll(1)));
+        assert_eq!(h(KeyCode::Char('j')), Some(Action::HelpScroll(1)));
+        assert_eq!(h(KeyCode::Up), Some(Action::HelpScroll(-1)));
+        assert_eq!(h(KeyCode::PageDown), Some(Action::HelpScroll(10)));
+        assert_eq!(h(KeyCode::PageUp), Some(Action::HelpScroll(-10)));
+    }
+
+    #[test]
     fn esc_closes_overlays_instead_of_quitting() {
         assert_eq!(
             action_for(InputMode::Help, key(KeyCode::Esc)),
