@@ -723,3 +723,24 @@ fn a_cancelled_study_stops_between_runs() {
     assert!(out.is_none(), "a cancelled study has no result");
     assert_eq!(runs.get(), 2, "it stopped right after the run in progress");
 }
+
+#[test]
+fn zooming_a_framed_view_starts_from_the_framed_camera_and_f_frames_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mut app, _) = open(dir.path());
+    app.lab.view.fit = true;
+    // Where the renderer's framing put the camera for the last frame.
+    app.camera = Some(([0.4, 0.3, 0.2], 2.2));
+    app.apply(Action::Zoom { closer: true });
+    let v = &app.lab.view;
+    assert!(!v.fit, "zooming places the camera by hand");
+    assert_eq!(v.target, [0.4, 0.3, 0.2]);
+    assert!((v.distance - 2.0).abs() < 1e-12, "{}", v.distance);
+    app.needs_render = false;
+    let f = crossterm::event::KeyEvent::new(
+        crossterm::event::KeyCode::Char('f'),
+        crossterm::event::KeyModifiers::NONE,
+    );
+    app.apply(action_for(InputMode::Normal, f).expect("f is bound"));
+    assert!(app.lab.view.fit && app.reframe && app.needs_render);
+}

@@ -77,6 +77,11 @@ pub struct App {
     pub study: Option<StudyView>,
     /// the preview must be rendered again (new snapshot or view change)
     pub needs_render: bool,
+    /// the renderer must frame the scene again before the next frame (`f`)
+    pub reframe: bool,
+    /// where the last frame's camera was (target, distance): with `view.fit` the renderer
+    /// chooses it, and zooming starts from it
+    pub camera: Option<([f64; 3], f64)>,
 
     pub editor: Option<Editor>,
     pub help: bool,
@@ -136,6 +141,8 @@ impl App {
             encoded: None,
             study: None,
             needs_render: true,
+            reframe: false,
+            camera: None,
             editor: None,
             help: false,
             help_scroll: 0,
@@ -217,6 +224,13 @@ impl App {
             }
             Action::Zoom { closer } => {
                 let v = &mut self.lab.view;
+                // Zooming places the camera by hand, starting from where framing put it.
+                if v.fit {
+                    if let Some((target, distance)) = self.camera {
+                        (v.target, v.distance) = (target, distance);
+                    }
+                    v.fit = false;
+                }
                 v.distance = if closer {
                     v.distance / 1.1
                 } else {
@@ -224,6 +238,12 @@ impl App {
                 }
                 .clamp(0.05, 1e3);
                 self.needs_render = true;
+            }
+            Action::Frame => {
+                self.lab.view.fit = true;
+                self.reframe = true;
+                self.needs_render = true;
+                self.status = Some("camera: framing the scene".into());
             }
             Action::Speed { faster } => {
                 let next = if faster {

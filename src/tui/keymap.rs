@@ -35,6 +35,8 @@ pub enum Action {
     Zoom {
         closer: bool,
     },
+    /// frame the scene: place the camera so cloth and colliders fill the preview
+    Frame,
     /// double or halve the real-time factor
     Speed {
         faster: bool,
@@ -118,6 +120,7 @@ pub fn action_for(mode: InputMode, key: KeyEvent) -> Option<Action> {
             KeyCode::Down => Some(Action::Orbit { yaw: 0, pitch: -1 }),
             KeyCode::Char('+') | KeyCode::Char('=') => Some(Action::Zoom { closer: true }),
             KeyCode::Char('-') => Some(Action::Zoom { closer: false }),
+            KeyCode::Char('f') => Some(Action::Frame),
             KeyCode::Char(']') => Some(Action::Speed { faster: true }),
             KeyCode::Char('[') => Some(Action::Speed { faster: false }),
             KeyCode::Char('e') => Some(Action::OpenEditor),
@@ -217,6 +220,7 @@ mod tests {
         assert_eq!(action_for(N, ch('?')), Some(Action::ToggleHelp));
         assert_eq!(action_for(N, ch('+')), Some(Action::Zoom { closer: true }));
         assert_eq!(action_for(N, ch('-')), Some(Action::Zoom { closer: false }));
+        assert_eq!(action_for(N, ch('f')), Some(Action::Frame));
         assert_eq!(
             action_for(N, key(KeyCode::Left)),
             Some(Action::Orbit { yaw: -1, pitch: 0 })

@@ -197,6 +197,11 @@ fn run_loop(
                     width: width.max(1),
                     height: height.max(1),
                 };
+                if std::mem::take(&mut app.reframe) {
+                    r.reframe();
+                }
+                let view = r.view_for(&input);
+                app.camera = Some((view.target, view.distance));
                 match r.render(&input) {
                     Ok(img) => {
                         // Under an overlay the preview is half-blocks: no encoding needed.

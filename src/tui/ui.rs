@@ -308,8 +308,14 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
         kv(
             "camera",
             format!(
-                "yaw {:.0}° pitch {:.0}° {:.2} m",
-                app.lab.view.yaw, app.lab.view.pitch, app.lab.view.distance
+                "yaw {:.0}° pitch {:.0}° {}",
+                app.lab.view.yaw,
+                app.lab.view.pitch,
+                match (app.lab.view.fit, app.camera) {
+                    (true, Some((_, d))) => format!("{d:.2} m (framed)"),
+                    (true, None) => "framed".to_string(),
+                    (false, _) => format!("{:.2} m", app.lab.view.distance),
+                }
             ),
         ),
         kv("edits", format!("{} unsaved", app.edits.len())),
@@ -386,7 +392,7 @@ fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
 }
 
 /// Key hints in order of importance; the status line shows as many as fit.
-pub const HINTS: [(&str, &str); 14] = [
+pub const HINTS: [(&str, &str); 15] = [
     ("?", "help"),
     ("q", "quit"),
     ("space", "pause"),
@@ -401,6 +407,7 @@ pub const HINTS: [(&str, &str); 14] = [
     ("g", "graphics"),
     ("←→↑↓", "orbit"),
     ("+-", "zoom"),
+    ("f", "frame"),
 ];
 
 /// The hints that fit in `width` columns, most important first, whole hints only.
@@ -562,7 +569,7 @@ fn prompt_text(input: &crate::tui::prompt::LineInput, width: usize) -> Vec<Span<
 }
 
 /// The help's key table: key(s), what they do.
-const HELP_KEYS: [(&str, &str); 15] = [
+const HELP_KEYS: [(&str, &str); 16] = [
     ("space, p", "pause / resume"),
     ("n", "one frame (while paused)"),
     ("r", "reset the cloth"),
@@ -571,6 +578,7 @@ const HELP_KEYS: [(&str, &str); 15] = [
     ("← →", "orbit around the target"),
     ("↑ ↓", "camera up / down"),
     ("+ -", "zoom in / out"),
+    ("f", "frame the scene (cloth and colliders fill the preview)"),
     ("[ ]", "half / double speed"),
     ("e", "parameter editor"),
     ("v", "work-precision study of this lab"),
