@@ -1,5 +1,5 @@
 //! The fuzz target's body, shared by `fuzz/fuzz_targets/lab_parse.rs` (cargo fuzz) and
-//! `tests/fuzz_regressions.rs` (the saved corpus, replayed by plain `cargo test`).
+//! `tests/it/fuzz_regressions.rs` (the saved corpus, replayed by plain `cargo test`).
 
 use crate::lab;
 

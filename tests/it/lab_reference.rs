@@ -1,5 +1,5 @@
 //! `labs/reference.toml` is generated from the schema table and must never drift from it.
-//! Regenerate with `CLOTHLAB_BLESS=1 cargo test --test lab_reference`.
+//! Regenerate with `CLOTHLAB_BLESS=1 cargo test --test it lab_reference`.
 
 use std::path::Path;
 
@@ -15,7 +15,7 @@ fn reference_toml_is_up_to_date() {
     let have = std::fs::read_to_string(&path).unwrap_or_default();
     assert!(
         have == want,
-        "labs/reference.toml is out of date; run CLOTHLAB_BLESS=1 cargo test --test lab_reference"
+        "labs/reference.toml is out of date; run CLOTHLAB_BLESS=1 cargo test --test it lab_reference"
     );
 }
 

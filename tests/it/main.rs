@@ -34,3 +34,20 @@ mod tui_e2e;
 mod tui_graphics;
 mod tui_snapshots;
 mod tui_watch;
+
+/// Gives the in-process renderers a runtime dir when the shell has none: without one,
+/// libwayland (probed by wgpu's GL backend) prints "XDG_RUNTIME_DIR is invalid or not set"
+/// straight to stderr, past the harness's capture. Set from `.init_array`, before `main`, while
+/// the process still has one thread: changing the environment once the tests' threads run
+/// (Mesa reads it from C, without Rust's lock) would race.
+#[cfg(target_os = "linux")]
+#[used]
+#[link_section = ".init_array"]
+static RUNTIME_DIR_BEFORE_MAIN: extern "C" fn() = {
+    extern "C" fn runtime_dir() {
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+            std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
+        }
+    }
+    runtime_dir
+};

@@ -1,9 +1,10 @@
 //! Once warm, a step of the implicit and position-based methods allocates nothing: every buffer
 //! lives in `integrate::Scratch` and is only resized. Counted by a global allocator wrapper, on a
-//! one-thread pool (this file holds one test, so nothing else allocates meanwhile).
+//! one-thread pool, per thread: the other tests of this binary allocate on their own threads
+//! meanwhile, and the pool's one worker runs all of a step.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use clothlab::lab::{parse_toml, Integrator};
 use clothlab::sim::integrate::{self, ForceScratch, Scratch};
@@ -11,18 +12,31 @@ use clothlab::sim::run::Run;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    // Const-initialised and without Drop, so reading it never allocates (it runs inside alloc).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    // try_with: a thread being torn down may still allocate after its locals are gone.
+    let _ = ALLOCATIONS.try_with(|n| n.set(n.get() + 1));
+}
+
+/// Allocations made so far on the calling thread.
+fn allocations() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count_one();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -58,11 +72,11 @@ fn warm_steps_allocate_nothing() {
             for _ in 0..3 {
                 step(&mut run);
             }
-            let before = ALLOCATIONS.load(Ordering::Relaxed);
+            let before = allocations();
             for _ in 0..5 {
                 step(&mut run);
             }
-            let during = ALLOCATIONS.load(Ordering::Relaxed) - before;
+            let during = allocations() - before;
             assert_eq!(
                 during,
                 0,

@@ -1,7 +1,7 @@
 //! Golden images: the standard scene in every look at 160 × 120, compared with
 //! `tests/golden/<look>.png`. Update them only on purpose:
 //!
-//!     CLOTHLAB_UPDATE_GOLDEN=1 cargo test --test render_golden
+//!     CLOTHLAB_UPDATE_GOLDEN=1 cargo test --test it render_golden
 //!
 //! Tolerance: a channel may differ by up to 6 levels anywhere (float rounding in lighting and
 //! `pow` differs between Mesa's GL and Vulkan paths and across LLVM versions), and up to 1 % of
@@ -27,7 +27,6 @@ fn golden_dir() -> PathBuf {
 
 #[test]
 fn every_look_matches_its_golden_image() {
-    std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
     let update = std::env::var_os("CLOTHLAB_UPDATE_GOLDEN").is_some_and(|v| v == "1");
     let mut r = Renderer::new()
         .unwrap_or_else(|e| panic!("golden tests need a graphics adapter (software is fine): {e}"));
@@ -57,7 +56,7 @@ fn every_look_matches_its_golden_image() {
             Err(e) => {
                 failures.push(format!(
                     "{}: no golden image ({e}); create it with \
-                     CLOTHLAB_UPDATE_GOLDEN=1 cargo test --test render_golden",
+                     CLOTHLAB_UPDATE_GOLDEN=1 cargo test --test it render_golden",
                     golden.display()
                 ));
                 continue;

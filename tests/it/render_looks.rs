@@ -23,7 +23,6 @@ const H: u32 = 120;
 fn renderer() -> MutexGuard<'static, Renderer> {
     static R: OnceLock<Mutex<Renderer>> = OnceLock::new();
     R.get_or_init(|| {
-        std::env::set_var("XDG_RUNTIME_DIR", std::env::temp_dir());
         Mutex::new(Renderer::new().unwrap_or_else(|e| {
             panic!("render tests need a graphics adapter (software is fine): {e}")
         }))
