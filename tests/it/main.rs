@@ -1,5 +1,5 @@
-//! Every integration test in one binary, one module per area: linking wgpu and the crate once
-//! instead of once per file is most of what a fresh `cargo test` used to spend. All modules share
+//! Every integration test in one binary, one module per area, so the crate and its dependencies
+//! are linked into one test executable instead of one per file. All modules share
 //! one process and the harness's threads, so no test may change process state (environment,
 //! current directory, signal dispositions); a test that needs its own environment runs a child
 //! process with it. Data lives beside: tests/golden, tests/invalid_labs, tests/cs184,
