@@ -49,7 +49,7 @@ pub struct ParsedCheck {
 /// (nested objects by `.`, arrays by `[k]`) and [`DERIVED_STATS`].
 pub fn known_stats() -> Vec<String> {
     let mut out = Vec::new();
-    let json = crate::cmd::run::to_json(&Lab::default(), &Stats::default(), 1);
+    let json = crate::out::record::run_json(&Lab::default(), &Stats::default(), 1);
     flatten("", &json, &mut out);
     out.extend(DERIVED_STATS.iter().map(|s| s.to_string()));
     out
@@ -196,7 +196,7 @@ pub fn points_inside(cloth: &Cloth, colliders: &[Collider]) -> usize {
 
 /// The record expectations read: what `clothlab run --json` prints plus the derived statistics.
 pub fn record(lab: &Lab, stats: &Stats, cloth: &Cloth, colliders: &[Collider]) -> Value {
-    let mut v = crate::cmd::run::to_json(lab, stats, rayon::current_num_threads());
+    let mut v = crate::out::record::run_json(lab, stats, rayon::current_num_threads());
     if let Value::Object(map) = &mut v {
         map.insert(
             "points_inside".into(),
@@ -204,31 +204,6 @@ pub fn record(lab: &Lab, stats: &Stats, cloth: &Cloth, colliders: &[Collider]) -
         );
     }
     v
-}
-
-/// A number as shown in check lines and captions: integers plainly, others to 4 significant
-/// digits, non-finite values by name.
-pub fn fmt_num(x: f64) -> String {
-    if !x.is_finite() {
-        return if x.is_nan() {
-            "NaN".into()
-        } else if x > 0.0 {
-            "inf".into()
-        } else {
-            "-inf".into()
-        };
-    }
-    if x == x.trunc() && x.abs() < 1e15 {
-        return format!("{x:.0}");
-    }
-    let mag = x.abs().log10().floor() as i32;
-    if !(-4..6).contains(&mag) {
-        return format!("{x:.3e}");
-    }
-    let decimals = (3 - mag).max(0) as usize;
-    let s = format!("{x:.decimals$}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    s.to_string()
 }
 
 #[cfg(test)]
@@ -308,16 +283,5 @@ mod tests {
             },
         ];
         assert_eq!(points_inside(&cloth, &colliders), 2);
-    }
-
-    #[test]
-    fn numbers_are_shown_short() {
-        assert_eq!(fmt_num(3.0), "3");
-        assert_eq!(fmt_num(0.042317), "0.04232");
-        assert_eq!(fmt_num(1.5), "1.5");
-        assert_eq!(fmt_num(123.456), "123.5");
-        assert_eq!(fmt_num(1.23e-7), "1.230e-7");
-        assert_eq!(fmt_num(f64::NAN), "NaN");
-        assert_eq!(fmt_num(-0.25), "-0.25");
     }
 }

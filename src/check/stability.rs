@@ -8,16 +8,16 @@ pub fn likely_cause(dt: f64, limit: f64) -> String {
         format!(
             "dt = {} s is {:.1} × the predicted stability limit {} s (stiffness at rest): \
              raise sim.steps_per_frame or lower cloth.ks",
-            crate::check::fmt_num(dt),
+            crate::out::num::fmt_num(dt),
             dt / limit,
-            crate::check::fmt_num(limit)
+            crate::out::num::fmt_num(limit)
         )
     } else {
         format!(
             "dt = {} s is within the predicted stability limit {} s: look at collisions, \
              self-collision and external forces",
-            crate::check::fmt_num(dt),
-            crate::check::fmt_num(limit)
+            crate::out::num::fmt_num(dt),
+            crate::out::num::fmt_num(limit)
         )
     }
 }

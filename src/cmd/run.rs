@@ -5,10 +5,9 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use serde_json::{json, Value};
-
 use super::{exit, CmdError, CmdResult};
 use crate::lab::Lab;
+use crate::out::record::run_json;
 use crate::sim::run::{Duration, Run};
 use crate::sim::Stats;
 
@@ -80,7 +79,7 @@ pub fn main(args: Args) -> CmdResult {
         exit::OK
     };
     if args.json {
-        println!("{}", to_json(&lab, &run.stats, threads));
+        println!("{}", run_json(&lab, &run.stats, threads));
     } else {
         print!("{}", summary(&lab, &run.stats, threads));
     }
@@ -106,81 +105,6 @@ fn execute(lab: &Lab, duration: Duration) -> Run {
     });
     bar.finish_and_clear();
     run
-}
-
-/// A finite number as JSON, anything else as null (JSON has no NaN).
-fn num(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
-    }
-}
-
-/// The `--json` object.
-pub fn to_json(lab: &Lab, s: &Stats, threads: usize) -> Value {
-    let steps_per_s = if s.wall_time_s > 0.0 {
-        s.steps as f64 / s.wall_time_s
-    } else {
-        0.0
-    };
-    let st = &s.stage;
-    let per_step = |total: u64| {
-        if s.steps > 0 {
-            total as f64 / s.steps as f64
-        } else {
-            0.0
-        }
-    };
-    json!({
-        "lab": lab.source.as_ref().map(|p| p.display().to_string()),
-        "integrator": lab.sim.integrator.name(),
-        "dt_s": num(lab.sim.dt()),
-        "threads": threads,
-        "steps": s.steps,
-        "sim_time_s": num(s.sim_time_s),
-        "wall_time_s": num(s.wall_time_s),
-        "steps_per_s": num(steps_per_s),
-        "points": s.points,
-        "springs": s.springs,
-        "active_springs": s.active_springs,
-        "spring_breaks": s.spring_breaks,
-        "spring_breaks_by_kind": {
-            "structural": s.spring_breaks_by_kind[0],
-            "shearing": s.spring_breaks_by_kind[1],
-            "bending": s.spring_breaks_by_kind[2],
-        },
-        "last_break": s.last_break.map(|(step, spring)| json!({"step": step, "spring": spring})),
-        "self_collision_pairs": s.self_collision_pairs,
-        "self_collision_pairs_peak": s.self_collision_pairs_peak,
-        "max_strain": num(s.max_strain),
-        "kinetic_energy": num(s.kinetic_energy),
-        "potential_energy": num(s.potential_energy),
-        "elastic_energy": num(s.elastic_energy),
-        "max_speed": num(s.max_speed),
-        "min_y": num(s.min_y),
-        "pinned_drift": num(s.pinned_drift),
-        "provot_sweeps_max": s.provot_sweeps_max,
-        "provot_cap_hits": s.provot_cap_hits,
-        "provot_sweeps_mean": num(per_step(s.provot_sweeps_total)),
-        "provot_spring_checks_mean": num(per_step(s.provot_spring_checks_total)),
-        "provot_fixes_mean": num(per_step(s.provot_fixes_total)),
-        "provot_fallbacks": s.provot_fallbacks,
-        "provot_fallback_t_min": s.provot_fallback_t_min.map_or(Value::Null, num),
-        "stage_times_s": {
-            "forces": num(st.forces),
-            "integrate": num(st.integrate),
-            "hash": num(st.hash),
-            "self_collide": num(st.self_collide),
-            "collide": num(st.collide),
-            "constraints": num(st.constraints),
-            "tear": num(st.tear),
-        },
-        "diverged": match &s.diverged {
-            None => json!(false),
-            Some(d) => json!({"step": d.step, "time_s": num(d.time_s), "reason": d.reason}),
-        },
-    })
 }
 
 /// The human summary.
@@ -235,6 +159,7 @@ pub fn summary(lab: &Lab, s: &Stats, threads: usize) -> String {
 mod tests {
     use super::*;
     use crate::sim::run::simulate;
+    use serde_json::{json, Value};
 
     #[test]
     fn json_of_a_diverged_run_has_no_nan_and_names_the_step() {
@@ -245,7 +170,7 @@ mod tests {
         lab.cloth.point_mass = Some(0.06);
         let mut run = simulate(&lab, Duration::Seconds(1.0));
         run.stats.max_strain = f64::NAN;
-        let text = to_json(&lab, &run.stats, 1).to_string();
+        let text = run_json(&lab, &run.stats, 1).to_string();
         assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
         let v: Value = serde_json::from_str(&text).unwrap();
         assert_eq!(v["max_strain"], Value::Null);
@@ -264,7 +189,7 @@ mod tests {
         (lab.cloth.nx, lab.cloth.ny) = (8, 8);
         lab.cloth.pinned = vec![[0, 7], [7, 7]];
         let run = simulate(&lab, Duration::Steps(90));
-        let v = to_json(&lab, &run.stats, 2);
+        let v = run_json(&lab, &run.stats, 2);
         assert_eq!(v["diverged"], json!(false));
         assert_eq!(v["steps"], json!(90));
         assert_eq!(v["points"], json!(64));

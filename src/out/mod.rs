@@ -1,5 +1,9 @@
-//! Sinks: half-block terminal images, PNG/GIF files, JSON; every file is written atomically.
+//! Sinks: half-block terminal images, PNG/GIF files, the run record (JSON), number formatting and
+//! the progress line; every file is written atomically.
 
 pub mod atomic;
 pub mod halfblock;
 pub mod image_out;
+pub mod num;
+pub mod progress;
+pub mod record;
