@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use super::{exit, CmdError, CmdResult};
 use crate::lab::Lab;
+use crate::out::progress::Progress;
 use crate::sim::run::Run;
 use crate::sim::StageTimes;
 
@@ -262,26 +263,41 @@ pub fn main(args: Args) -> CmdResult {
         );
         println!("{}", header());
     }
+    let sizes: Vec<Option<usize>> = if args.sizes.is_empty() {
+        vec![None]
+    } else {
+        args.sizes.iter().map(|&n| Some(n)).collect()
+    };
+    let cases = labs.len() * sizes.len() * args.threads.len();
+    let progress = Progress::new("bench", cases as u64);
     for path in &labs {
         let lab = crate::lab::load(path).map_err(|e| CmdError(e.to_string()))?;
-        let sizes = if args.sizes.is_empty() {
-            vec![None]
-        } else {
-            args.sizes.iter().map(|&n| Some(n)).collect()
-        };
-        for size in sizes {
+        for &size in &sizes {
             let sized = match size {
                 Some(n) => rescaled(&lab, n),
                 None => lab.clone(),
             };
             for &threads in &args.threads {
+                progress.set_message(format!(
+                    "{} {}×{}, {threads} thread{}",
+                    path.display(),
+                    sized.cloth.nx,
+                    sized.cloth.ny,
+                    if threads == 1 { "" } else { "s" }
+                ));
                 let row = measure(&sized, threads, args.steps, args.repeats);
+                progress.tick();
                 if !args.json {
-                    println!("{}", table_line(&row));
+                    // above the progress line, which stays at the bottom
+                    progress.println(table_line(&row));
                 }
                 rows.push(row);
             }
         }
+    }
+    progress.finish();
+    if !args.json {
+        print!("{LEGEND}");
     }
     if args.json {
         println!(
@@ -295,6 +311,13 @@ pub fn main(args: Args) -> CmdResult {
         exit::OK
     })
 }
+
+/// What the table's columns mean, printed under it.
+pub const LEGEND: &str = "\
+steps/s: the median repeat's steps per wall second; ns/sp·st: nanoseconds per spring per step (steps/s over the springs, inverted)
+× real: simulated seconds per wall second; µs/step: each stage's microseconds per step (integr. integrate, self-col self-collision, constr. constraints)
+sweeps, fixes: Provot sweeps and springs shortened per step (0 without Provot); grid: points across × down; thr: threads
+";
 
 fn header() -> String {
     format!(

@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use super::{exit, CmdError, CmdResult};
 use crate::lab::{self, Integrator};
 use crate::out::atomic::write_atomic;
-use crate::study::precision::{study, to_csv};
+use crate::out::progress::Progress;
+use crate::study::precision::{study_with_progress, to_csv};
 use crate::study::{chart, with_threads, Options};
 
 #[derive(clap::Args, Debug)]
@@ -44,6 +45,13 @@ pub struct Args {
     #[arg(long)]
     pub json: bool,
 }
+
+/// What the table's columns mean, printed under it.
+pub const LEGEND: &str = "\
+dt: the step, s; error: RMS distance of the points from the reference at the end time, over the cloth's diagonal
+  (compared by statistics: of broken springs, lowest point and max strain instead)
+err frames: the same error, the largest over the sampled frames; cost: wall seconds per simulated second (the least of --repeats runs)
+";
 
 /// Method names to integrators, with a clear error for an unknown one.
 pub fn parse_methods(
@@ -114,10 +122,20 @@ pub fn main(args: Args) -> CmdResult {
         provot: args.provot,
         ..Options::default()
     };
+    let progress = Progress::new(&format!("study {}", args.lab.display()), 0);
     let s = with_threads(args.threads, || {
-        study(&lab, &methods, &dts, &opts, args.repeats, args.threads)
+        study_with_progress(
+            &lab,
+            &methods,
+            &dts,
+            &opts,
+            args.repeats,
+            args.threads,
+            &progress,
+        )
     })
     .map_err(CmdError)?;
+    progress.finish();
     if let Some(path) = &args.csv {
         write_atomic(path, to_csv(&s).as_bytes())
             .map_err(|e| CmdError(format!("cannot write {}: {e}", path.display())))?;
@@ -172,6 +190,7 @@ pub fn main(args: Args) -> CmdResult {
                 p.method, p.dt, p.steps, e, p.error_frames, p.cost
             );
         }
+        print!("{LEGEND}");
     }
     Ok(exit::OK)
 }

@@ -6,10 +6,11 @@ use std::path::PathBuf;
 use image::{Rgba, RgbaImage};
 
 use super::{exit, CmdError, CmdResult};
-use crate::check::fmt_num;
 use crate::lab::{self, Shader};
 use crate::out::atomic::write_atomic;
 use crate::out::image_out;
+use crate::out::num::fmt_num;
+use crate::out::progress::Progress;
 use crate::render::{FrameInput, Renderer};
 use crate::sweep::{self, sheet};
 
@@ -95,7 +96,14 @@ pub fn main(args: Args) -> CmdResult {
         }
     }
 
-    let runs = sweep::run_all(&combos, at);
+    // each combination is simulated, then rendered: two pieces of work
+    let progress = Progress::new(
+        &format!("sweep {}", args.lab.display()),
+        2 * combos.len() as u64,
+    );
+    progress.set_message("simulating");
+    let runs = sweep::run_all(&combos, at, &progress);
+    progress.set_message("rendering");
     let mut renderer = Renderer::new()?;
     let mut panels = Vec::with_capacity(combos.len());
     let mut diverged = 0;
@@ -118,17 +126,20 @@ pub fn main(args: Args) -> CmdResult {
                 .map(|x| (x.clamp(0.0, 1.0) * 255.0) as u8);
             RgbaImage::from_pixel(w, h, Rgba([b[0], b[1], b[2], 255]))
         };
+        progress.tick();
         let mut caption = c.caption();
         if let Some(d) = &r.stats.diverged {
             diverged += 1;
             caption += &format!(" DIVERGED {}s", fmt_num(d.time_s));
-            eprintln!(
-                "clothlab: {}: diverged at step {} ({} s): {}",
-                c.caption(),
-                d.step,
-                fmt_num(d.time_s),
-                d.reason
-            );
+            progress.suspend(|| {
+                eprintln!(
+                    "clothlab: {}: diverged at step {} ({} s): {}",
+                    c.caption(),
+                    d.step,
+                    fmt_num(d.time_s),
+                    d.reason
+                )
+            });
         }
         panels.push(sheet::Panel {
             image,
@@ -136,6 +147,7 @@ pub fn main(args: Args) -> CmdResult {
             bad: r.stats.diverged.is_some(),
         });
     }
+    progress.finish();
     let img = sheet::contact_sheet(&panels, cols, w, h);
     image_out::write_png(&args.png, &img)?;
     if let Some(path) = &args.csv {

@@ -6,6 +6,8 @@ use serde::Serialize;
 
 use super::{cloth_size, compared_by_statistics, errors, trajectory, Options, Trajectory};
 use crate::lab::{Integrator, Lab};
+use crate::out::num::fmt_num;
+use crate::out::progress::Progress;
 
 /// One method at one step.
 #[derive(Clone, Debug, Serialize)]
@@ -65,11 +67,29 @@ pub fn study(
     repeats: usize,
     threads: usize,
 ) -> Study {
+    let hidden = Progress::hidden();
+    study_with_progress(lab, methods, dts, opts, repeats, threads, &hidden)
+}
+
+/// [`study`], ticking `progress` once per method and step and once per reference run.
+pub fn study_with_progress(
+    lab: &Lab,
+    methods: &[Integrator],
+    dts: &[f64],
+    opts: &Options,
+    repeats: usize,
+    threads: usize,
+    progress: &Progress,
+) -> Study {
     let size = cloth_size(lab);
     let by_stats = compared_by_statistics(lab);
+    // the reference's two runs per try are counted as they come
+    let mut total = (methods.len() * dts.len() + 2) as u64;
+    progress.set_total(total);
     let mut runs: Vec<(Trajectory, f64)> = Vec::new();
     for &m in methods {
         for &dt in dts {
+            progress.set_message(format!("{} dt {} s", m.name(), fmt_num(dt)));
             let mut best: Option<Trajectory> = None;
             for _ in 0..repeats.max(1) {
                 let t = trajectory(lab, m, dt, opts);
@@ -85,6 +105,7 @@ pub fn study(
             let t = best.expect("at least one repeat");
             let cost = t.wall_s / opts.until;
             runs.push((t, cost));
+            progress.tick();
         }
     }
     let springs = runs
@@ -95,8 +116,11 @@ pub fn study(
     let mut ref_dt = smallest / 8.0;
     let mut refs = 0;
     loop {
+        progress.set_message(format!("reference rk4 dt {} s", fmt_num(ref_dt / 2.0)));
         let coarse = trajectory(lab, Integrator::Rk4, ref_dt, opts);
+        progress.tick();
         let fine = trajectory(lab, Integrator::Rk4, ref_dt / 2.0, opts);
+        progress.tick();
         let (re, rf) = errors(&coarse, &fine, by_stats, size, springs);
         let (points, min_error) = score(
             runs.iter().map(|(t, cost)| (t, *cost)),
@@ -126,6 +150,8 @@ pub fn study(
             };
         }
         ref_dt /= 2.0;
+        total += 2;
+        progress.set_total(total);
     }
 }
 

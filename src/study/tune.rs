@@ -14,6 +14,8 @@ use serde::Serialize;
 use super::precision::Reference;
 use super::{cloth_size, compared_by_statistics, errors, trajectory, Options, Trajectory};
 use crate::lab::{Integrator, Lab};
+use crate::out::num::fmt_num;
+use crate::out::progress::Progress;
 use crate::sim::integrate::damping_percent_for;
 
 /// The methods the tuner tries (RK4 is the reference, and not a contender).
@@ -133,6 +135,15 @@ pub fn frame_aligned(lab: &Lab, opts: &Options) -> Options {
     }
 }
 
+/// `, 4 substeps` for XPBD, `, 10 iterations` for VBD, nothing for the others.
+pub fn knob_text(method: Integrator, substeps: u32, iterations: u32) -> String {
+    match method {
+        Integrator::Xpbd => format!(", {substeps} substeps"),
+        Integrator::Vbd => format!(", {iterations} iterations"),
+        _ => String::new(),
+    }
+}
+
 /// The work one step of a setting does, in units of the method's cheapest step.
 fn work(substeps: u32, iterations: u32, method: Integrator) -> f64 {
     match method {
@@ -150,18 +161,19 @@ fn reference(
     opts: &Options,
     size: f64,
     springs: f64,
+    progress: &Progress,
 ) -> (Trajectory, Reference) {
     let by_stats = compared_by_statistics(lab);
     let mut dt = lab.sim.dt() / 2.0;
+    progress.set_message(format!("reference rk4 dt {} s", fmt_num(dt)));
     let mut coarse = trajectory(lab, Integrator::Rk4, dt, opts);
-    let most = if by_stats {
-        REFERENCE_HALVINGS_BY_STATISTICS
-    } else {
-        REFERENCE_HALVINGS
-    };
+    progress.tick();
+    let most = reference_halvings(by_stats);
     let mut halvings = 0;
     loop {
+        progress.set_message(format!("reference rk4 dt {} s", fmt_num(dt / 2.0)));
         let fine = trajectory(lab, Integrator::Rk4, dt / 2.0, opts);
+        progress.tick();
         let (e, ef) = errors(&coarse, &fine, by_stats, size, springs);
         halvings += 1;
         if (e.max(ef) < REFERENCE_MARGIN * tolerance && fine.exploded.is_none()) || halvings >= most
@@ -172,6 +184,8 @@ fn reference(
                 error: e,
                 error_frames: ef,
             };
+            // the halvings not needed leave the count
+            progress.set_total(progress.total().saturating_sub((most - halvings) as u64));
             return (fine, r);
         }
         dt /= 2.0;
@@ -179,15 +193,41 @@ fn reference(
     }
 }
 
+fn reference_halvings(by_stats: bool) -> usize {
+    if by_stats {
+        REFERENCE_HALVINGS_BY_STATISTICS
+    } else {
+        REFERENCE_HALVINGS
+    }
+}
+
 /// Searches method × steps_per_frame × substeps or iterations for the cheapest setting within
 /// `tolerance` (see the module doc). `threads` is only reported: the caller picks the pool.
 pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning {
+    tune_with_progress(lab, tolerance, opts, threads, &Progress::hidden())
+}
+
+/// [`tune`], ticking `progress` once per run: its total is the most runs the search could take,
+/// lowered as settings stop early or are skipped, raised by the finalists' repeats.
+pub fn tune_with_progress(
+    lab: &Lab,
+    tolerance: f64,
+    opts: &Options,
+    threads: usize,
+    progress: &Progress,
+) -> Tuning {
     let opts = frame_aligned(lab, opts);
     let size = cloth_size(lab);
     let by_stats = compared_by_statistics(lab);
     let springs = crate::sim::build::build_cloth(lab).springs.len() as f64;
-    let (reference_run, reference) = reference(lab, tolerance, &opts, size, springs);
     let spfs = candidate_spf(lab);
+    let settings: usize = CANDIDATES.iter().map(|&m| knobs(lab, m).len()).sum();
+    progress.set_total((1 + reference_halvings(by_stats) + settings * spfs.len()) as u64);
+    let (reference_run, reference) = reference(lab, tolerance, &opts, size, springs, progress);
+    // runs of a setting's finer steps that the search will not take
+    let skip = |from: usize| {
+        progress.set_total(progress.total().saturating_sub((spfs.len() - from) as u64));
+    };
     let mut candidates: Vec<Candidate> = Vec::new();
     let mut best: Option<usize> = None;
     for &method in CANDIDATES {
@@ -195,7 +235,7 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
         let mut unit_cost: Option<f64> = None;
         for (substeps, iterations) in knobs(lab, method) {
             let w = work(substeps, iterations, method);
-            for &spf in &spfs {
+            for (k, &spf) in spfs.iter().enumerate() {
                 let dt = 1.0 / (lab.sim.fps * spf as f64);
                 let mut c = Candidate {
                     method: method.name(),
@@ -212,6 +252,7 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
                     if c.cost >= bc {
                         // finer steps of this setting cost more still
                         candidates.push(c);
+                        skip(k);
                         break;
                     }
                 }
@@ -220,7 +261,13 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
                     vbd_iterations: iterations,
                     ..opts.clone()
                 };
+                progress.set_message(format!(
+                    "{} steps_per_frame {spf}{}",
+                    method.name(),
+                    knob_text(method, substeps, iterations)
+                ));
                 let t = trajectory(lab, method, dt, &o);
+                progress.tick();
                 c.cost = t.wall_s / opts.until;
                 if t.exploded.is_some() {
                     c.verdict = "exploded";
@@ -239,6 +286,7 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
                     if best.is_none_or(|b| candidates[i].cost < candidates[b].cost) {
                         best = Some(i);
                     }
+                    skip(k + 1);
                     break;
                 }
             }
@@ -246,6 +294,8 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
     }
     // the settings within the tolerance are timed again, the least of `FINALIST_REPEATS` runs,
     // so that a busy machine's noise does not pick the winner
+    let finalists = candidates.iter().filter(|c| c.verdict == "within").count();
+    progress.set_total(progress.total() + (finalists * (FINALIST_REPEATS - 1)) as u64);
     for c in candidates.iter_mut().filter(|c| c.verdict == "within") {
         let method = Integrator::from_name(c.method).expect("a tuner candidate");
         let o = Options {
@@ -254,7 +304,14 @@ pub fn tune(lab: &Lab, tolerance: f64, opts: &Options, threads: usize) -> Tuning
             ..opts.clone()
         };
         for _ in 1..FINALIST_REPEATS {
+            progress.set_message(format!(
+                "timing {} steps_per_frame {}{} again",
+                c.method,
+                c.steps_per_frame,
+                knob_text(method, c.substeps, c.iterations)
+            ));
             let t = trajectory(lab, method, c.dt, &o);
+            progress.tick();
             c.cost = c.cost.min(t.wall_s / opts.until);
         }
     }

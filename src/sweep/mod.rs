@@ -6,8 +6,9 @@ pub mod sheet;
 
 use rayon::prelude::*;
 
-use crate::check::fmt_num;
 use crate::lab::Lab;
+use crate::out::num::fmt_num;
+use crate::out::progress::Progress;
 use crate::sim::run::{simulate, Duration, Run};
 
 /// One `--vary`: a field path and the values it takes, as written.
@@ -112,11 +113,16 @@ pub const CSV_STATS: &[&str] = &[
     "self_collision_pairs_peak",
 ];
 
-/// Runs every combination to `at` seconds, in parallel (each run is deterministic on its own).
-pub fn run_all(combos: &[Combination], at: f64) -> Vec<Run> {
+/// Runs every combination to `at` seconds, in parallel (each run is deterministic on its own),
+/// ticking `progress` as each ends.
+pub fn run_all(combos: &[Combination], at: f64, progress: &Progress) -> Vec<Run> {
     combos
         .par_iter()
-        .map(|c| simulate(&c.lab, Duration::Seconds(at)))
+        .map(|c| {
+            let run = simulate(&c.lab, Duration::Seconds(at));
+            progress.tick();
+            run
+        })
         .collect()
 }
 
@@ -128,8 +134,8 @@ fn csv_field(s: &str) -> String {
     }
 }
 
-/// The CSV: a header, then one row per combination. A non-finite number is written as an empty
-/// cell (never NaN); the `diverged` column says why.
+/// The CSV: a header, then one row per combination. The `diverged` column is `false`, or where
+/// and why the run diverged; a non-finite number is written as an empty cell (never NaN).
 pub fn csv(varies: &[Vary], combos: &[Combination], runs: &[Run]) -> String {
     let mut out: Vec<String> = varies.iter().map(|v| csv_field(&v.field)).collect();
     out.push("diverged".into());
@@ -144,9 +150,9 @@ pub fn csv(varies: &[Vary], combos: &[Combination], runs: &[Run]) -> String {
                 fmt_num(d.time_s),
                 d.reason
             )),
-            None => String::new(),
+            None => "false".into(),
         });
-        let json = crate::cmd::run::to_json(&c.lab, &r.stats, 1);
+        let json = crate::out::record::run_json(&c.lab, &r.stats, 1);
         for s in CSV_STATS {
             row.push(match json.get(*s).and_then(|v| v.as_f64()) {
                 Some(x) if x.is_finite() => format!("{x}"),
