@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 use clothlab::cmd;
 
 /// A terminal lab for cloth simulation. With no subcommand, opens LAB (or the built-in default
@@ -43,8 +43,15 @@ enum Command {
     Bench(cmd::bench::Args),
 }
 
+/// The command line, with negative numbers taken as values (`--seconds -1` reaches the command's
+/// own check, which says what is allowed, instead of clap's "unexpected argument").
+fn parse() -> Cli {
+    let command = Cli::command().mut_subcommands(|s| s.allow_negative_numbers(true));
+    Cli::from_arg_matches(&command.get_matches()).unwrap_or_else(|e| e.exit())
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = parse();
     if cli.command.is_some() {
         end_quietly_on_a_closed_pipe();
     }

@@ -36,6 +36,21 @@ fn every_shipped_lab_passes_its_checks() {
         }
     }
     assert!(!stdout.contains("FAIL"));
+    // stiff.toml diverges on purpose: its note reads as expected, not as a failure
+    let stiff: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("labs/stiff.toml") && !l.starts_with("PASS "))
+        .collect();
+    assert_eq!(stiff.len(), 1, "{stdout}");
+    assert!(
+        stiff[0].starts_with("     labs/stiff.toml: diverged at step ")
+            && stiff[0].contains(" as its check expects: "),
+        "{}",
+        stiff[0]
+    );
+    assert!(!stdout.contains("----"), "{stdout}");
+    // no progress line when stderr is not a terminal
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
 
     // the JUnit report: one suite per lab, one case per check, no failures
     let xml = std::fs::read_to_string(&junit).unwrap();
@@ -57,6 +72,11 @@ fn every_shipped_lab_passes_its_checks() {
         stdout.lines().filter(|l| l.starts_with("PASS ")).count(),
         cases
     );
+    // the closing tally
+    assert_eq!(
+        stdout.lines().last().unwrap(),
+        format!("10 labs, {cases} checks: {cases} passed, 0 failed, 0 errors")
+    );
 }
 
 #[test]
@@ -76,6 +96,7 @@ fn a_false_check_exits_1_with_its_line_and_a_junit_failure() {
         [
             "PASS tests/false_checks/false_strain.toml check[0] at 0.1 s: spring_breaks == 0: measured 0, bound == 0",
             "FAIL tests/false_checks/false_strain.toml check[1] at 0.1 s: point[0,7].y < 0.5: measured 1, bound < 0.5",
+            "1 lab, 2 checks: 1 passed, 1 failed, 0 errors",
         ]
     );
 
@@ -125,6 +146,10 @@ fn a_bad_expectation_exits_2_naming_file_line_column_and_field() {
         String::from_utf8_lossy(&out.stderr),
         "clothlab: tests/false_checks/bad_expect.toml:8:22: check[0].expect: `=` is not a comparison; write `==`\n"
     );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout),
+        "1 lab, 0 checks: 0 passed, 0 failed, 1 error\n"
+    );
     // the report still says what went wrong, as an <error>
     let xml = std::fs::read_to_string(&junit).unwrap();
     let doc = roxmltree::Document::parse(&xml).unwrap();
@@ -142,7 +167,9 @@ fn json_output_carries_every_verdict() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));
+    // stdout is the JSON alone (no tally), stderr holds no progress line
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
     let outcomes = v[0]["outcomes"].as_array().unwrap();
     assert_eq!(outcomes.len(), 2);
     assert_eq!(outcomes[1]["pass"], false);

@@ -169,6 +169,8 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
         "--json",
     ]);
     assert_eq!(out.status.code(), Some(0), "{out:?}");
+    // stderr is a pipe here, not a terminal: no progress line in it
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
     let rows = json_of(&out);
     let rows = rows.as_array().unwrap();
     let cases: Vec<(u64, u64)> = rows
@@ -216,6 +218,13 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
         lines[1].starts_with("lab ") && lines[2].starts_with("warp_bench.toml"),
         "{table}"
     );
+    // the header's short names are explained under the table
+    assert!(
+        lines[3].starts_with("steps/s: ")
+            && table.contains("ns/sp·st: nanoseconds per spring per step"),
+        "{table}"
+    );
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
     let out = clothlab(&["bench", "--threads", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--threads 0: must be at least 1"));
@@ -239,4 +248,35 @@ fn a_closed_pipe_ends_a_command_quietly_instead_of_panicking() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "stderr: {stderr}");
     assert_eq!(out.status.signal(), Some(libc::SIGPIPE), "{out:?}");
+}
+
+#[test]
+fn a_negative_number_gets_the_command_s_own_message_not_clap_s() {
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["run", "labs/pinned2.toml", "--seconds", "-1"],
+            "clothlab: --seconds -1: must be a number ≥ 0\n",
+        ),
+        (
+            &["study", "labs/pinned2.toml", "--until", "-0.5"],
+            "clothlab: --until -0.5: must be > 0\n",
+        ),
+        (
+            &["tune", "labs/pinned2.toml", "--tolerance", "-1e-3"],
+            "clothlab: --tolerance -0.001: must be > 0\n",
+        ),
+    ];
+    for (args, message) in cases {
+        let out = clothlab(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert_eq!(String::from_utf8_lossy(&out.stderr), message, "{args:?}");
+    }
+    // an integer option says what is wrong with the value, not that the argument is unknown
+    let out = clothlab(&["run", "labs/pinned2.toml", "--steps", "-3"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.starts_with("error: invalid value '-3' for '--steps <STEPS>'"),
+        "{err}"
+    );
 }

@@ -75,7 +75,7 @@ fn json_errors_name_the_position() {
         ),
         (
             "{\"sphere\": {\"origin\": [0, 0, 0], \"radius\": 1, \"friction\": 0}}",
-            "1:61: missing field `cloth`",
+            "1:61: missing field `cloth` (the format: docs/cs184-format.md)",
         ),
         (
             "{\"cloth\": {\"width\": \"wide\"}}",

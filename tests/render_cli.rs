@@ -78,6 +78,16 @@ fn png_has_the_requested_size_and_shows_the_cloth() {
     assert!((0.05..0.9).contains(&share), "cloth covers {share:.3}");
     // Written atomically: just the image, no temp file beside it.
     assert_eq!(written(dir.path()), vec!["cloth.png"]);
+    // and it says what it wrote
+    let bytes = std::fs::metadata(&out).unwrap().len();
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        format!(
+            "wrote {} (96×72, t = 0.05 s, {})\n",
+            out.display(),
+            clothlab::out::num::fmt_bytes(bytes)
+        )
+    );
 }
 
 #[test]
@@ -100,6 +110,14 @@ fn gif_has_the_requested_frame_count() {
         .unwrap();
     assert_eq!(frames.len(), 5);
     assert_eq!(frames[0].buffer().dimensions(), (48, 36));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.starts_with(&format!(
+            "wrote {} (48×36, 5 frames at 30 fps, ",
+            out.display()
+        )),
+        "{said}"
+    );
     // The cloth falls: the first and last frames differ.
     assert_ne!(frames[0].buffer(), frames[4].buffer());
 }

@@ -81,9 +81,12 @@ fn a_3_by_3_sweep_makes_nine_captioned_panels_and_nine_csv_rows() {
     let rows: Vec<&str> = csv.lines().collect();
     assert_eq!(rows.len(), 1 + 9);
     assert!(rows[0].starts_with("cloth.ks,cloth.density,diverged,steps,sim_time_s,max_strain"));
-    assert!(rows[1].starts_with("100,1,,540,"), "{}", rows[1]);
-    assert!(rows[9].starts_with("20000,100,,540,"), "{}", rows[9]);
+    // a calm run says so: `false`, not an empty cell
+    assert!(rows[1].starts_with("100,1,false,540,"), "{}", rows[1]);
+    assert!(rows[9].starts_with("20000,100,false,540,"), "{}", rows[9]);
     assert!(!csv.to_lowercase().contains("nan"));
+    // stderr is not a terminal here: no progress line, no output at all from a calm sweep
+    assert_eq!(String::from_utf8_lossy(&out.stderr), "");
 }
 
 #[test]

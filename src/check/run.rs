@@ -4,8 +4,9 @@
 use serde::Serialize;
 
 use super::stability::likely_cause;
-use super::{fmt_num, lookup, record, rest_threshold, Expectation, ParsedCheck, REST_WINDOW};
+use super::{lookup, record, rest_threshold, Expectation, ParsedCheck, REST_WINDOW};
 use crate::lab::Lab;
+use crate::out::num::fmt_num;
 use crate::sim::run::Run;
 use crate::sim::{Cloth, Divergence, Stats};
 
@@ -43,6 +44,9 @@ pub struct RunSummary {
     pub diverged: Option<Divergence>,
     /// dt against the predicted stability limit, when the run diverged
     pub likely_cause: Option<String>,
+    /// a check of the lab expects it to diverge (`expect = "diverged"`), so a divergence is its
+    /// intent, not a failure
+    pub divergence_expected: bool,
 }
 
 /// When a check is judged.
@@ -163,6 +167,9 @@ pub fn run_checks(lab: &Lab, checks: &[ParsedCheck]) -> Result<(Vec<Outcome>, Ru
             .and_then(|r| r.rest_at),
         diverged,
         likely_cause: likely,
+        divergence_expected: checks
+            .iter()
+            .any(|c| c.expect == Expectation::Diverged(true)),
     };
     Ok((
         outcomes

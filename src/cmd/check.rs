@@ -10,6 +10,8 @@ use serde::Serialize;
 use crate::check::{self, junit, run::Outcome, run::RunSummary};
 use crate::lab;
 use crate::out::atomic::write_atomic;
+use crate::out::num::fmt_num;
+use crate::out::progress::Progress;
 
 /// Arguments of `clothlab check`.
 #[derive(clap::Args, Debug)]
@@ -98,9 +100,59 @@ pub fn line(lab: &str, o: &Outcome) -> String {
     )
 }
 
+/// The divergence note printed under a lab's verdicts: an expected one says so, an unexpected
+/// one names its likely cause.
+pub fn divergence_note(lab: &str, run: &RunSummary) -> Option<String> {
+    let d = run.diverged.as_ref()?;
+    let at = format!("step {} ({} s)", d.step, fmt_num(d.time_s));
+    Some(if run.divergence_expected {
+        format!(
+            "     {lab}: diverged at {at} as its check expects: {}",
+            d.reason
+        )
+    } else {
+        let cause = run.likely_cause.as_deref().unwrap_or("unknown");
+        format!(
+            "---- {lab}: diverged at {at}: {}; likely cause: {cause}",
+            d.reason
+        )
+    })
+}
+
+/// The closing line: `12 labs, 57 checks: 56 passed, 1 failed, 0 errors` (errors: labs that
+/// could not be checked).
+pub fn tally(reports: &[LabReport]) -> String {
+    let labs = reports.len();
+    let checks: usize = reports.iter().map(|r| r.outcomes.len()).sum();
+    let passed: usize = reports
+        .iter()
+        .map(|r| r.outcomes.iter().filter(|o| o.pass).count())
+        .sum();
+    let errors = reports.iter().filter(|r| r.error.is_some()).count();
+    let plural =
+        |n: usize, one: &str, many: &str| format!("{n} {}", if n == 1 { one } else { many });
+    format!(
+        "{}, {}: {passed} passed, {} failed, {}",
+        plural(labs, "lab", "labs"),
+        plural(checks, "check", "checks"),
+        checks - passed,
+        plural(errors, "error", "errors"),
+    )
+}
+
 pub fn main(args: Args) -> super::CmdResult {
     let paths = expand(&args.labs)?;
-    let reports: Vec<LabReport> = paths.par_iter().map(|p| check_lab(p)).collect();
+    let progress = Progress::new("check", paths.len() as u64);
+    let reports: Vec<LabReport> = paths
+        .par_iter()
+        .map(|p| {
+            progress.set_message(p.display().to_string());
+            let r = check_lab(p);
+            progress.tick();
+            r
+        })
+        .collect();
+    progress.finish();
 
     if args.json {
         println!("{}", serde_json::to_string_pretty(&reports)?);
@@ -115,18 +167,11 @@ pub fn main(args: Args) -> super::CmdResult {
             for o in &r.outcomes {
                 println!("{}", line(&r.lab, o));
             }
-            if let Some(run) = &r.run {
-                if let (Some(d), Some(cause)) = (&run.diverged, &run.likely_cause) {
-                    println!(
-                        "---- {}: diverged at step {} ({} s): {}; likely cause: {cause}",
-                        r.lab,
-                        d.step,
-                        check::fmt_num(d.time_s),
-                        d.reason
-                    );
-                }
+            if let Some(note) = r.run.as_ref().and_then(|run| divergence_note(&r.lab, run)) {
+                println!("{note}");
             }
         }
+        println!("{}", tally(&reports));
     }
     if let Some(file) = &args.junit {
         let suites: Vec<junit::Suite> = reports

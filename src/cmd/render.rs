@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use crate::lab::{self, Lab, Shader};
 use crate::out::halfblock::{self, ColorMode};
 use crate::out::image_out;
+use crate::out::num::{fmt_bytes, fmt_num};
 use crate::render::{FrameInput, Renderer};
 use crate::sim::{build::build_cloth, Cloth, Scene, Stats, Stepper};
 
@@ -29,7 +30,9 @@ pub struct Args {
     /// texture, bump, displacement, mirror, comic)
     #[arg(long, value_name = "NAME", value_parser = parse_shader)]
     pub shader: Option<Shader>,
-    /// Image size in pixels, e.g. 320x240 (default 640x480; with --term, fit the terminal)
+    /// Image size in pixels, e.g. 320x240 (default 640x480). With --term a character cell shows
+    /// 1 × 2 pixels, so 80x48 fills 80 columns and 24 rows; without --size, --term fits the
+    /// terminal
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub size: Option<(u32, u32)>,
     /// Override a lab field, e.g. --set cloth.ks=800 (repeatable)
@@ -167,6 +170,15 @@ pub fn main(args: Args) -> CmdResult {
             frames.push(frame(&sim, &mut renderer)?);
         }
         image_out::write_gif(path, &frames, args.fps)?;
+        println!(
+            "{}",
+            wrote(
+                path,
+                width,
+                height,
+                &format!("{count} frames at {} fps", fmt_num(args.fps))
+            )
+        );
         return Ok(exit::OK);
     }
 
@@ -177,6 +189,10 @@ pub fn main(args: Args) -> CmdResult {
     let img = frame(&sim, &mut renderer)?;
     if let Some(path) = &args.png {
         image_out::write_png(path, &img)?;
+        println!(
+            "{}",
+            wrote(path, width, height, &format!("t = {} s", fmt_num(at)))
+        );
     } else {
         let text = halfblock::encode(&img, ColorMode::from_env());
         let mut out = std::io::stdout().lock();
@@ -187,6 +203,14 @@ pub fn main(args: Args) -> CmdResult {
         }
     }
     Ok(exit::OK)
+}
+
+/// `wrote out.png (640×480, t = 2 s, 212.4 KiB)`: what a successful render made, like `tune
+/// --write`'s `wrote FILE`.
+fn wrote(path: &std::path::Path, width: u32, height: u32, what: &str) -> String {
+    let size =
+        std::fs::metadata(path).map_or(String::new(), |m| format!(", {}", fmt_bytes(m.len())));
+    format!("wrote {} ({width}×{height}, {what}{size})", path.display())
 }
 
 #[cfg(test)]

@@ -25,6 +25,15 @@ pub struct Args {
     pub threads: usize,
 }
 
+/// What the table's columns mean, printed under it.
+pub const LEGEND: &str = "\
+omega_max: the top vibration frequency of the cloth at rest, rad/s (from the spring stiffness and point mass)
+drag: the drag rate c from cloth.damping, 1/s; gamma_s: the damping rate the springs' own damping gives the top mode, 1/s
+predicted_dt: the largest stable step those predict, s; unloaded: the largest step measured stable at rest (gravity and wind off), s
+omega_load: the top frequency under the lab's load (stretched springs stiffen it), rad/s; then its predicted step and the step measured on the lab's own run
+diff: measured against predicted; none < 4x: no unstable step below 4 x the prediction
+";
+
 pub fn main(args: Args) -> CmdResult {
     let lab = lab::load(&args.lab).map_err(|e| CmdError(e.to_string()))?;
     let names: Vec<String> = args.method.iter().cloned().collect();
@@ -102,7 +111,7 @@ pub fn main(args: Args) -> CmdResult {
                 l.omega_max_loaded, l.predicted_dt_loaded, ml, dl
             );
         }
-        println!("at rest: stiffness at rest against a run without gravity and wind; loaded: the largest tangent stiffness of the lab's own run within the horizon against that run (gravity and wind on)");
+        print!("{}", LEGEND);
     }
     Ok(exit::OK)
 }
