@@ -67,6 +67,60 @@ struct Plane {
     friction: f64,
 }
 
+/// The fields each object of a scene must have (docs/cs184-format.md); `cloth.pinned` and the
+/// `sphere` and `plane` objects are optional.
+const REQUIRED: &[(&str, &[&str])] = &[
+    ("", &["cloth"]),
+    (
+        "cloth",
+        &[
+            "width",
+            "height",
+            "num_width_points",
+            "num_height_points",
+            "thickness",
+            "orientation",
+            "enable_structural",
+            "enable_shearing",
+            "enable_bending",
+            "damping",
+            "density",
+            "ks",
+        ],
+    ),
+    ("sphere", &["origin", "radius", "friction"]),
+    ("plane", &["point", "normal", "friction"]),
+];
+
+/// Every required field the scene lacks, as dotted paths in the format's order (serde stops at
+/// the first, so a scene missing several would be fixed one run at a time).
+fn missing_fields(json: &str) -> Vec<String> {
+    let Ok(root) = serde_json::from_str::<serde_json::Value>(json) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for (object, fields) in REQUIRED {
+        let o = if object.is_empty() {
+            Some(&root)
+        } else {
+            root.get(object)
+        };
+        let Some(map) = o.and_then(|o| o.as_object()) else {
+            continue;
+        };
+        for f in *fields {
+            if !map.contains_key(*f) {
+                out.push(if object.is_empty() {
+                    f.to_string()
+                } else {
+                    format!("{object}.{f}")
+                });
+            }
+        }
+    }
+    out
+}
+
 fn vec3(v: [f64; 3]) -> Item {
     value(v.iter().copied().collect::<Array>())
 }
@@ -79,6 +133,24 @@ pub fn to_toml(json: &str, file: &str) -> Result<String, LabError> {
         let message = match message.rfind(" at line ") {
             Some(i) => message[..i].to_string(),
             None => message,
+        };
+        // all the missing fields at once, at the position of the first object lacking one
+        let missing = missing_fields(json);
+        let message = match missing.len() {
+            _ if !message.starts_with("missing field") => message,
+            0 => message,
+            1 => format!(
+                "missing field `{}` (the format: docs/cs184-format.md)",
+                missing[0]
+            ),
+            _ => format!(
+                "missing fields {} (the format: docs/cs184-format.md)",
+                missing
+                    .iter()
+                    .map(|f| format!("`{f}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         };
         LabError {
             file: file.to_string(),
@@ -201,5 +273,45 @@ mod tests {
             e.to_string(),
             "s.json:2:63: orientation must be 0 (horizontal) or 1 (vertical), got 2"
         );
+    }
+
+    #[test]
+    fn every_missing_field_is_reported_at_once() {
+        let scene = SCENE
+            .replace(" \"damping\": 0.2,", "")
+            .replace(", \"ks\": 5000", "")
+            .replace("\"thickness\": 0.0095, ", "");
+        let with_sphere = scene.replacen('}', "}, \"sphere\": {\"origin\": [0, 0, 0]}", 1);
+        let e = parse_json(&with_sphere, "s.json").unwrap_err();
+        assert_eq!(
+            e.message,
+            "missing fields `cloth.thickness`, `cloth.damping`, `cloth.ks`, `sphere.radius`, \
+             `sphere.friction` (the format: docs/cs184-format.md)"
+        );
+        assert!(e.line > 0 && e.column > 0, "{e}");
+        let e = parse_json(&SCENE.replace(", \"ks\": 5000", ""), "s.json").unwrap_err();
+        assert_eq!(
+            e.message,
+            "missing field `cloth.ks` (the format: docs/cs184-format.md)"
+        );
+    }
+
+    #[test]
+    fn the_required_list_is_what_the_parser_requires() {
+        // dropping any listed cloth field is an error naming it; the scene has every one
+        let v: serde_json::Value = serde_json::from_str(SCENE).unwrap();
+        let cloth = v["cloth"].as_object().unwrap();
+        let (_, fields) = REQUIRED[1];
+        for f in fields {
+            assert!(cloth.contains_key(*f), "{f}");
+            let mut less = v.clone();
+            less["cloth"].as_object_mut().unwrap().remove(*f);
+            let e = parse_json(&less.to_string(), "s.json").unwrap_err();
+            assert!(e.message.contains(&format!("`cloth.{f}`")), "{f}: {e}");
+        }
+        // and nothing else is required: pinned may go
+        let mut less = v.clone();
+        less["cloth"].as_object_mut().unwrap().remove("pinned");
+        parse_json(&less.to_string(), "s.json").unwrap();
     }
 }
