@@ -1,6 +1,6 @@
 //! PNG charts of the study: work-precision (error against cost, log-log, one line per method,
 //! exploded runs as × at the top) and the stability map (ks × dt, per method). Drawn by plotters
-//! into memory with an embedded DejaVu Sans Mono (assets/, its licence beside it), encoded to
+//! into memory with an embedded DejaVu Sans (assets/, its licence beside it), encoded to
 //! PNG and written atomically.
 
 use std::path::Path;
@@ -12,8 +12,11 @@ use plotters::style::FontStyle;
 use super::precision::Study;
 use super::stability::Cell;
 use crate::out::atomic::write_atomic;
+use crate::out::num::fmt_tick;
 
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSansMono.ttf");
+/// A proportional font: plotters' ab_glyph text ignores each glyph's left bearing, which in a
+/// monospace font pushes narrow glyphs (`.`, `-`, `:`) against their left neighbour.
+static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 static REGISTER: Once = Once::new();
 
 const COLOURS: [RGBColor; 6] = [
@@ -28,7 +31,7 @@ const COLOURS: [RGBColor; 6] = [
 fn font() {
     REGISTER.call_once(|| {
         plotters::style::register_font("sans-serif", FontStyle::Normal, FONT)
-            .unwrap_or_else(|_| panic!("the embedded font parses (assets/DejaVuSansMono.ttf)"));
+            .unwrap_or_else(|_| panic!("the embedded font parses (assets/DejaVuSans.ttf)"));
     });
 }
 
@@ -65,11 +68,9 @@ pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), Str
         } else {
             (1e-3, 1.0)
         };
-        let emin = if emin.is_finite() {
-            emin.min(study.reference.error.max(1e-16)) / 3.0
-        } else {
-            1e-8
-        };
+        // the range fits the methods' points; a reference far below them is named in the
+        // legend, not drawn (its 1e-15 would squeeze the points into a fifth of the height)
+        let emin = if emin.is_finite() { emin / 3.0 } else { 1e-8 };
         let top = if emax > 0.0 { emax * 10.0 } else { 1.0 };
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 20))
@@ -82,9 +83,9 @@ pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), Str
             .configure_mesh()
             .x_desc("cost: wall s per simulated s")
             .y_desc("error: RMS distance / cloth size")
-            .y_label_formatter(&|e| format!("{e:.0e}"))
-            .x_label_formatter(&|c| format!("{c:.0e}"))
-            .label_style(("sans-serif", 13))
+            .y_label_formatter(&|e| fmt_tick(*e))
+            .x_label_formatter(&|c| fmt_tick(*c))
+            .label_style(("sans-serif", 15))
             .draw()
             .map_err(err)?;
         let mut methods: Vec<&str> = study.points.iter().map(|p| p.method).collect();
@@ -124,21 +125,35 @@ pub fn work_precision(study: &Study, title: &str, path: &Path) -> Result<(), Str
         }
         let r = study.reference.error;
         if r > 0.0 && r.is_finite() {
+            let label = format!(
+                "reference error {} ({} dt {})",
+                fmt_tick(r),
+                study.reference.method,
+                fmt_tick(study.reference.dt)
+            );
+            let (label, at) = if r >= emin {
+                (label, r)
+            } else {
+                // drawn nowhere: a zero-length line keeps its legend entry
+                (format!("{label}, below the chart"), emin)
+            };
+            let line = if r >= emin {
+                vec![(cmin, at), (cmax, at)]
+            } else {
+                vec![(cmin, at)]
+            };
             chart
-                .draw_series(LineSeries::new(vec![(cmin, r), (cmax, r)], BLACK.mix(0.4)))
+                .draw_series(LineSeries::new(line, BLACK.mix(0.4)))
                 .map_err(err)?
-                .label(format!(
-                    "reference error ({} dt {:.2e})",
-                    study.reference.method, study.reference.dt
-                ))
+                .label(label)
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.4)));
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
-            .label_font(("sans-serif", 13))
+            .label_font(("sans-serif", 15))
             .draw()
             .map_err(err)?;
         root.present().map_err(err)?;
@@ -185,16 +200,16 @@ pub fn stability_map(cells: &[Cell], title: &str, path: &Path) -> Result<(), Str
                 .x_label_formatter(&move |v| match v {
                     SegmentValue::CenterOf(i) => dts2
                         .get(*i as usize)
-                        .map_or(String::new(), |d| format!("{d:.1e}")),
+                        .map_or(String::new(), |d| fmt_tick(*d)),
                     _ => String::new(),
                 })
                 .y_label_formatter(&move |v| match v {
                     SegmentValue::CenterOf(j) => ks2
                         .get(*j as usize)
-                        .map_or(String::new(), |k| format!("{k:.0e}")),
+                        .map_or(String::new(), |k| crate::out::num::fmt_num(*k)),
                     _ => String::new(),
                 })
-                .label_style(("sans-serif", 11))
+                .label_style(("sans-serif", 13))
                 .draw()
                 .map_err(err)?;
             chart
