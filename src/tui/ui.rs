@@ -311,10 +311,10 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
                 "yaw {:.0}° pitch {:.0}° {}",
                 app.lab.view.yaw,
                 app.lab.view.pitch,
-                match (app.lab.view.fit, app.camera) {
-                    (true, Some((_, d))) => format!("{d:.2} m (framed)"),
-                    (true, None) => "framed".to_string(),
-                    (false, _) => format!("{:.2} m", app.lab.view.distance),
+                if app.lab.view.fit {
+                    "framed".to_string()
+                } else {
+                    format!("{:.2} m", app.lab.view.distance)
                 }
             ),
         ),

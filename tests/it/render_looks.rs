@@ -153,6 +153,7 @@ fn flat_cloth() -> Cloth {
 
 fn top_view(shader: Shader) -> ViewSpec {
     let mut v = Lab::default().view;
+    v.fit = false; // the camera this test computes with
     v.shader = shader;
     v.target = [0.5, 1.0, 0.5];
     v.yaw = 0.0;
@@ -275,6 +276,7 @@ fn mirror_shows_the_face_the_reflected_ray_points_at() {
     lab.cloth.pinned.clear();
     let vertical = build_cloth(&lab);
     let mut view = Lab::default().view;
+    view.fit = false; // the camera this test computes with
     view.shader = Shader::Mirror;
     view.target = [0.5, 0.5, 0.0];
     view.yaw = 0.0;
@@ -296,6 +298,7 @@ fn mirror_shows_the_face_the_reflected_ray_points_at() {
         friction: 0.0,
     }];
     let mut v = Lab::default().view;
+    v.fit = false; // the camera this test computes with
     v.shader = Shader::Mirror;
     v.target = [0.0, 0.0, 0.0];
     v.yaw = 90.0;
@@ -329,6 +332,7 @@ fn texture_files_are_used_and_reloaded_when_the_path_changes() {
     lab.cloth.pinned.clear();
     let cloth = build_cloth(&lab);
     let mut view = Lab::default().view;
+    view.fit = false; // the camera this test computes with
     view.shader = Shader::Texture;
     view.yaw = 0.0;
     view.pitch = 0.0;
