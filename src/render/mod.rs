@@ -206,7 +206,7 @@ struct Target {
 
 /// Collider meshes uploaded once, rebuilt only when colliders or sphere resolution change.
 struct ColliderMeshes {
-    key: (Vec<Collider>, u32, u32, [u64; 3]),
+    key: (Vec<Collider>, u32, u32, [u64; 3], u64),
     /// (vertex buffer, index buffer, index count, object slot)
     parts: Vec<(wgpu::Buffer, wgpu::Buffer, u32, u32)>,
 }
@@ -238,6 +238,32 @@ pub struct Renderer {
     line_vertices: GrowBuffer,
     colliders: Option<ColliderMeshes>,
     framing: Option<Framing>,
+}
+
+/// How far inside its true surface a collider is drawn: the cloth's points rest on the surface,
+/// and the flat triangles between them (and the collider's own flat faces) cut into it, so a
+/// collider drawn at its true size shows through the cloth lying on it. The inset is in units of
+/// the cloth's grid spacing h.
+fn collider_inset(cloth: &Cloth) -> f64 {
+    match (cloth.rest_pos.first(), cloth.rest_pos.get(1)) {
+        (Some(a), Some(b)) => a.distance(*b),
+        _ => 0.0,
+    }
+}
+
+/// `c` shrunk for drawing (never below half its size), `h` being the cloth's grid spacing: a
+/// quarter of h covers a triangle's chord over a sphere and the cloth lying on a plane; a box
+/// takes 0.7 h, about as deep as a triangle across one of its corners cuts into it.
+fn inset_collider(c: &Collider, h: f64) -> Collider {
+    let mut c = c.clone();
+    match &mut c {
+        Collider::Sphere { radius, .. } => *radius = (*radius - 0.25 * h).max(*radius * 0.5),
+        Collider::Box { half_extents, .. } => {
+            *half_extents = (*half_extents - DVec3::splat(0.7 * h)).max(*half_extents * 0.5)
+        }
+        Collider::Plane { point, normal, .. } => *point -= normal.normalize_or_zero() * 0.25 * h,
+    }
+    c
 }
 
 /// Where `view.fit` put the camera, kept while the scene and the camera's angles stay the same,
@@ -555,7 +581,7 @@ impl Renderer {
         let view = &self.view_for(frame);
         self.ensure_textures(view)?;
         self.ensure_target(w, h);
-        self.ensure_colliders(frame.colliders, view);
+        self.ensure_colliders(frame.colliders, view, frame.cloth);
         self.write_uniforms(view, w, h);
 
         let wire = view.shader == Shader::Wireframe;
@@ -792,9 +818,10 @@ impl Renderer {
         });
     }
 
-    fn ensure_colliders(&mut self, colliders: &[Collider], view: &ViewSpec) {
+    fn ensure_colliders(&mut self, colliders: &[Collider], view: &ViewSpec, cloth: &Cloth) {
         let focus = view.target.map(f64::to_bits);
-        let key = (colliders.to_vec(), view.sphere_lat, view.sphere_lon, focus);
+        let inset = collider_inset(cloth);
+        let key = (colliders.to_vec(), view.sphere_lat, view.sphere_lon, focus, inset.to_bits());
         if self.colliders.as_ref().is_some_and(|c| c.key == key) {
             return;
         }
@@ -802,7 +829,12 @@ impl Renderer {
         let parts = colliders
             .iter()
             .map(|c| {
-                let m = mesh::collider_mesh(c, view.sphere_lat, view.sphere_lon, target);
+                let m = mesh::collider_mesh(
+                    &inset_collider(c, inset),
+                    view.sphere_lat,
+                    view.sphere_lon,
+                    target,
+                );
                 let slot = match c {
                     Collider::Plane { .. } => SLOT_PLAIN,
                     _ => SLOT_SOLID,

@@ -21,6 +21,7 @@ mod methods_stability;
 mod methods_stability_cli;
 mod render_cli;
 mod render_golden;
+mod render_contact;
 mod render_looks;
 mod render_memory;
 mod render_no_adapter;
