@@ -6,12 +6,12 @@ use std::path::PathBuf;
 use image::{Rgba, RgbaImage};
 
 use super::{exit, CmdError, CmdResult};
-use crate::lab::{self, Shader};
+use crate::lab::{self, Shader, ViewSpec};
 use crate::out::atomic::write_atomic;
 use crate::out::image_out;
 use crate::out::num::fmt_num;
 use crate::out::progress::Progress;
-use crate::render::{FrameInput, Renderer};
+use crate::render::{self, FrameInput, Renderer};
 use crate::sweep::{self, sheet};
 
 /// Default most pixels a contact sheet may have; `CLOTHLAB_MAX_PIXELS` raises it.
@@ -105,15 +105,34 @@ pub fn main(args: Args) -> CmdResult {
     let runs = sweep::run_all(&combos, at, &progress);
     progress.set_message("rendering");
     let mut renderer = Renderer::new()?;
+    // A framed view frames every panel's scene together, so that the panels compare at one scale.
+    let framed = combos.first().filter(|c| c.lab.view.fit).map(|c| {
+        let points: Vec<glam::DVec3> = combos
+            .iter()
+            .zip(&runs)
+            .filter(|(_, r)| r.stats.diverged.is_none())
+            .flat_map(|(c, r)| render::scene_points(&r.cloth, &r.scene.colliders, &c.lab.view))
+            .collect();
+        render::camera::framed(&c.lab.view, &points, w, h)
+    });
     let mut panels = Vec::with_capacity(combos.len());
     let mut diverged = 0;
     for (c, r) in combos.iter().zip(&runs) {
         let finite = r.cloth.pos.iter().all(|p| p.is_finite());
+        let view = match &framed {
+            Some(f) if c.lab.view.fit => ViewSpec {
+                target: f.target,
+                distance: f.distance,
+                fit: false,
+                ..c.lab.view.clone()
+            },
+            _ => c.lab.view.clone(),
+        };
         let image = if finite {
             renderer.render(&FrameInput {
                 cloth: &r.cloth,
                 colliders: &r.scene.colliders,
-                view: &c.lab.view,
+                view: &view,
                 width: w,
                 height: h,
             })?

@@ -1,5 +1,5 @@
-//! Sinks: half-block terminal images, PNG/GIF files, the run record (JSON), number formatting and
-//! the progress line; every file is written atomically.
+//! Sinks: half-block terminal images, PNG/GIF files, the run record (JSON), number formatting,
+//! text drawn into images and the progress line; every file is written atomically.
 
 pub mod atomic;
 pub mod halfblock;
@@ -7,3 +7,4 @@ pub mod image_out;
 pub mod num;
 pub mod progress;
 pub mod record;
+pub mod text;

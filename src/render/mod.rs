@@ -276,7 +276,7 @@ struct Framing {
 
 /// What a framing looks at: the cloth's points, the solids' mesh vertices, and the cloth's
 /// shadow on each plane it is above (where it will land), since a plane itself has no extent.
-fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> Vec<DVec3> {
+pub fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> Vec<DVec3> {
     let mut points: Vec<DVec3> = cloth.pos.iter().copied().filter(|p| p.is_finite()).collect();
     let n = points.len();
     for c in colliders {

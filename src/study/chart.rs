@@ -16,7 +16,7 @@ use crate::out::num::fmt_tick;
 
 /// A proportional font: plotters' ab_glyph text ignores each glyph's left bearing, which in a
 /// monospace font pushes narrow glyphs (`.`, `-`, `:`) against their left neighbour.
-static FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+static FONT: &[u8] = crate::out::text::SANS;
 static REGISTER: Once = Once::new();
 
 const COLOURS: [RGBColor; 6] = [

@@ -1,63 +1,60 @@
-//! Contact sheets: panels in a grid, each with a caption strip under it, the caption drawn with an
-//! embedded 8 × 8 bitmap font (font8x8, public domain) so no system font is needed.
+//! Contact sheets: panels in a grid, each with a caption strip under it, every caption of a sheet
+//! set at one size in the embedded typeface (`out::text`).
 
-use font8x8::UnicodeFonts;
 use image::{Rgba, RgbaImage};
 
-/// Caption glyph scale: 8 × 8 glyphs drawn at 2 × when the text fits, else 1 ×.
-pub const MAX_SCALE: u32 = 2;
-/// Pixels above and below the caption text.
-pub const CAPTION_PAD: u32 = 4;
-/// Height of every caption strip: the text at MAX_SCALE plus padding.
-pub const CAPTION_HEIGHT: u32 = 8 * MAX_SCALE + 2 * CAPTION_PAD;
+use crate::out::text;
+
+/// Caption sizes in pixels (em height): the largest at which every caption of the sheet fits,
+/// between these; below the smallest, captions are cut with `…`.
+pub const MAX_PX: f32 = 16.0;
+pub const MIN_PX: f32 = 9.0;
+/// Pixels left and right of the caption text.
+const MARGIN: f32 = 3.0;
+/// Height of every caption strip: room for the largest size and its descenders.
+pub const CAPTION_HEIGHT: u32 = 24;
 
 const CAPTION_BG: Rgba<u8> = Rgba([24, 24, 28, 255]);
 const CAPTION_FG: Rgba<u8> = Rgba([235, 235, 235, 255]);
 /// diverged combinations have their caption in red
 const CAPTION_BAD: Rgba<u8> = Rgba([255, 90, 80, 255]);
 
-/// The caption strip for a panel `width` pixels wide: text at the largest scale that fits,
-/// cut with `~` when even 1 × is too wide.
-pub fn caption_strip(text: &str, width: u32, bad: bool) -> RgbaImage {
-    let mut img = RgbaImage::from_pixel(width, CAPTION_HEIGHT, CAPTION_BG);
-    let chars: Vec<char> = text.chars().collect();
-    let scale = if chars.len() as u32 * 8 * MAX_SCALE + 4 <= width {
-        MAX_SCALE
+/// The one caption size for a sheet of panels `width` pixels wide.
+pub fn caption_px<'a>(captions: impl IntoIterator<Item = &'a str>, width: u32) -> f32 {
+    let room = width as f32 - 2.0 * MARGIN;
+    let widest = captions
+        .into_iter()
+        .map(|c| text::width(c, MAX_PX))
+        .fold(0.0, f32::max);
+    if widest <= room {
+        MAX_PX
     } else {
-        1
-    };
-    let fit = (width.saturating_sub(4) / (8 * scale)) as usize;
-    let shown: Vec<char> = if chars.len() > fit {
-        let mut c: Vec<char> = chars[..fit.saturating_sub(1)].to_vec();
-        c.push('~');
-        c
-    } else {
-        chars
-    };
-    let y0 = (CAPTION_HEIGHT - 8 * scale) / 2;
-    let x0 = 2;
-    let fg = if bad { CAPTION_BAD } else { CAPTION_FG };
-    for (n, ch) in shown.iter().enumerate() {
-        let glyph = font8x8::BASIC_FONTS
-            .get(*ch)
-            .or_else(|| font8x8::BASIC_FONTS.get('?'))
-            .unwrap_or([0; 8]);
-        for (row, bits) in glyph.iter().enumerate() {
-            for col in 0..8 {
-                if bits & (1 << col) != 0 {
-                    for dy in 0..scale {
-                        for dx in 0..scale {
-                            let x = x0 + (n as u32 * 8 + col) * scale + dx;
-                            let y = y0 + row as u32 * scale + dy;
-                            if x < width {
-                                img.put_pixel(x, y, fg);
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        // Width is proportional to size; round down to half pixels so every caption fits.
+        ((MAX_PX * room / widest) * 2.0).floor().max(2.0 * MIN_PX) / 2.0
     }
+}
+
+/// `text` as it is shown at `px` in `width` pixels: whole, or cut and ended with `…`.
+pub fn fitted(text: &str, width: u32, px: f32) -> String {
+    let room = width as f32 - 2.0 * MARGIN;
+    if text::width(text, px) <= room {
+        return text.to_string();
+    }
+    let mut shown: String = text.to_string();
+    while !shown.is_empty() && text::width(&format!("{shown}…"), px) > room {
+        shown.pop();
+    }
+    format!("{shown}…")
+}
+
+/// The caption strip for a panel `width` pixels wide, its text at `px` (see `caption_px`).
+pub fn caption_strip(text: &str, width: u32, px: f32, bad: bool) -> RgbaImage {
+    let mut img = RgbaImage::from_pixel(width, CAPTION_HEIGHT, CAPTION_BG);
+    let fg = if bad { CAPTION_BAD } else { CAPTION_FG };
+    // Centre the capitals' height in the strip.
+    let cap = text::ascent(px) * 0.75;
+    let baseline = (CAPTION_HEIGHT as f32 + cap) / 2.0;
+    text::draw(&mut img, &fitted(text, width, px), MARGIN, baseline.round(), px, fg);
     img
 }
 
@@ -84,11 +81,12 @@ pub fn sheet_size(count: usize, cols: usize, w: u32, h: u32) -> (u64, u64) {
 pub fn contact_sheet(panels: &[Panel], cols: usize, w: u32, h: u32) -> RgbaImage {
     let (sw, sh) = sheet_size(panels.len(), cols, w, h);
     let mut sheet = RgbaImage::from_pixel(sw as u32, sh as u32, CAPTION_BG);
+    let px = caption_px(panels.iter().map(|p| p.caption.as_str()), w);
     for (k, p) in panels.iter().enumerate() {
         let (c, r) = ((k % cols) as u32, (k / cols) as u32);
         let (x, y) = (c * w, r * (h + CAPTION_HEIGHT));
         image::imageops::replace(&mut sheet, &p.image, x as i64, y as i64);
-        let strip = caption_strip(&p.caption, w, p.bad);
+        let strip = caption_strip(&p.caption, w, px, p.bad);
         image::imageops::replace(&mut sheet, &strip, x as i64, (y + h) as i64);
     }
     sheet
@@ -98,46 +96,36 @@ pub fn contact_sheet(panels: &[Panel], cols: usize, w: u32, h: u32) -> RgbaImage
 mod tests {
     use super::*;
 
-    fn lit(img: &RgbaImage) -> usize {
-        img.pixels().filter(|p| **p == CAPTION_FG).count()
+    fn inked(img: &RgbaImage) -> usize {
+        img.pixels().filter(|p| p[0] > 128).count()
     }
 
     #[test]
     fn captions_are_drawn_and_differ_by_text() {
-        let a = caption_strip("ks=100", 160, false);
-        let b = caption_strip("ks=5000", 160, false);
+        let a = caption_strip("ks=100", 160, MAX_PX, false);
+        let b = caption_strip("ks=5000", 160, MAX_PX, false);
         assert_eq!(a.dimensions(), (160, CAPTION_HEIGHT));
-        assert!(lit(&a) > 0 && lit(&b) > lit(&a));
-        // the glyph of `k` at 2×: its pixel count is 4 × the font's bits
-        let k_bits: u32 = font8x8::BASIC_FONTS
-            .get('k')
-            .unwrap()
-            .iter()
-            .map(|b| b.count_ones())
-            .sum();
-        assert_eq!(lit(&caption_strip("k", 160, false)), 4 * k_bits as usize);
-        // too long for 2× (9 glyphs of 16 px > 160 - 4): drawn at 1×, a quarter of the pixels
-        let x_bits: u32 = font8x8::BASIC_FONTS
-            .get('x')
-            .unwrap()
-            .iter()
-            .map(|b| b.count_ones())
-            .sum();
-        assert_eq!(
-            lit(&caption_strip("xxxxxxxxxx", 160, false)),
-            10 * x_bits as usize
-        );
-        // too long even at 1× (19 glyphs fit in 156 px): cut to 18 and a `~`
-        let tilde: u32 = font8x8::BASIC_FONTS
-            .get('~')
-            .unwrap()
-            .iter()
-            .map(|b| b.count_ones())
-            .sum();
-        assert_eq!(
-            lit(&caption_strip(&"x".repeat(100), 160, false)),
-            (18 * x_bits + tilde) as usize
-        );
+        assert!(inked(&a) > 20 && inked(&b) > inked(&a));
+        let red = caption_strip("ks=100", 160, MAX_PX, true);
+        assert!(red.pixels().any(|p| p[0] > 200 && p[2] < 120));
+    }
+
+    #[test]
+    fn one_size_for_the_whole_sheet_set_by_its_longest_caption() {
+        let short = "ks=100";
+        let long = "cloth.ks=5000 cloth.damping=0.2";
+        assert_eq!(caption_px([short], 240), MAX_PX);
+        let px = caption_px([short, long], 240);
+        assert!(px < MAX_PX && px >= MIN_PX, "{px}");
+        // At that size the long caption fits whole, and so does every other.
+        assert_eq!(fitted(long, 240, px), long);
+        assert_eq!(fitted(short, 240, px), short);
+        // Too long even at the smallest size: cut, ending in an ellipsis, within the strip.
+        let huge = "x".repeat(200);
+        assert_eq!(caption_px([huge.as_str()], 160), MIN_PX);
+        let cut = fitted(&huge, 160, MIN_PX);
+        assert!(cut.ends_with('…') && cut.len() < huge.len());
+        assert!(text::width(&cut, MIN_PX) <= 160.0 - 2.0 * MARGIN);
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use std::process::Command;
 
-use clothlab::sweep::sheet::{caption_strip, CAPTION_HEIGHT};
+use clothlab::sweep::sheet::{caption_px, caption_strip, CAPTION_HEIGHT};
 
 const LAB: &str =
     "[cloth]\nnx = 10\nny = 10\norientation = \"vertical\"\npinned = [[0, 9], [9, 9]]\n\n\
@@ -56,6 +56,11 @@ fn a_3_by_3_sweep_makes_nine_captioned_panels_and_nine_csv_rows() {
     // captions: row = ks, column = density (the last --vary)
     let ks = ["100", "5000", "20000"];
     let density = ["1", "15", "100"];
+    let texts: Vec<String> = (0..9)
+        .map(|k| format!("ks={} density={}", ks[k / 3], density[k % 3]))
+        .collect();
+    // Every caption of the sheet at the one size that fits the longest.
+    let px = caption_px(texts.iter().map(String::as_str), w);
     for k in 0..9u32 {
         let text = format!(
             "ks={} density={}",
@@ -72,7 +77,7 @@ fn a_3_by_3_sweep_makes_nine_captioned_panels_and_nine_csv_rows() {
         .to_image();
         assert_eq!(
             strip,
-            caption_strip(&text, w, false),
+            caption_strip(&text, w, px, false),
             "caption of panel {k}: {text}"
         );
     }
