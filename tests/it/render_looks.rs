@@ -252,7 +252,8 @@ fn displacement_changes_the_silhouette_and_bump_does_not() {
         .zip(b.pixels())
         .filter(|(p, q)| max_channel_diff([p[0], p[1], p[2]], [q[0], q[1], q[2]]) > 4)
         .count();
-    assert!(shaded > 200, "bump changed only {shaded} pixels");
+    // (About 200 with the spheres at full size; drawn inset under the cloth they show less.)
+    assert!(shaded > 150, "bump changed only {shaded} pixels");
 }
 
 /// Which procedural cube face's colour is nearest the pixel.
