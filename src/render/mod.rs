@@ -6,6 +6,7 @@
 //! planes are drawn plain (ambient + diffuse in `collider_color`), as in the course.
 
 pub mod camera;
+mod framing;
 pub mod mesh;
 pub mod shaders;
 pub mod standard;
@@ -19,6 +20,7 @@ use glam::DVec3;
 use crate::lab::{Shader, ViewSpec};
 use crate::sim::{Cloth, Collider};
 pub use camera::Camera;
+pub use framing::scene_points;
 use mesh::{LineVertex, Mesh, Vertex};
 pub use shaders::ShaderSource;
 use textures::{TextureImages, TextureSources};
@@ -237,70 +239,7 @@ pub struct Renderer {
     cloth_indices: GrowBuffer,
     line_vertices: GrowBuffer,
     colliders: Option<ColliderMeshes>,
-    framing: Option<Framing>,
-}
-
-/// How far inside its true surface a collider is drawn: the cloth's points rest on the surface,
-/// and the flat triangles between them (and the collider's own flat faces) cut into it, so a
-/// collider drawn at its true size shows through the cloth lying on it. The inset is in units of
-/// the cloth's grid spacing h.
-fn collider_inset(cloth: &Cloth) -> f64 {
-    match (cloth.rest_pos.first(), cloth.rest_pos.get(1)) {
-        (Some(a), Some(b)) => a.distance(*b),
-        _ => 0.0,
-    }
-}
-
-/// `c` shrunk for drawing (never below half its size), `h` being the cloth's grid spacing: a
-/// quarter of h covers a triangle's chord over a sphere and the cloth lying on a plane; a box
-/// takes 0.7 h, about as deep as a triangle across one of its corners cuts into it.
-fn inset_collider(c: &Collider, h: f64) -> Collider {
-    let mut c = c.clone();
-    match &mut c {
-        Collider::Sphere { radius, .. } => *radius = (*radius - 0.25 * h).max(*radius * 0.5),
-        Collider::Box { half_extents, .. } => {
-            *half_extents = (*half_extents - DVec3::splat(0.7 * h)).max(*half_extents * 0.5)
-        }
-        Collider::Plane { point, normal, .. } => *point -= normal.normalize_or_zero() * 0.25 * h,
-    }
-    c
-}
-
-/// Where `view.fit` put the camera, kept while the scene and the camera's angles stay the same,
-/// so that the view holds still while the cloth moves in it.
-struct Framing {
-    key: (Vec<Collider>, [u64; 3], (u32, u32), usize),
-    target: [f64; 3],
-    distance: f64,
-}
-
-/// What a framing looks at: the cloth's points, the solids' mesh vertices, and the cloth's
-/// shadow on each plane it is above (where it will land), since a plane itself has no extent.
-pub fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> Vec<DVec3> {
-    let mut points: Vec<DVec3> = cloth.pos.iter().copied().filter(|p| p.is_finite()).collect();
-    let n = points.len();
-    for c in colliders {
-        match c {
-            Collider::Plane { point, normal, .. } => {
-                let nn = normal.normalize_or_zero();
-                for k in 0..n {
-                    let h = (points[k] - *point).dot(nn);
-                    if h > 0.0 {
-                        points.push(points[k] - nn * h);
-                    }
-                }
-            }
-            _ => {
-                let m = mesh::collider_mesh(c, view.sphere_lat, view.sphere_lon, DVec3::ZERO);
-                points.extend(
-                    m.vertices
-                        .iter()
-                        .map(|v| DVec3::from_array(v.position.map(f64::from))),
-                );
-            }
-        }
-    }
-    points
+    framing: Option<framing::Framing>,
 }
 
 impl Renderer {
@@ -539,32 +478,7 @@ impl Renderer {
 
     /// The view a frame is drawn with: `frame.view`, or where `view.fit` places the camera.
     pub fn view_for(&mut self, frame: &FrameInput) -> ViewSpec {
-        let view = frame.view;
-        if !view.fit {
-            return view.clone();
-        }
-        let key = (
-            frame.colliders.to_vec(),
-            [view.yaw, view.pitch, view.fov].map(f64::to_bits),
-            (frame.width, frame.height),
-            frame.cloth.pos.len(),
-        );
-        if self.framing.as_ref().is_none_or(|f| f.key != key) {
-            let points = scene_points(frame.cloth, frame.colliders, view);
-            let fitted = camera::framed(view, &points, frame.width, frame.height);
-            self.framing = Some(Framing {
-                key,
-                target: fitted.target,
-                distance: fitted.distance,
-            });
-        }
-        let f = self.framing.as_ref().expect("set above");
-        ViewSpec {
-            target: f.target,
-            distance: f.distance,
-            fit: false,
-            ..view.clone()
-        }
+        framing::view_for(&mut self.framing, frame)
     }
 
     /// Renders one frame and reads it back as RGBA8 (sRGB).
@@ -820,7 +734,7 @@ impl Renderer {
 
     fn ensure_colliders(&mut self, colliders: &[Collider], view: &ViewSpec, cloth: &Cloth) {
         let focus = view.target.map(f64::to_bits);
-        let inset = collider_inset(cloth);
+        let inset = framing::collider_inset(cloth);
         let key = (colliders.to_vec(), view.sphere_lat, view.sphere_lon, focus, inset.to_bits());
         if self.colliders.as_ref().is_some_and(|c| c.key == key) {
             return;
@@ -830,7 +744,7 @@ impl Renderer {
             .iter()
             .map(|c| {
                 let m = mesh::collider_mesh(
-                    &inset_collider(c, inset),
+                    &framing::inset_collider(c, inset),
                     view.sphere_lat,
                     view.sphere_lon,
                     target,
