@@ -106,15 +106,6 @@ fn gif_error(e: gif::EncodingError) -> ImageOutError {
     ImageOutError::Gif(e.to_string())
 }
 
-/// GIF bytes of an animation shown at `fps` frames per second, looping forever.
-pub fn encode_gif(frames: &[RgbaImage], fps: f64) -> Result<Vec<u8>, ImageOutError> {
-    let mut gif = GifStream::new(Vec::new(), fps);
-    for f in frames {
-        gif.push(f.clone())?;
-    }
-    gif.finish()
-}
-
 /// A GIF file written as its frames come and put in place atomically by `GifFile::finish`.
 pub struct GifFile {
     path: std::path::PathBuf,
