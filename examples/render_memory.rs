@@ -9,7 +9,11 @@ use clothlab::render::{standard, FrameInput, Renderer};
 
 fn rss_mb() -> f64 {
     let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
-    let pages: f64 = statm.split_whitespace().nth(1).and_then(|s| s.parse().ok()).unwrap_or(0.0);
+    let pages: f64 = statm
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0.0);
     pages * 4096.0 / 1e6
 }
 
@@ -29,11 +33,25 @@ fn main() {
     eprintln!("adapter: {}", r.adapter());
     let cloth = standard::draped_cloth(32);
     let colliders = standard::colliders();
-    let shader = std::env::var("SHADER").ok().and_then(|s| Shader::ALL.iter().copied().find(|x| format!("{x:?}").eq_ignore_ascii_case(&s))).unwrap_or(Shader::BlinnPhong);
+    let shader = std::env::var("SHADER")
+        .ok()
+        .and_then(|s| {
+            Shader::ALL
+                .iter()
+                .copied()
+                .find(|x| format!("{x:?}").eq_ignore_ascii_case(&s))
+        })
+        .unwrap_or(Shader::BlinnPhong);
     let view = standard::view(shader);
     for k in 0..=frames {
-        r.render(&FrameInput { cloth: &cloth, colliders: &colliders, view: &view, width: w, height: h })
-            .expect("frame");
+        r.render(&FrameInput {
+            cloth: &cloth,
+            colliders: &colliders,
+            view: &view,
+            width: w,
+            height: h,
+        })
+        .expect("frame");
         if k % 50 == 0 {
             println!("frame {k:5}  rss {:8.1} MB", rss_mb());
         }

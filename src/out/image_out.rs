@@ -97,7 +97,9 @@ impl<W: std::io::Write> GifStream<W> {
     pub fn finish(self) -> Result<W, ImageOutError> {
         match self.encoder {
             Some(enc) => enc.into_inner().map_err(gif_error),
-            None => Err(ImageOutError::Gif("an animation needs at least one frame".into())),
+            None => Err(ImageOutError::Gif(
+                "an animation needs at least one frame".into(),
+            )),
         }
     }
 }

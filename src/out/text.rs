@@ -75,7 +75,14 @@ mod tests {
     fn text_is_drawn_where_its_width_says_and_grows_with_its_size() {
         let bg = Rgba([0, 0, 0, 255]);
         let mut img = RgbaImage::from_pixel(200, 40, bg);
-        draw(&mut img, "ks = 5000", 4.0, 28.0, 20.0, Rgba([255, 255, 255, 255]));
+        draw(
+            &mut img,
+            "ks = 5000",
+            4.0,
+            28.0,
+            20.0,
+            Rgba([255, 255, 255, 255]),
+        );
         let inked: Vec<(u32, u32)> = img
             .enumerate_pixels()
             .filter(|(_, _, p)| p[0] > 128)
@@ -84,8 +91,14 @@ mod tests {
         assert!(inked.len() > 100, "{} pixels inked", inked.len());
         let right = inked.iter().map(|p| p.0).max().unwrap() as f32;
         let w = width("ks = 5000", 20.0);
-        assert!(right <= 4.0 + w + 1.0 && right >= 4.0 + 0.8 * w, "{right} vs {w}");
-        assert!(inked.iter().all(|p| p.1 <= 29), "nothing below the baseline for these glyphs");
+        assert!(
+            right <= 4.0 + w + 1.0 && right >= 4.0 + 0.8 * w,
+            "{right} vs {w}"
+        );
+        assert!(
+            inked.iter().all(|p| p.1 <= 29),
+            "nothing below the baseline for these glyphs"
+        );
         assert!((width("ks = 5000", 10.0) * 2.0 - w).abs() < 1.0);
     }
 }

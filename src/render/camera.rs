@@ -73,7 +73,11 @@ const FILL: f64 = 0.85;
 /// The orbit basis of yaw and pitch: the unit vector from target to eye, and right and up.
 fn basis(yaw_deg: f64, pitch_deg: f64) -> (DVec3, DVec3, DVec3) {
     let (yaw, pitch) = (yaw_deg.to_radians(), pitch_deg.to_radians());
-    let back = DVec3::new(pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos());
+    let back = DVec3::new(
+        pitch.cos() * yaw.sin(),
+        pitch.sin(),
+        pitch.cos() * yaw.cos(),
+    );
     let up_hint = if back.y.abs() > 0.999 {
         DVec3::NEG_Z
     } else {
@@ -112,7 +116,10 @@ pub fn framed(view: &ViewSpec, points: &[DVec3], width: u32, height: u32) -> Vie
             })
             .fold(f64::NEG_INFINITY, f64::max)
             .max(1e-3);
-        let (mut u, mut v) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+        let (mut u, mut v) = (
+            (f64::INFINITY, f64::NEG_INFINITY),
+            (f64::INFINITY, f64::NEG_INFINITY),
+        );
         for p in points {
             let q = *p - target;
             let depth = (distance - q.dot(back)).max(1e-9);
@@ -181,7 +188,10 @@ mod tests {
             assert!((0.0..1.0).contains(&z), "depth {z}");
             (x0, x1, y0, y1) = (x0.min(x), x1.max(x), y0.min(y), y1.max(y));
         }
-        assert!(x0 >= 0.0 && x1 <= w as f32 && y0 >= 0.0 && y1 <= h as f32, "{x0} {x1} {y0} {y1}");
+        assert!(
+            x0 >= 0.0 && x1 <= w as f32 && y0 >= 0.0 && y1 <= h as f32,
+            "{x0} {x1} {y0} {y1}"
+        );
         // One side is filled to the margin; the picture is centred.
         let fill = ((x1 - x0) / w as f32).max((y1 - y0) / h as f32);
         assert!((fill as f64 - FILL).abs() < 0.03, "fills {fill}");

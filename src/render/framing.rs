@@ -44,7 +44,12 @@ pub(super) struct Framing {
 /// What a framing looks at: the cloth's points, the solids' mesh vertices, and the cloth's
 /// shadow on each plane it is above (where it will land), since a plane itself has no extent.
 pub fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> Vec<DVec3> {
-    let mut points: Vec<DVec3> = cloth.pos.iter().copied().filter(|p| p.is_finite()).collect();
+    let mut points: Vec<DVec3> = cloth
+        .pos
+        .iter()
+        .copied()
+        .filter(|p| p.is_finite())
+        .collect();
     let n = points.len();
     for c in colliders {
         match c {
@@ -99,4 +104,3 @@ pub(super) fn view_for(cache: &mut Option<Framing>, frame: &FrameInput) -> ViewS
         ..view.clone()
     }
 }
-

@@ -557,7 +557,11 @@ impl Renderer {
             });
             pass.set_bind_group(0, frame_group, &[]);
             for (vb, ib, count, slot) in &self.colliders.as_ref().expect("ensured").parts {
-                pass.set_pipeline(if *slot == SLOT_PLAIN { &self.plain } else { look });
+                pass.set_pipeline(if *slot == SLOT_PLAIN {
+                    &self.plain
+                } else {
+                    look
+                });
                 pass.set_bind_group(1, &self.objects_group, &[slot * OBJECT_SLOT as u32]);
                 pass.set_vertex_buffer(0, vb.slice(..));
                 pass.set_index_buffer(ib.slice(..), wgpu::IndexFormat::Uint32);
@@ -735,7 +739,13 @@ impl Renderer {
     fn ensure_colliders(&mut self, colliders: &[Collider], view: &ViewSpec, cloth: &Cloth) {
         let focus = view.target.map(f64::to_bits);
         let inset = framing::collider_inset(cloth);
-        let key = (colliders.to_vec(), view.sphere_lat, view.sphere_lon, focus, inset.to_bits());
+        let key = (
+            colliders.to_vec(),
+            view.sphere_lat,
+            view.sphere_lon,
+            focus,
+            inset.to_bits(),
+        );
         if self.colliders.as_ref().is_some_and(|c| c.key == key) {
             return;
         }

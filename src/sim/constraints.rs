@@ -482,7 +482,10 @@ impl Provot {
         for (slot, &k) in slots.iter().enumerate() {
             let constrained = k != u32::MAX && {
                 let k = k as usize;
-                let (pa, pb) = (cloth.pinned[s.a()[k] as usize], cloth.pinned[s.b()[k] as usize]);
+                let (pa, pb) = (
+                    cloth.pinned[s.a()[k] as usize],
+                    cloth.pinned[s.b()[k] as usize],
+                );
                 s.alive()[k] && !(pa && pb)
             };
             if !constrained {

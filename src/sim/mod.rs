@@ -19,7 +19,7 @@ pub mod stepper;
 pub mod tear;
 
 pub use cloth::{Cloth, SpringKind, Springs};
-pub use scene::{Collider, Scene};
 pub use kernels::vector_unit;
+pub use scene::{Collider, Scene};
 pub use stats::{Divergence, StageTimes, Stats};
 pub use stepper::Stepper;

@@ -10,7 +10,9 @@ use serde::Serialize;
 
 use glam::DVec3;
 
-use crate::sim::kernels::sums::{family_sums, point_sums, spring_sums, PointSums, SpringSums, LANES};
+use crate::sim::kernels::sums::{
+    family_sums, point_sums, spring_sums, PointSums, SpringSums, LANES,
+};
 use crate::sim::stencil::{FamilySlots, LiveRest, Stencil, FAMILIES};
 use crate::sim::{par, Cloth, Scene};
 

@@ -8,8 +8,8 @@ use std::time::Instant;
 
 use glam::DVec3;
 
-use crate::sim::grid::triangle_count;
 use crate::sim::collide::{self, self_collision, NearList};
+use crate::sim::grid::triangle_count;
 use crate::sim::kernels::vector::{coords, coords_mut, scaled_difference};
 use crate::sim::stats::{self, EnergyBudget};
 use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};

@@ -54,7 +54,14 @@ pub fn caption_strip(text: &str, width: u32, px: f32, bad: bool) -> RgbaImage {
     // Centre the capitals' height in the strip.
     let cap = text::ascent(px) * 0.75;
     let baseline = (CAPTION_HEIGHT as f32 + cap) / 2.0;
-    text::draw(&mut img, &fitted(text, width, px), MARGIN, baseline.round(), px, fg);
+    text::draw(
+        &mut img,
+        &fitted(text, width, px),
+        MARGIN,
+        baseline.round(),
+        px,
+        fg,
+    );
     img
 }
 

@@ -26,8 +26,8 @@ use std::sync::mpsc::{self, RecvTimeoutError};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use crate::outcome::{exit, CmdError, CmdResult};
 use crate::lab::{self, Lab};
+use crate::outcome::{exit, CmdError, CmdResult};
 use crate::render::{FrameInput, Renderer};
 use crate::sim::Scene;
 use app::{App, PreviewMode};

@@ -266,7 +266,12 @@ fn headless_commands_print_no_stray_lines_without_a_desktop_session() {
     let sheet = dir.path().join("sheet.png");
     let mut sweep = vec!["sweep", sphere.to_str().unwrap(), "--at", "0.05"];
     sweep.extend(["--vary", "cloth.nx=8", "--vary", "cloth.ny=8"]);
-    sweep.extend(["--vary", "cloth.ks=500,5000", "--png", sheet.to_str().unwrap()]);
+    sweep.extend([
+        "--vary",
+        "cloth.ks=500,5000",
+        "--png",
+        sheet.to_str().unwrap(),
+    ]);
     let o = clothlab_without_desktop(&sweep);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(stray_lines(&o), Vec::<String>::new(), "sweep");
@@ -313,7 +318,14 @@ fn every_shipped_lab_frames_its_cloth_at_the_default_view() {
         let png = dir.path().join(format!("{name}.png"));
         let lab = labs.join(name);
         let size = format!("{w}x{h}");
-        let args = ["render", lab.to_str().unwrap(), "--size", &size, "--png", png.to_str().unwrap()];
+        let args = [
+            "render",
+            lab.to_str().unwrap(),
+            "--size",
+            &size,
+            "--png",
+            png.to_str().unwrap(),
+        ];
         let o = clothlab(&args, dir.path());
         if o.status.code() == Some(3) {
             continue; // a lab that diverges on purpose (stiff.toml) has no picture at its end

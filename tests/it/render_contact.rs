@@ -14,7 +14,9 @@ const W: u32 = 240;
 const H: u32 = 180;
 
 fn colliders_show_through_the_cloth(lab_name: &str, shader: Shader) -> (usize, usize) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("labs").join(lab_name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("labs")
+        .join(lab_name);
     let mut lab = lab::load(&path).unwrap();
     lab.view.shader = shader;
     lab.view.pitch = 89.0;
@@ -29,9 +31,18 @@ fn colliders_show_through_the_cloth(lab_name: &str, shader: Shader) -> (usize, u
     };
     // One camera for both pictures: the framing of the whole scene.
     let view = r.view_for(&scene);
-    let with = r.render(&FrameInput { view: &view, ..scene }).unwrap();
+    let with = r
+        .render(&FrameInput {
+            view: &view,
+            ..scene
+        })
+        .unwrap();
     let alone = r
-        .render(&FrameInput { view: &view, colliders: &[], ..scene })
+        .render(&FrameInput {
+            view: &view,
+            colliders: &[],
+            ..scene
+        })
         .unwrap();
     let bg = alone.get_pixel(0, 0).0;
     let cloth = |x: u32, y: u32| alone.get_pixel(x, y).0 != bg;
@@ -62,7 +73,10 @@ fn the_sphere_does_not_show_through_its_drape() {
     for shader in [Shader::Normal, Shader::BlinnPhong] {
         let (inside, shown) = colliders_show_through_the_cloth("sphere.toml", shader);
         assert!(inside > 5_000, "the drape covers {inside} px");
-        assert_eq!(shown, 0, "{shader:?}: the sphere shows at {shown} of {inside} px");
+        assert_eq!(
+            shown, 0,
+            "{shader:?}: the sphere shows at {shown} of {inside} px"
+        );
     }
 }
 

@@ -44,7 +44,13 @@ fn in_own_process(child: &str) {
         None => child.to_string(),
     };
     let out = Command::new(std::env::current_exe().unwrap())
-        .args([name.as_str(), "--exact", "--ignored", "--nocapture", "--test-threads=1"])
+        .args([
+            name.as_str(),
+            "--exact",
+            "--ignored",
+            "--nocapture",
+            "--test-threads=1",
+        ])
         .env("CLOTHLAB_MEMORY_CHILD", "1")
         .output()
         .expect("run the test binary");
@@ -68,7 +74,10 @@ fn tui_preview_frames_keep_memory_flat_on_every_look() {
 #[test]
 #[ignore = "run in its own process by tui_preview_frames_keep_memory_flat_on_every_look"]
 fn child_tui_preview_frames() {
-    assert!(std::env::var_os("CLOTHLAB_MEMORY_CHILD").is_some(), "run by its parent test");
+    assert!(
+        std::env::var_os("CLOTHLAB_MEMORY_CHILD").is_some(),
+        "run by its parent test"
+    );
     let lab = lab::load(&labs().join("sphere.toml")).unwrap();
     let mut run = Run::new(&lab);
     let mut renderer = match Renderer::new() {
@@ -118,7 +127,14 @@ fn child_tui_preview_frames() {
 fn gif_peak_kb(frames: u32, dir: &Path) -> i64 {
     let child = Command::new(env!("CARGO_BIN_EXE_clothlab"))
         .args(["render", labs().join("sphere.toml").to_str().unwrap()])
-        .args(["--set", "cloth.nx=12", "--set", "cloth.ny=12", "--size", "160x120"])
+        .args([
+            "--set",
+            "cloth.nx=12",
+            "--set",
+            "cloth.ny=12",
+            "--size",
+            "160x120",
+        ])
         .args(["--frames", &frames.to_string(), "--gif"])
         .arg(dir.join(format!("{frames}.gif")))
         .env("XDG_RUNTIME_DIR", dir)
@@ -129,7 +145,10 @@ fn gif_peak_kb(frames: u32, dir: &Path) -> i64 {
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
     let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
     assert_eq!(pid, child.id() as i32, "wait4");
-    assert!(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0, "status {status}");
+    assert!(
+        libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0,
+        "status {status}"
+    );
     usage.ru_maxrss
 }
 

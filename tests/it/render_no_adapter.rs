@@ -13,7 +13,10 @@ const IN_CHILD: &str = "CLOTHLAB_TEST_NO_ADAPTER_CHILD";
 fn no_adapter_names_the_package_to_install() {
     if std::env::var_os(IN_CHILD).is_none() {
         let out = Command::new(std::env::current_exe().unwrap())
-            .args(["--exact", "render_no_adapter::no_adapter_names_the_package_to_install"])
+            .args([
+                "--exact",
+                "render_no_adapter::no_adapter_names_the_package_to_install",
+            ])
             .args(["--nocapture", "--test-threads=1"])
             // Metal exists only on Apple platforms, and clothlab builds wgpu without it anyway.
             .env("WGPU_BACKEND", "metal")

@@ -372,8 +372,15 @@ impl Lab {
 
 /// The pid the pane's inner shell wrote before it became the lab, checked to be a clothlab.
 fn lab_pid(pid_file: &std::path::Path) -> String {
-    let pid = std::fs::read_to_string(pid_file).unwrap().trim().to_string();
-    assert!(is_clothlab(&pid), "pid {pid:?} from {} is not a clothlab", pid_file.display());
+    let pid = std::fs::read_to_string(pid_file)
+        .unwrap()
+        .trim()
+        .to_string();
+    assert!(
+        is_clothlab(&pid),
+        "pid {pid:?} from {} is not a clothlab",
+        pid_file.display()
+    );
     pid
 }
 

@@ -236,8 +236,8 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
             }
             let point = point as usize;
             want.extend(at[point].iter().filter(|&&s| s != k));
-            let o = p.point_words_offsets[point] as usize
-                ..p.point_words_offsets[point + 1] as usize;
+            let o =
+                p.point_words_offsets[point] as usize..p.point_words_offsets[point + 1] as usize;
             let list = &p.point_words[o];
             let cuts = p.cuts_of[k][end];
             let (first, own, last) = (
@@ -258,8 +258,7 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
                 slots(own, before_k),
             ];
             let elsewhere = [slots(&list[..first], !0), slots(&list[last..], !0)];
-            let (after, before, elsewhere) =
-                (after.concat(), before.concat(), elsewhere.concat());
+            let (after, before, elsewhere) = (after.concat(), before.concat(), elsewhere.concat());
             assert!(
                 after.iter().all(|&s| s > k && region(s) == region(k)),
                 "slot {k}"
@@ -306,8 +305,8 @@ fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_movi
             }
         }
         (want.sort_unstable(), want.dedup());
-        let list = &p.slot_words
-            [p.slot_words_offsets[k] as usize..p.slot_words_offsets[k + 1] as usize];
+        let list =
+            &p.slot_words[p.slot_words_offsets[k] as usize..p.slot_words_offsets[k + 1] as usize];
         // one entry a word, ascending, so the words before and after k's own entry are the
         // springs behind and ahead of k in a forward round
         assert!(list.windows(2).all(|e| e[0].word < e[1].word), "slot {k}");

@@ -270,6 +270,5 @@ mod tests {
             assert_eq!(flags[i], want as u8, "spring {i}");
         }
         assert!(flags.contains(&0) && flags.contains(&1));
-
     }
 }

@@ -163,9 +163,7 @@ fn cell_lookup_and_point_ranges_report_the_same_pairs_in_the_same_order() {
             assert!(hash.grid.reach_in_cells(radius) < 1.0);
             let by_cell = reported(&hash, radius, usize::MAX);
             let mut by_point = Vec::new();
-            hash.dense_pairs_by_point(Portable, 0, pos.len(), radius, &mut |p| {
-                by_point.push(*p)
-            });
+            hash.dense_pairs_by_point(Portable, 0, pos.len(), radius, &mut |p| by_point.push(*p));
             assert!(by_cell.len() > 100, "{} pairs", by_cell.len());
             assert_eq!(by_cell, by_point, "radius {radius}, cell {scale} radii");
         }
@@ -179,9 +177,8 @@ fn pairs_come_in_the_same_order_on_one_and_two_threads() {
     let (radius, cell) = (0.03, 0.06);
     let mut hash = SpatialHash::new();
     hash.build(&pos, cell);
-    let on = |threads| {
-        crate::sim::par::with_threads(threads, || reported(&hash, radius, 1)).unwrap()
-    };
+    let on =
+        |threads| crate::sim::par::with_threads(threads, || reported(&hash, radius, 1)).unwrap();
     let (one, two) = (on(1), on(2));
     assert!(one.len() > 1000, "{} pairs", one.len());
     assert_eq!(one, two);

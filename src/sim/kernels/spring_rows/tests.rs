@@ -11,9 +11,8 @@ fn the_vector_spring_loop_agrees_with_the_portable_one() {
     // starting from what they hold or from a given value
     let m = 37;
     let mut rng = crate::sim::build::SplitMix64(3);
-    let mut v = |n: usize, lo: f64, hi: f64| -> Vec<f64> {
-        (0..n).map(|_| rng.uniform(lo, hi)).collect()
-    };
+    let mut v =
+        |n: usize, lo: f64, hi: f64| -> Vec<f64> { (0..n).map(|_| rng.uniform(lo, hi)).collect() };
     let a: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
     let mut b: [Vec<f64>; 6] = std::array::from_fn(|_| v(m, -1.0, 1.0));
     // every seventh spring's ends coincide (l = 0: its scale is 0 · ∞, which must not reach
@@ -85,8 +84,7 @@ fn the_vector_spring_loop_agrees_with_the_portable_one() {
                 #[cfg(target_arch = "x86_64")]
                 if level() != Level::Avx512 {
                     for c in 0..3 {
-                        let bits =
-                            |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        let bits = |s: &[f64]| s.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                         assert_eq!(
                             bits(&sum[c]),
                             bits(&sum_p[c]),
