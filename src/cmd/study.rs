@@ -121,7 +121,7 @@ pub fn main(args: Args) -> CmdResult {
     if let Some(bad) = dts.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
         return Err(CmdError(format!("--dt {bad}: a step must be > 0")));
     }
-    if !(args.until > 0.0) {
+    if args.until.is_nan() || args.until <= 0.0 {
         return Err(CmdError(format!("--until {}: must be > 0", args.until)));
     }
     let opts = Options {

@@ -30,7 +30,7 @@ pub struct Args {
 }
 
 pub fn main(args: Args) -> CmdResult {
-    if !(args.tolerance > 0.0) {
+    if args.tolerance.is_nan() || args.tolerance <= 0.0 {
         return Err(CmdError(format!(
             "--tolerance {}: must be > 0",
             args.tolerance

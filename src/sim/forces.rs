@@ -146,12 +146,12 @@ pub fn forces_and_integrate(
         Integrator::Verlet => Finish::Verlet(verlet::Coefficients::of(scene)),
         _ => return false,
     };
-    let Some(st) = cloth.springs.stencil().clone() else {
+    let Some(st) = cloth.springs.stencil() else {
         return false;
     };
     let m = model(scene, kernel.split.split());
     let k = &mut kernel.stencil;
-    k.refresh_live(&st, &cloth.springs);
+    k.refresh_live(st, &cloth.springs);
     // the kernel reads the start-of-step state throughout and writes the next positions into
     // `prev` (Verlet reads each point's own `prev` first) and symplectic Euler's velocities into
     // the spare buffer; swapping them in leaves `prev` holding the start-of-step positions
@@ -164,7 +164,7 @@ pub fn forces_and_integrate(
         out: &mut cloth.prev,
         out_vel: &mut vel_next,
     };
-    stencil::run(&st, k, &m, wind_share, finish, &cloth.pinned, io);
+    stencil::run(st, k, &m, wind_share, finish, &cloth.pinned, io);
     std::mem::swap(&mut cloth.pos, &mut cloth.prev);
     if symplectic {
         std::mem::swap(&mut cloth.vel, &mut vel_next);

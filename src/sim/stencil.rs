@@ -119,8 +119,8 @@ impl Stencil {
         let present: [bool; FAMILIES] =
             std::array::from_fn(|f| spring_of[f].iter().any(|&k| k != u32::MAX));
         for f in (0..FAMILIES).filter(|&f| present[f]) {
-            for p in 0..n {
-                if has_a(nx, f, p % nx, p / nx) != (spring_of[f][p] != u32::MAX) {
+            for (p, &k) in spring_of[f].iter().enumerate() {
+                if has_a(nx, f, p % nx, p / nx) != (k != u32::MAX) {
                     return None;
                 }
             }

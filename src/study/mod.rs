@@ -115,6 +115,8 @@ pub fn prepare(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Run {
             &mut f,
         );
         let m = run.scene.point_mass;
+        // one point across four parallel arrays
+        #[allow(clippy::needless_range_loop)]
         for k in 0..run.cloth.point_count() {
             if !run.cloth.pinned[k] {
                 run.cloth.prev[k] =

@@ -126,7 +126,7 @@ pub fn frame_aligned(lab: &Lab, opts: &Options) -> Options {
     let frames = (opts.until * lab.sim.fps).round().max(1.0) as usize;
     let samples = (1..=opts.samples.max(1).min(frames))
         .rev()
-        .find(|s| frames % s == 0)
+        .find(|s| frames.is_multiple_of(*s))
         .unwrap_or(1);
     Options {
         until: frames as f64 / lab.sim.fps,

@@ -123,7 +123,7 @@ mod tests {
         let long = "cloth.ks=5000 cloth.damping=0.2";
         assert_eq!(caption_px([short], 240), MAX_PX);
         let px = caption_px([short, long], 240);
-        assert!(px < MAX_PX && px >= MIN_PX, "{px}");
+        assert!((MIN_PX..MAX_PX).contains(&px), "{px}");
         // At that size the long caption fits whole, and so does every other.
         assert_eq!(fitted(long, 240, px), long);
         assert_eq!(fitted(short, 240, px), short);

@@ -323,7 +323,7 @@ fn decade_labels(b: [f64; 2], max: usize) -> Vec<Span<'static>> {
     let decades = ((b[1] - b[0]).round() as usize).max(1);
     let gaps = (1..=max.saturating_sub(1).max(1))
         .rev()
-        .find(|g| decades % g == 0)
+        .find(|g| decades.is_multiple_of(*g))
         .unwrap_or(1);
     (0..=gaps)
         .map(|i| Span::raw(decade(b[0] + (decades / gaps * i) as f64)))

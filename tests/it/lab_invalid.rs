@@ -25,7 +25,7 @@ fn every_invalid_lab_gives_its_exact_message() {
     let mut wrong = Vec::new();
     for path in &labs {
         let got = match lab::load(path) {
-            Ok(_) => format!("(loaded without error)"),
+            Ok(_) => "(loaded without error)".to_string(),
             Err(e) => e.to_string(),
         };
         let expected_path = path.with_extension("expected");

@@ -92,6 +92,8 @@ fn measured_orders_match_theory() {
 fn oscillator(method: Integrator, dt: f64, seconds: f64) -> Vec<f64> {
     use clothlab::sim::cloth::SpringList;
     use clothlab::sim::{Cloth, Scene, SpringKind, Springs, Stats, Stepper};
+    // one colour holding spring 0 (a list of ranges, not the points 0 and 1)
+    #[allow(clippy::single_range_in_vec_init)]
     let list = SpringList {
         a: vec![0],
         b: vec![1],

@@ -28,6 +28,8 @@ provot = false
 "#;
 
 /// ω_max of M⁻¹K at rest by cyclic Jacobi rotations on the dense matrix (free points only).
+// a rotation updates rows p and q and columns p and q of one matrix: indices read as the textbook
+#[allow(clippy::needless_range_loop)]
 fn dense_omega_max(lab: &Lab) -> f64 {
     let cloth = build_cloth(lab);
     let scene = Scene::from_lab(lab);

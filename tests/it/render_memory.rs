@@ -125,6 +125,8 @@ fn child_tui_preview_frames() {
 /// Peak resident memory of `clothlab render --gif` for `frames` frames, from the kernel's
 /// accounting of the child.
 fn gif_peak_kb(frames: u32, dir: &Path) -> i64 {
+    // reaped by wait4 below, which also reports its peak memory
+    #[allow(clippy::zombie_processes)]
     let child = Command::new(env!("CARGO_BIN_EXE_clothlab"))
         .args(["render", labs().join("sphere.toml").to_str().unwrap()])
         .args([

@@ -427,7 +427,7 @@ mod tests {
         }
         // the shear remakes the list every few tens of steps, ahead; each of the three jumps
         // remakes it at once (and the list then ahead may be made for nothing)
-        assert!(builds >= 5 && builds < 300 / 5, "{builds} builds");
+        assert!((5..300 / 5).contains(&builds), "{builds} builds");
         assert!(
             ahead >= 5 && builds - ahead <= 2 * 3,
             "{ahead} of {builds} made ahead"

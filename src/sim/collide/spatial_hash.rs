@@ -546,7 +546,7 @@ impl SpatialHash {
     ) {
         let g = &self.grid;
         let reach = g.reach_in_cells(radius);
-        if !(reach < 1.0) {
+        if reach.is_nan() || reach >= 1.0 {
             return self.dense_pairs_by_point(scan, k0, k1, radius, f);
         }
         let [nx, ny, nz] = g.dims;

@@ -152,7 +152,7 @@ fn checkerboard(cloth: &Cloth) -> Vec<DVec3> {
             if cloth.pinned[p] {
                 return DVec3::ZERO;
             }
-            let sign = if (p % cloth.nx + p / cloth.nx) % 2 == 0 {
+            let sign = if (p % cloth.nx + p / cloth.nx).is_multiple_of(2) {
                 1.0
             } else {
                 -1.0

@@ -80,6 +80,8 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, t: f64, s: &mut Scratch) {
     s.acc_v.resize(n, DVec3::ZERO);
     s.vbd.target.resize(n, DVec3::ZERO);
     cloth.prev.copy_from_slice(&cloth.pos);
+    // one point across five parallel arrays (pins, forces, velocities, positions, accelerations)
+    #[allow(clippy::needless_range_loop)]
     for k in 0..n {
         if cloth.pinned[k] {
             s.acc_v[k] = DVec3::ZERO;

@@ -41,6 +41,8 @@ fn substep(cloth: &mut Cloth, scene: &Scene, t: f64, h: f64, s: &mut Scratch) {
     forces_at(cloth, scene, t, false, &mut s.forces, &mut ext);
     s.acc_v.resize(n, DVec3::ZERO);
     cloth.prev.copy_from_slice(&cloth.pos);
+    // one point across five parallel arrays (pins, forces, velocities, positions, accelerations)
+    #[allow(clippy::needless_range_loop)]
     for k in 0..n {
         if cloth.pinned[k] {
             s.acc_v[k] = DVec3::ZERO;

@@ -87,11 +87,13 @@ pub fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
         BEnds::SameRow(dx) => dx <= m,
     };
     let mut ok = t.a + m <= sum_len && b_ok;
-    // indexed, not a chained iterator: this runs for every family of every block, and the
-    // chain's state machine cost 6 % of a 32² run
+    // indexed, not an iterator chain: this runs for every family of every block, and a chain
+    // measured slower on small grids (docs/decisions.md)
+    #[allow(clippy::needless_range_loop)]
     for c in 0..6 {
         ok &= (e.a[c].len() == m) & (e.b[c].len() == m);
     }
+    #[allow(clippy::needless_range_loop)]
     for c in 0..3 {
         ok &= force[c].len() == m;
     }

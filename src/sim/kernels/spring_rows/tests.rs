@@ -105,12 +105,8 @@ fn the_vector_spring_loop_agrees_with_the_portable_one() {
                     }
                 }
                 // neither a dead slot nor coincident ends make a NaN
-                for c in 0..3 {
-                    assert!(
-                        sum[c].iter().all(|x| x.is_finite()),
-                        "axis {c}: {:?}",
-                        sum[c]
-                    );
+                for (c, axis) in sum.iter().enumerate() {
+                    assert!(axis.iter().all(|x| x.is_finite()), "axis {c}: {axis:?}");
                 }
                 // untouched outside the a and b ranges
                 let touched = |p: usize| {
