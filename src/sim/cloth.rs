@@ -6,8 +6,8 @@ use glam::DVec3;
 
 pub use crate::sim::grid::SpringKind;
 
-/// The next [`Springs::alive_revision`]: one counter for the whole process, so two springs'
-/// flags that differ never carry the same revision.
+/// The next [`Springs::alive_revision`] or [`Springs::topology`]: one counter for the whole
+/// process, so two springs' flags or topologies that differ never carry the same number.
 fn next_revision() -> u64 {
     static NEXT: AtomicU64 = AtomicU64::new(1);
     NEXT.fetch_add(1, Ordering::Relaxed)
@@ -17,8 +17,9 @@ fn next_revision() -> u64 {
 /// point, so each range can be processed in parallel without atomics, in a fixed order.
 ///
 /// Built once ([`Springs::new`]) and never changed but for breaking springs ([`kill`]), so what
-/// is derived from the topology (incidence lists, the stencil's layout) cannot go stale; caches
-/// of the intact flags key on [`alive_revision`](Self::alive_revision).
+/// is derived from the topology cannot go stale: the incidence lists are built here, and the
+/// force kernel's stencil layout is a cache keyed on [`topology`](Self::topology); caches of
+/// the intact flags key on [`alive_revision`](Self::alive_revision).
 ///
 /// [`kill`]: Self::kill
 #[derive(Clone, Debug, Default)]
@@ -43,9 +44,12 @@ pub struct Springs {
     /// forward and backward, so a correction travels the whole grid in one sweep (empty: index
     /// order)
     grid_order: Vec<u32>,
-    /// the springs by grid family and slot, when they are exactly `build_cloth`'s grid pattern
-    /// (the force pass then runs the stencil kernel)
-    stencil: Option<std::sync::Arc<crate::sim::stencil::Stencil>>,
+    /// the nx × ny grid the springs were built on (None: no grid, or the grid forgotten), for the
+    /// stencil kernel's layout where the springs are `build_cloth`'s grid pattern
+    grid: Option<(usize, usize)>,
+    /// a number no other spring set of any `Springs` has carried (clones share it): what caches
+    /// derived from a, b, rest, kind and grid compare
+    topology: u64,
 }
 
 /// What [`Springs::new`] builds from: one entry per spring in each list, in spring order.
@@ -62,8 +66,9 @@ pub struct SpringList {
 }
 
 impl Springs {
-    /// The springs of `list`, all intact, between `points` points; on an nx × ny grid whose
-    /// springs are exactly `build_cloth`'s pattern, with the stencil kernel's layout.
+    /// The springs of `list`, all intact, between `points` points, built on the nx × ny `grid`
+    /// if any (where they are exactly `build_cloth`'s pattern, the force pass runs the stencil
+    /// kernel).
     ///
     /// # Panics
     /// When the lists differ in length, an end is not below `points`, the colours do not cover
@@ -119,13 +124,10 @@ impl Springs {
             incidence_offsets: Vec::new(),
             incidence: Vec::new(),
             grid_order,
-            stencil: None,
+            grid,
+            topology: next_revision(),
         };
         springs.build_incidence(points);
-        if let Some((nx, ny)) = grid {
-            springs.stencil =
-                crate::sim::stencil::Stencil::of(&springs, nx, ny).map(std::sync::Arc::new);
-        }
         springs
     }
 
@@ -171,14 +173,19 @@ impl Springs {
     pub fn grid_order(&self) -> &[u32] {
         &self.grid_order
     }
-    /// The stencil kernel's layout, when the springs are `build_cloth`'s grid pattern.
-    pub fn stencil(&self) -> Option<&std::sync::Arc<crate::sim::stencil::Stencil>> {
-        self.stencil.as_ref()
+    /// The nx × ny grid the springs were built on, if any.
+    pub fn grid(&self) -> Option<(usize, usize)> {
+        self.grid
     }
-    /// Forgets the stencil layout, so the force pass runs the generic per-spring loop (the
-    /// tests compare the two).
+    /// Equal for two spring sets exactly when a, b, rest, kind and grid are (see the field).
+    pub fn topology(&self) -> u64 {
+        self.topology
+    }
+    /// Forgets the grid, so the force pass runs the generic per-spring loop (the tests compare
+    /// the two).
     pub fn drop_stencil(&mut self) {
-        self.stencil = None;
+        self.grid = None;
+        self.topology = next_revision();
     }
     /// Whether each spring is intact.
     pub fn alive(&self) -> &[bool] {

@@ -12,43 +12,34 @@ use glam::DVec3;
 use crate::lab::Integrator;
 use crate::sim::grid::{triangle_points, wind_at_point};
 use crate::sim::integrate::{symplectic_euler, verlet};
-use crate::sim::split_tuner::SplitTuner;
 use crate::sim::stencil::{self, Finish, ForceModel, Io};
-use crate::sim::{par, Cloth, Scene, Springs};
+use crate::sim::{model, par, Cloth, Scene, Springs};
 
-/// Buffers of the force pass kept from step to step (the stencil kernel's live masks, task
-/// windows and spare velocity buffer), and whether a mid-size cloth splits it across threads.
+/// Buffers of the force pass kept from step to step (the stencil kernel's layout, live masks,
+/// task windows and spare velocity buffer).
 #[derive(Default)]
 pub struct ForceKernel {
     stencil: stencil::Scratch,
-    split: SplitTuner,
 }
 
 impl ForceKernel {
-    /// Notes a whole step's `seconds` for the choice of splitting the force pass, where that
-    /// choice is open: a Provot pass follows, more than one thread, and a cloth between
-    /// [`stencil::PAR_MIN_POINTS`] and [`stencil::PAR_MIN_POINTS_SERIAL_STEP`] points.
-    pub fn note_step(&mut self, points: usize, scene: &Scene, seconds: f64) {
-        let open = (stencil::PAR_MIN_POINTS..stencil::PAR_MIN_POINTS_SERIAL_STEP).contains(&points);
-        if open && scene.provot.is_some() && rayon::current_num_threads() > 1 {
-            self.split.record(seconds);
-        }
-    }
-
-    /// The stencil kernel's live rest lengths, which the statistics read too (refreshing them
-    /// when a spring tore since the step's force pass).
-    pub fn live_rest(&mut self) -> &mut stencil::LiveRest {
-        &mut self.stencil.live
+    /// The stencil kernel's layout and live rest lengths, which the statistics read too
+    /// (refreshing them when a spring tore since the step's force pass).
+    pub fn layout(&mut self) -> &mut stencil::Scratch {
+        &mut self.stencil
     }
 }
 
-/// The kernel's constants; `split` from the kernel's [`SplitTuner`].
-fn model(scene: &Scene, split: bool) -> ForceModel {
+/// The kernel's constants. A step whose rest is a serial Provot pass splits its force pass
+/// across threads only from [`stencil::PAR_MIN_POINTS_SERIAL_STEP`] points; with self-collision
+/// the rest of the step is parallel too and the split pays from [`stencil::PAR_MIN_POINTS`]
+/// (docs/decisions.md: on pinned2 the split lost, on self_collision it won).
+fn model(scene: &Scene) -> ForceModel {
     ForceModel {
         k: stiffness(scene),
         kd: scene.spring_damping,
         weight: scene.gravity * scene.point_mass,
-        parallel_from: if scene.provot.is_some() && !split {
+        parallel_from: if scene.provot.is_some() && scene.self_collision.is_none() {
             stencil::PAR_MIN_POINTS_SERIAL_STEP
         } else {
             stencil::PAR_MIN_POINTS
@@ -60,10 +51,9 @@ fn model(scene: &Scene, split: bool) -> ForceModel {
 /// per-spring buffer and gather cost more than they save on smaller spring sets.
 pub const PAR_MIN_SPRINGS: usize = 60_000;
 
-/// The Hooke + damping force of spring `k` on its `a` end (zero for a broken or zero-length
-/// spring); the one formula both the buffered and the fused passes use, so they agree to the bit.
-/// Written without branches on the spring (a broken spring is scaled by 0, a zero length gets a
-/// zero inverse) so the hot loop has none to mispredict.
+/// The Hooke + damping force of spring `k` on its `a` end ([`model::spring_scale`]; zero for a
+/// broken or zero-length spring), which both the buffered and the fused passes use, so they agree
+/// to the bit. A broken spring is scaled by 0 rather than skipped, so the loop has no branch on it.
 #[inline(always)]
 fn spring_force(
     s: &Springs,
@@ -75,14 +65,17 @@ fn spring_force(
 ) -> DVec3 {
     let (a, b) = (s.a()[k] as usize, s.b()[k] as usize);
     let d = pos[b] - pos[a];
-    let l = d.length();
-    let inv_l = if l > 0.0 { 1.0 / l } else { 0.0 };
-    let live = if s.alive()[k] { inv_l } else { 0.0 };
-    let mut f = k_of[s.kind()[k] as usize] * (l - s.rest()[k]);
-    if kd != 0.0 {
-        f += kd * d.dot(vel[b] - vel[a]) * inv_l;
-    }
-    d * (f * live)
+    // l² unfused, as the rest lengths were measured (`DVec3::distance`): a spring at rest gives
+    // exactly no force
+    let (l2, rest, ks) = (d.length_squared(), s.rest()[k], k_of[s.kind()[k] as usize]);
+    let scale = if kd != 0.0 {
+        let dot = model::damping_dot(d.to_array(), (vel[b] - vel[a]).to_array());
+        model::spring_scale::<true>(l2, rest, ks, kd, dot)
+    } else {
+        model::spring_scale::<false>(l2, rest, ks, kd, 0.0)
+    };
+    let live = if s.alive()[k] { scale } else { 0.0 };
+    d * live
 }
 
 fn stiffness(scene: &Scene) -> [f64; 3] {
@@ -113,17 +106,17 @@ pub fn total_forces_with(
     kernel: &mut ForceKernel,
     out: &mut [DVec3],
 ) {
-    if let Some(st) = &cloth.springs.stencil() {
+    if let Some(st) = kernel.stencil.stencil(&cloth.springs) {
         let k = &mut kernel.stencil;
-        k.refresh_live(st, &cloth.springs);
+        k.refresh_live(&st, &cloth.springs);
         let io = Io {
             pos: &cloth.pos,
             vel: &cloth.vel,
             out,
             out_vel: &mut [],
         };
-        let m = model(scene, kernel.split.split());
-        stencil::run(st, k, &m, wind_share, Finish::Store, &cloth.pinned, io);
+        let m = model(scene);
+        stencil::run(&st, k, &m, wind_share, Finish::Store, &cloth.pinned, io);
         return;
     }
     generic_total_forces(cloth, scene, wind_share, out);
@@ -146,12 +139,12 @@ pub fn forces_and_integrate(
         Integrator::Verlet => Finish::Verlet(verlet::Coefficients::of(scene)),
         _ => return false,
     };
-    let Some(st) = cloth.springs.stencil() else {
+    let Some(st) = kernel.stencil.stencil(&cloth.springs) else {
         return false;
     };
-    let m = model(scene, kernel.split.split());
+    let m = model(scene);
     let k = &mut kernel.stencil;
-    k.refresh_live(st, &cloth.springs);
+    k.refresh_live(&st, &cloth.springs);
     // the kernel reads the start-of-step state throughout and writes the next positions into
     // `prev` (Verlet reads each point's own `prev` first) and symplectic Euler's velocities into
     // the spare buffer; swapping them in leaves `prev` holding the start-of-step positions
@@ -164,7 +157,7 @@ pub fn forces_and_integrate(
         out: &mut cloth.prev,
         out_vel: &mut vel_next,
     };
-    stencil::run(st, k, &m, wind_share, finish, &cloth.pinned, io);
+    stencil::run(&st, k, &m, wind_share, finish, &cloth.pinned, io);
     std::mem::swap(&mut cloth.pos, &mut cloth.prev);
     if symplectic {
         std::mem::swap(&mut cloth.vel, &mut vel_next);

@@ -13,7 +13,7 @@ use glam::DVec3;
 use crate::sim::kernels::sums::{
     family_sums, point_sums, spring_sums, PointSums, SpringSums, LANES,
 };
-use crate::sim::stencil::{FamilySlots, LiveRest, Stencil, FAMILIES};
+use crate::sim::stencil::{FamilySlots, LiveRest, Scratch, Stencil, FAMILIES};
 use crate::sim::{par, Cloth, Scene};
 
 /// Wall time spent in each stage of the step pipeline, seconds, summed over all steps.
@@ -154,14 +154,15 @@ impl EnergyBudget {
 }
 
 /// Fills the whole-cloth measures of `stats` from the current state (one pass over points and
-/// springs; it builds the stencil's live rest lengths afresh, where [`measure_with`] reuses them).
+/// springs; it builds the stencil layout and its live rest lengths afresh, where [`measure_with`]
+/// reuses them).
 pub fn measure(cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
-    measure_with(cloth, scene, stats, &mut LiveRest::default());
+    measure_with(cloth, scene, stats, &mut Scratch::default());
 }
 
-/// [`measure`] with the stencil's live rest lengths kept between calls (the `Stepper` passes its
+/// [`measure`] with the stencil layout and its live rest lengths kept between calls (the `Stepper` passes its
 /// force kernel's; they are refreshed here when a spring tore since): no allocation once warm.
-pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut LiveRest) {
+pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, layout: &mut Scratch) {
     let m = scene.point_mass;
     let points = |h: usize| point_half(&cloth.pos, &cloth.vel, scene.gravity, h);
     let mut drift = 0.0f64;
@@ -170,10 +171,11 @@ pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut 
     }
     let s = &cloth.springs;
     let k_of = crate::sim::SpringKind::ALL.map(|kind| scene.spring_k(kind));
-    let (p, e) = match &s.stencil() {
+    let (p, e) = match layout.stencil(s) {
         Some(st) => {
-            live.refresh(st, s);
-            let live = &*live;
+            let st = &*st;
+            layout.live.refresh(st, s);
+            let live = &layout.live;
             // each half of the points with one half of the families, so the point sums are not
             // a serial part of the frame on two threads
             let half = |h: usize| (points(h), stencil_half(&cloth.pos, st, live, k_of, h));
@@ -193,7 +195,7 @@ pub fn measure_with(cloth: &Cloth, scene: &Scene, stats: &mut Stats, live: &mut 
     stats.springs = s.len();
     stats.active_springs = e.active;
     stats.kinetic_energy = 0.5 * m * p.v2;
-    stats.elastic_energy = 0.5 * e.k_stretch2;
+    stats.elastic_energy = e.elastic_j;
     let grav = -m * p.g_dot_x;
     stats.potential_energy = grav + stats.elastic_energy;
     stats.max_speed = p.max_v2.sqrt();
@@ -357,7 +359,10 @@ mod tests {
     fn the_spring_sums_match_a_plain_loop_and_not_the_thread_count() {
         for stencil in [true, false] {
             let (cloth, scene) = jostled(stencil);
-            assert_eq!(cloth.springs.stencil().is_some(), stencil);
+            assert_eq!(
+                crate::sim::stencil::Stencil::of_springs(&cloth.springs).is_some(),
+                stencil
+            );
             assert!(
                 cloth.springs.len() > SPRINGS_PER_PIECE,
                 "the sums are split"
@@ -384,7 +389,7 @@ mod tests {
             for k in (0..s.len()).filter(|&k| s.alive()[k]) {
                 let ends = (cloth.pos[s.a()[k] as usize], cloth.pos[s.b()[k] as usize]);
                 let stretch = ends.0.distance(ends.1) - s.rest()[k];
-                energy += 0.5 * scene.spring_k(s.kind()[k]) * stretch * stretch;
+                energy += crate::sim::model::spring_energy(scene.spring_k(s.kind()[k]), stretch);
                 strain = strain.max(stretch / s.rest()[k]);
                 active += 1;
             }

@@ -21,6 +21,7 @@
 //! (a loop call per family and block instead of per row), the ring by ~10 % at 256².
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 use glam::DVec3;
 
@@ -49,8 +50,8 @@ pub const PAR_MIN_POINTS: usize = 800;
 /// [`PAR_MIN_POINTS`] when the rest of the step is mostly serial (the Provot pass): the worker
 /// has gone to sleep by the next step, and waking it costs more than it saves below this (pinned2
 /// at 32², quiet machine: 17,800–18,700 steps/s on two threads from 800 points, 22,000 from 3,000;
-/// docs/speed.md). Between the two the split is timed both ways and taken where it is faster
-/// (`sim::split_tuner`).
+/// docs/speed.md). Self-collision's parallel stages keep the worker awake: such steps split from
+/// [`PAR_MIN_POINTS`] (`forces::model`).
 pub const PAR_MIN_POINTS_SERIAL_STEP: usize = 3000;
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
@@ -94,6 +95,12 @@ fn has_a(nx: usize, f: usize, i: usize, j: usize) -> bool {
 }
 
 impl Stencil {
+    /// The stencil of `s` on the grid it was built on ([`Stencil::of`]); `None` without one.
+    pub fn of_springs(s: &Springs) -> Option<Stencil> {
+        let (nx, ny) = s.grid()?;
+        Stencil::of(s, nx, ny)
+    }
+
     /// The stencil of `s` on an nx × ny grid, or `None` unless every spring is one of the six grid
     /// families (with its kind), at most one per slot, and every present family is complete.
     pub fn of(s: &Springs, nx: usize, ny: usize) -> Option<Stencil> {
@@ -384,6 +391,8 @@ impl LiveRest {
 /// Buffers the kernel reuses from step to step (kept by the caller, e.g. the `Stepper`).
 #[derive(Default)]
 pub struct Scratch {
+    /// the stencil of the springs last seen, with their `topology`
+    layout: Option<(u64, Option<Arc<Stencil>>)>,
     pub live: LiveRest,
     tasks: Vec<TaskBuffers>,
     /// the other velocity buffer of symplectic Euler (the caller swaps it with the cloth's)
@@ -391,6 +400,19 @@ pub struct Scratch {
 }
 
 impl Scratch {
+    /// The stencil of `springs`, built the first time their topology is seen; `None` unless they
+    /// are `build_cloth`'s pattern on the grid they were built on.
+    pub fn stencil(&mut self, springs: &Springs) -> Option<Arc<Stencil>> {
+        match &self.layout {
+            Some((topology, st)) if *topology == springs.topology() => st.clone(),
+            _ => {
+                let st = Stencil::of_springs(springs).map(Arc::new);
+                self.layout = Some((springs.topology(), st.clone()));
+                st
+            }
+        }
+    }
+
     /// Refreshes the live rest lengths from the springs' flags (nothing to do when none changed
     /// since the last call).
     pub fn refresh_live(&mut self, st: &Stencil, springs: &Springs) {

@@ -44,7 +44,7 @@ impl Stepper {
             return;
         }
         if stats.steps == 0 {
-            stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
+            stats::measure_with(cloth, scene, stats, self.kernel.layout());
             stats.budget = EnergyBudget::at_start(cloth, scene, stats);
         }
         let n = cloth.point_count();
@@ -155,7 +155,6 @@ impl Stepper {
         stats.sim_time_s = stats.steps as f64 * scene.dt;
         let seconds = t.duration_since(started).as_secs_f64();
         stats.wall_time_s += seconds;
-        self.kernel.note_step(n, scene, seconds);
         if stats
             .steps
             .is_multiple_of(scene.steps_per_frame.max(1) as u64)
@@ -167,7 +166,7 @@ impl Stepper {
     /// Refreshes the whole-cloth measures of `stats` and checks for divergence (done every frame by
     /// `step`; call it at any other publish point).
     pub fn publish(&mut self, cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
-        stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
+        stats::measure_with(cloth, scene, stats, self.kernel.layout());
         if stats.diverged.is_none() && stats.steps > 0 {
             if let Some(reason) = stats::divergence(cloth, stats) {
                 stats.diverged = Some(Divergence {

@@ -228,23 +228,7 @@ impl App {
                 v.pitch = (v.pitch + 5.0 * pitch as f64).clamp(-85.0, 85.0);
                 self.needs_render = true;
             }
-            Action::Zoom { closer } => {
-                let v = &mut self.lab.view;
-                // Zooming places the camera by hand, starting from where framing put it.
-                if v.fit {
-                    if let Some((target, distance)) = self.camera {
-                        (v.target, v.distance) = (target, distance);
-                    }
-                    v.fit = false;
-                }
-                v.distance = if closer {
-                    v.distance / 1.1
-                } else {
-                    v.distance * 1.1
-                }
-                .clamp(0.05, 1e3);
-                self.needs_render = true;
-            }
+            Action::Zoom { closer } => self.zoom(closer),
             Action::Frame => {
                 self.lab.view.fit = true;
                 self.reframe = true;
@@ -297,21 +281,7 @@ impl App {
             }
             Action::ApplyTrim => self.apply_trim(),
             Action::Save => self.save(),
-            Action::Close => {
-                if let Some(e) = &mut self.editor {
-                    if e.input.is_some() {
-                        e.input = None;
-                    } else {
-                        self.editor = None;
-                    }
-                } else if self.study.is_some() {
-                    self.study = None;
-                } else if self.trim.is_some() {
-                    self.trim = None;
-                } else {
-                    self.help = false;
-                }
-            }
+            Action::Close => self.close(),
             Action::EditorMove(d) => {
                 if let Some(e) = &mut self.editor {
                     e.move_by(d);
@@ -327,13 +297,7 @@ impl App {
                     line.apply(edit);
                 }
             }
-            Action::EditorCommit => {
-                let Some(e) = &mut self.editor else { return };
-                let (Some(row), Some(line)) = (e.selected_row().cloned(), e.input.take()) else {
-                    return;
-                };
-                self.apply_edit(&row.path, line.text().trim());
-            }
+            Action::EditorCommit => self.commit_edit(),
             Action::KeepMine => {
                 if let Some(c) = self.conflict.take() {
                     // Saving now applies my edits onto what is on disk, keeping their other changes.
@@ -349,6 +313,50 @@ impl App {
                 }
             }
         }
+    }
+
+    fn zoom(&mut self, closer: bool) {
+        let v = &mut self.lab.view;
+        // Zooming places the camera by hand, starting from where framing put it.
+        if v.fit {
+            if let Some((target, distance)) = self.camera {
+                (v.target, v.distance) = (target, distance);
+            }
+            v.fit = false;
+        }
+        v.distance = if closer {
+            v.distance / 1.1
+        } else {
+            v.distance * 1.1
+        }
+        .clamp(0.05, 1e3);
+        self.needs_render = true;
+    }
+
+    /// Esc: the innermost of the editor's prompt, the editor, the study, the trim and help.
+    fn close(&mut self) {
+        if let Some(e) = &mut self.editor {
+            if e.input.is_some() {
+                e.input = None;
+            } else {
+                self.editor = None;
+            }
+        } else if self.study.is_some() {
+            self.study = None;
+        } else if self.trim.is_some() {
+            self.trim = None;
+        } else {
+            self.help = false;
+        }
+    }
+
+    /// Enter in the editor's prompt: the typed value into the selected field.
+    fn commit_edit(&mut self) {
+        let Some(e) = &mut self.editor else { return };
+        let (Some(row), Some(line)) = (e.selected_row().cloned(), e.input.take()) else {
+            return;
+        };
+        self.apply_edit(&row.path, line.text().trim());
     }
 
     /// Puts the trim pane's chosen combination into the lab as unsaved edits, in its order (the

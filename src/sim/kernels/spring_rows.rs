@@ -4,6 +4,7 @@
 use glam::DVec3;
 
 use super::{level, widest_simd, Level};
+use crate::sim::model;
 
 /// Values from one of a task window's arrays to the next where a window fits (up to 4,776 values:
 /// rows of up to ~1,190 points): 597 cache lines, so the twelve arrays never start a multiple of
@@ -337,7 +338,7 @@ unsafe fn spring_loop_avx2<
         let dy = _mm256_sub_pd(ld(pb[1]), ld(pa[1]));
         let dz = _mm256_sub_pd(ld(pb[2]), ld(pa[2]));
         let l2 = _mm256_fmadd_pd(dz, dz, _mm256_fmadd_pd(dy, dy, _mm256_mul_pd(dx, dx)));
-        // `lengths`: the quotient beside the root, not after it
+        // `model::lengths`: the quotient beside the root, not after it
         let l = _mm256_sqrt_pd(l2);
         let inv_l2 = _mm256_div_pd(one, l2);
         let rest = ld(e.rest);
@@ -351,7 +352,7 @@ unsafe fn spring_loop_avx2<
         } else {
             _mm256_mul_pd(stretch, _mm256_mul_pd(l, inv_l2))
         };
-        // `zero_if_nan`: dead slots (a NaN rest length) and coincident ends (0 · ∞) give NaN
+        // `model::spring_scale`'s NaN test: dead slots (a NaN rest length), coincident ends (0 · ∞)
         let defined = _mm256_cmp_pd::<_CMP_ORD_Q>(s, s);
         ([dx, dy, dz], _mm256_and_pd(defined, s))
     };
@@ -412,37 +413,7 @@ unsafe fn spring_loop_avx2<
     }
 }
 
-/// l, 1/l and 1/l² of a spring from l² (∞ and NaN when l² is 0: see `zero_if_nan`), as the AVX2
-/// loop rounds them: 1/l² is divided while the root is taken, and 1/l = l · 1/l², so the divider's
-/// two operations run side by side instead of one after the other. The force's scale is then
-/// k (l − rest) / l undamped and (k (l − rest) · l + kd (d · Δv)) / l² damped (one fused
-/// multiply-add, no 1/l: an operation fewer per slot), the generic pass's
-/// (k (l − rest) + kd (d · Δv) / l) / l.
-#[inline(always)]
-fn lengths(l2: f64) -> (f64, f64, f64) {
-    let l = l2.sqrt();
-    let inv_l2 = 1.0 / l2;
-    (l, l * inv_l2, inv_l2)
-}
-
-/// A force's scale, or 0 where it is NaN. On a finite state the scale is NaN exactly where the
-/// slot must give no force: a slot with no live spring (its rest length is NaN, `LiveRest`) and
-/// a spring whose ends coincide (l = 0: k (l − rest) · l and d · Δv are 0, times 1/l² = ∞). One
-/// test on the scale instead of one for l² > 0 and one for the rest length takes two of the AVX2
-/// loop's operations per four slots out. A state already past divergence (non-finite positions, or ends
-/// 1e154 m apart) gets no spring force where it used to get NaN; the stepper reports it from the
-/// positions all the same.
-#[inline(always)]
-fn zero_if_nan(s: f64) -> f64 {
-    if s.is_nan() {
-        0.0
-    } else {
-        s
-    }
-}
-
-/// The formula of `forces::spring_force` (its inverse lengths as `lengths` rounds them), slot by
-/// slot into `force`, then the sums.
+/// [`model::spring_scale`] slot by slot into `force`, then the sums.
 #[inline(always)]
 pub(crate) fn spring_row_portable(
     e: &Ends,
@@ -462,16 +433,14 @@ pub(crate) fn spring_row_portable(
     let fused_sums = matches!(targets.b, BEnds::Row(_));
     for t in 0..m {
         let [dx, dy, dz] = d(t);
-        let (l, inv_l, inv_l2) = lengths(squared_length(dx, dy, dz));
-        let s = zero_if_nan(if damped {
-            let dot = dz.mul_add(
-                wb[t] - wa[t],
-                dy.mul_add(vb[t] - va[t], dx * (ub[t] - ua[t])),
-            );
-            (k * (l - rest[t])).mul_add(l, kd * dot) * inv_l2
+        let l2 = squared_length(dx, dy, dz);
+        let s = if damped {
+            let dv = [ub[t] - ua[t], vb[t] - va[t], wb[t] - wa[t]];
+            let dot = model::damping_dot([dx, dy, dz], dv);
+            model::spring_scale::<true>(l2, rest[t], k, kd, dot)
         } else {
-            k * (l - rest[t]) * inv_l
-        });
+            model::spring_scale::<false>(l2, rest[t], k, kd, 0.0)
+        };
         if fused_sums {
             fx[t] = s;
         } else {
@@ -518,7 +487,7 @@ fn squared_length(dx: f64, dy: f64, dz: f64) -> f64 {
 /// and two Newton steps y ← y (3/2 − l²/2 · y²) (error ~2⁻⁵⁶ before rounding); l = l² · y.
 /// Multiply-adds are fused (the Newton steps, the damping dot product and term, both ends' sums
 /// in other rows): faster than `vsqrtpd` + `vdivpd`, at the price of the last bits (the other
-/// levels round as `lengths` does).
+/// levels round as `model::lengths` does; tests/spring_rows bound the difference).
 ///
 /// A horizontal family's `b` ends lie in its own `a` range, dx slots back: each vector of `a`-end
 /// sums is held in registers until the next vector's forces are in, then stored less the forces

@@ -4,6 +4,7 @@
 use glam::DVec3;
 
 use super::widest_simd;
+use crate::sim::model;
 
 /// Sums and extremes are taken in this many interleaved lanes (point or spring k in lane k % 8),
 /// combined in lane order: vectorisable, and one fixed order, whatever the thread count.
@@ -58,9 +59,9 @@ impl PointSums {
     }
 }
 
-/// Σ k·stretch², max strain (springs with a rest length) and the count over the live springs.
+/// Σ elastic energy (J), max strain (springs with a rest length) and the count over the live springs.
 pub struct SpringSums {
-    pub k_stretch2: f64,
+    pub elastic_j: f64,
     /// the largest strain as stretch / rest (rest > 0), kept apart so no spring pays a division
     pub max_strain: (f64, f64),
     pub active: usize,
@@ -69,7 +70,7 @@ pub struct SpringSums {
 impl SpringSums {
     /// No springs.
     pub const NONE: SpringSums = SpringSums {
-        k_stretch2: 0.0,
+        elastic_j: 0.0,
         max_strain: (0.0, 1.0),
         active: 0,
     };
@@ -77,7 +78,7 @@ impl SpringSums {
     /// `self` then `later` (the springs after it), in that order.
     pub fn then(self, later: SpringSums) -> SpringSums {
         SpringSums {
-            k_stretch2: self.k_stretch2 + later.k_stretch2,
+            elastic_j: self.elastic_j + later.elastic_j,
             max_strain: larger_strain(self.max_strain, later.max_strain),
             active: self.active + later.active,
         }
@@ -107,7 +108,7 @@ struct Slots<'a> {
     k: f64,
 }
 
-/// Running spring sums, spring t in lane t % LANES: k·stretch², the largest strain as (stretch,
+/// Running spring sums, spring t in lane t % LANES: elastic energy, the largest strain as (stretch,
 /// rest) (comparing cross products instead of dividing keeps a spring at one square root), live
 /// springs.
 struct Lanes {
@@ -132,7 +133,11 @@ impl Lanes {
     /// the loops around it vectorise.
     #[inline(always)]
     fn push(&mut self, l: usize, k: f64, stretch: f64, rest: f64, live: bool) {
-        self.e[l] += if live { k * stretch * stretch } else { 0.0 };
+        self.e[l] += if live {
+            model::spring_energy(k, stretch)
+        } else {
+            0.0
+        };
         let larger = live & (rest > 0.0) & (stretch * self.den[l] > self.num[l] * rest);
         self.num[l] = if larger { stretch } else { self.num[l] };
         self.den[l] = if larger { rest } else { self.den[l] };
@@ -142,7 +147,7 @@ impl Lanes {
     /// The lanes combined in lane order.
     fn total(self) -> SpringSums {
         let lane = |l: usize| SpringSums {
-            k_stretch2: self.e[l],
+            elastic_j: self.e[l],
             max_strain: (self.num[l], self.den[l]),
             active: self.active[l] as usize,
         };
@@ -211,6 +216,7 @@ unsafe fn family_sums_avx2(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) 
     let m = a.len();
     assert!(b.len() == m && rest_live.len() == m);
     let (zero, one, kv) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0), _mm256_set1_pd(k));
+    let half = _mm256_set1_pd(0.5);
     // lanes 0..4 and 4..8 of Lanes' e, num, den and active
     let mut e = [zero; 2];
     let mut num = [zero; 2];
@@ -236,7 +242,8 @@ unsafe fn family_sums_avx2(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) 
             );
             let stretch = _mm256_sub_pd(_mm256_sqrt_pd(l2), r);
             let live = _mm256_cmp_pd::<_CMP_ORD_Q>(r, r);
-            let energy = _mm256_mul_pd(_mm256_mul_pd(kv, stretch), stretch);
+            // `model::spring_energy`: ½ (k · stretch · stretch)
+            let energy = _mm256_mul_pd(half, _mm256_mul_pd(_mm256_mul_pd(kv, stretch), stretch));
             e[h] = _mm256_add_pd(e[h], _mm256_and_pd(live, energy));
             // `push`'s live & (rest > 0) & (stretch · den > num · rest): a NaN rest fails
             // rest > 0 already
@@ -351,7 +358,7 @@ mod tests {
                 let vector = unsafe { family_sums_avx2(&a, &b, &rest, 40.0) };
                 let bits = |s: &SpringSums| {
                     (
-                        s.k_stretch2.to_bits(),
+                        s.elastic_j.to_bits(),
                         s.max_strain.0.to_bits(),
                         s.max_strain.1.to_bits(),
                         s.active,

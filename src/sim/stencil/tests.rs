@@ -42,7 +42,7 @@ fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 /// Total forces through the stencil kernel and through the generic pass (stencil removed).
 fn both_ways(cloth: &Cloth, scene: &Scene, wind: &[DVec3], threads: usize) -> [Vec<DVec3>; 2] {
     assert!(
-        cloth.springs.stencil().is_some(),
+        Stencil::of_springs(&cloth.springs).is_some(),
         "build_cloth gave no stencil"
     );
     let n = cloth.point_count();
