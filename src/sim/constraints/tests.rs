@@ -3,6 +3,7 @@
 use super::*;
 use crate::lab::Lab;
 use crate::sim::build::{build_cloth, SplitMix64};
+use crate::sim::kernels::sweep::WordBits;
 
 const LIMIT: f64 = 0.1;
 
@@ -146,7 +147,10 @@ fn the_worklist_moves_every_point_exactly_as_full_sweeps_do() {
     let mut p = Provot::default();
     let mut reference = c.pos.clone();
     p.refresh(&c, LIMIT);
-    assert!(p.regions[1].is_empty(), "a small grid is one region");
+    assert!(
+        p.order.regions()[1].is_empty(),
+        "a small grid is one region"
+    );
     let (sweeps, _) = full_sweeps(&p, &mut reference, 0..p.a.len());
     let r = p.run(&mut c, LIMIT);
     assert!(sweeps >= 3, "the shake needs several sweeps ({sweeps})");
@@ -165,7 +169,7 @@ fn a_split_grid_moves_every_point_exactly_as_full_sweeps_of_halves_then_band_do(
     let mut p = Provot::default();
     p.refresh(&c, LIMIT);
     let slots = |r: &std::ops::Range<usize>| r.start * 64..(r.end * 64).min(p.a.len());
-    let [left, right, band] = p.regions.clone().map(|r| slots(&r));
+    let [left, right, band] = p.order.regions().clone().map(|r| slots(&r));
     assert!(!right.is_empty() && !band.is_empty());
     // every constrained spring is in one region, the band's cross the middle column
     let constrained: usize = [&left, &right, &band]
@@ -203,8 +207,8 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
     c.springs.kill(17);
     let mut p = Provot::default();
     p.refresh(&c, LIMIT);
-    assert!(!p.regions[2].is_empty(), "a band");
-    let region = |k: usize| p.regions.iter().position(|r| r.contains(&(k / 64)));
+    assert!(!p.order.regions()[2].is_empty(), "a band");
+    let region = |k: usize| p.order.regions().iter().position(|r| r.contains(&(k / 64)));
     let live = |k: usize| p.spring[k] != u32::MAX;
     // the slots of some entries of a point's word list, masked
     let slots = |entries: &[WordBits], mask: u64| -> Vec<usize> {
@@ -236,10 +240,8 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
             }
             let point = point as usize;
             want.extend(at[point].iter().filter(|&&s| s != k));
-            let o =
-                p.point_words_offsets[point] as usize..p.point_words_offsets[point + 1] as usize;
-            let list = &p.point_words[o];
-            let cuts = p.cuts_of[k][end];
+            let list = p.order.point_list(point);
+            let cuts = p.order.cuts_of(k)[end];
             let (first, own, last) = (
                 cuts.own_first as usize,
                 cuts.own as usize,
@@ -289,7 +291,7 @@ fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_movi
     c.springs.kill(5);
     let mut p = Provot::default();
     p.refresh(&c, LIMIT);
-    assert!(p.regions[1].is_empty() && p.slot_own.len() == p.a.len());
+    assert!(p.order.regions()[1].is_empty() && p.order.slot_list(0).is_some());
     let live = |k: usize| p.spring[k] != u32::MAX;
     let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
     for s in (0..p.a.len()).filter(|&s| live(s)) {
@@ -305,16 +307,11 @@ fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_movi
             }
         }
         (want.sort_unstable(), want.dedup());
-        let list =
-            &p.slot_words[p.slot_words_offsets[k] as usize..p.slot_words_offsets[k + 1] as usize];
+        let (list, own) = p.order.slot_list(k).expect("merged lists");
         // one entry a word, ascending, so the words before and after k's own entry are the
         // springs behind and ahead of k in a forward round
         assert!(list.windows(2).all(|e| e[0].word < e[1].word), "slot {k}");
-        assert_eq!(
-            list[p.slot_own[k] as usize].word as usize,
-            k / 64,
-            "slot {k}"
-        );
+        assert_eq!(list[own].word as usize, k / 64, "slot {k}");
         let got: Vec<usize> = list
             .iter()
             .flat_map(|e| {

@@ -13,6 +13,7 @@ pub mod plane;
 pub mod provot;
 pub mod spring_rows;
 pub mod sums;
+pub mod sweep;
 pub mod vector;
 
 pub use level::{level, vector_unit, Level};

@@ -1,0 +1,163 @@
+//! The Provot pass's sweep order on a grid, and the key its cache is rebuilt on.
+
+use crate::sim::kernels::provot as kernels;
+use crate::sim::Cloth;
+
+/// Orders of one region with at most this many slots get per-slot word lists
+/// (`SweepOrder`): 6 × [`SPLIT_MIN_POINTS`], so every grid that is not split (about
+/// 230 bytes a slot: 2.7 MB more peak memory on pinned2's 50², 5.6 MB at 63 × 64).
+pub const MERGED_MAX_SLOTS: usize = 6 * SPLIT_MIN_POINTS;
+
+/// From this many points on, a grid is swept as two halves and the band between them, the halves
+/// on two threads when there are two (below it, one region: the band's extra rounds would cost
+/// more than the halves save).
+pub const SPLIT_MIN_POINTS: usize = 4096;
+
+/// The grid's family offsets ([`crate::sim::grid::FAMILY_STEP`]) as signed pairs.
+const FAMILY_STEPS: [(i64, i64); crate::sim::grid::FAMILIES] = {
+    let mut out = [(0, 0); crate::sim::grid::FAMILIES];
+    let mut f = 0;
+    while f < out.len() {
+        let (dx, dy) = crate::sim::grid::FAMILY_STEP[f];
+        out[f] = (dx as i64, dy as i64);
+        f += 1;
+    }
+    out
+};
+
+/// What the cached springs were built from; a change rebuilds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct CacheKey {
+    nx: usize,
+    ny: usize,
+    springs: usize,
+    /// `Springs::alive_revision`
+    alive: u64,
+    pins: usize,
+    pin_hash: u64,
+    rest_probe: [u64; 2],
+}
+
+impl CacheKey {
+    pub(super) fn of(cloth: &Cloth) -> CacheKey {
+        let s = &cloth.springs;
+        // eight pin flags at a time (this runs every step): a count and a hash of where they are
+        let (mut pins, mut pin_hash) = (0, 0u64);
+        let flags: &[u8] = bytemuck::cast_slice(&cloth.pinned);
+        for (w, eight) in flags.chunks(8).enumerate() {
+            // flag i in byte i (a short last chunk padded with zeros): one load, not a shift per flag
+            let mut bytes = [0u8; 8];
+            bytes[..eight.len()].copy_from_slice(eight);
+            let word = u64::from_le_bytes(bytes);
+            if word != 0 {
+                pins += word.count_ones() as usize;
+                pin_hash =
+                    pin_hash.rotate_left(7) ^ (word ^ w as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            }
+        }
+        let probe = |k: Option<&f64>| k.map_or(0, |r| r.to_bits());
+        CacheKey {
+            nx: cloth.nx,
+            ny: cloth.ny,
+            springs: s.len(),
+            alive: s.alive_revision(),
+            pins,
+            pin_hash,
+            rest_probe: [probe(s.rest().first()), probe(s.rest().last())],
+        }
+    }
+}
+
+/// Which part of a split grid a region of the sweep order is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Part {
+    /// columns left of the split: both ends at i < c
+    Left,
+    /// both ends at i ≥ c
+    Right,
+    /// one end on each side
+    Band,
+}
+
+/// The sweep order of a grid: the left half, the right half, the band (each starting on a
+/// 64-slot word, the slots between them empty), and within each, row by row and family by family
+/// over the points whose spring lies in it. Returns the runs with their families, and the
+/// regions' first slots (right, band) and the total.
+fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
+    let split = nx * ny >= SPLIT_MIN_POINTS && nx >= 8;
+    let c = if split { nx / 2 } else { nx } as i64;
+    let mut runs = Vec::new();
+    let mut first = 0usize;
+    let mut starts = [0usize; 3];
+    for (r, part) in [Part::Left, Part::Right, Part::Band]
+        .into_iter()
+        .enumerate()
+    {
+        if r > 0 {
+            first = first.next_multiple_of(64);
+            starts[r - 1] = first;
+        }
+        for j in 0..ny {
+            for (f, &(di, dj)) in FAMILY_STEPS.iter().enumerate() {
+                if !present[f] || (j as i64) < dj {
+                    continue;
+                }
+                // a = (i, j), b = (i − di, j − dj) on the grid; the part cuts the range of i
+                let (mut lo, mut hi) = (di.max(0), nx as i64 + di.min(0));
+                match part {
+                    Part::Left => hi = hi.min(c + di.min(0)),
+                    Part::Right => lo = lo.max(c + di.max(0)),
+                    Part::Band => (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0))),
+                }
+                if hi <= lo {
+                    continue;
+                }
+                let run = kernels::Run {
+                    first: first as u32,
+                    len: (hi - lo) as u32,
+                    a: (j as i64 * nx as i64 + lo) as u32,
+                    offset: (dj * nx as i64 + di) as u32,
+                };
+                runs.push((run, f as u8));
+                first += (hi - lo) as usize;
+            }
+        }
+    }
+    starts[2] = first;
+    (runs, starts)
+}
+
+/// The grid sweep order (`grid_runs`) and for each of its slots the spring there (u32::MAX for
+/// none), when every spring is a grid spring with its `a` end the later point and no two share a
+/// slot.
+pub(super) fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
+    let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
+    let n = nx * ny;
+    let mut family = vec![0u8; s.len()];
+    let mut present = [false; 6];
+    for k in 0..s.len() {
+        let (a, b) = (s.a()[k] as usize, s.b()[k] as usize);
+        let (da, db) = ((a % nx, a / nx), (b % nx, b / nx));
+        let d = (da.0 as i64 - db.0 as i64, da.1 as i64 - db.1 as i64);
+        let f = FAMILY_STEPS.iter().position(|&f| f == d)?;
+        family[k] = f as u8;
+        present[f] = true;
+    }
+    let (runs, starts) = grid_runs(nx, ny, present);
+    // the slot of (family, a end)
+    let mut slot_of = vec![u32::MAX; 6 * n];
+    for &(run, f) in &runs {
+        for i in 0..run.len {
+            slot_of[f as usize * n + (run.a + i) as usize] = run.first + i;
+        }
+    }
+    let mut slots = vec![u32::MAX; starts[2]];
+    for k in 0..s.len() {
+        let slot = slot_of[family[k] as usize * n + s.a()[k] as usize];
+        if slot == u32::MAX || slots[slot as usize] != u32::MAX {
+            return None;
+        }
+        slots[slot as usize] = k as u32;
+    }
+    Some((runs.into_iter().map(|(r, _)| r).collect(), starts, slots))
+}
