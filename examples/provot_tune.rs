@@ -18,6 +18,7 @@ fn main() {
         over_relax: arg(2, d.over_relax),
         slack: arg(3, d.slack),
         max_sweeps: arg(4, d.max_sweeps as f64) as u32,
+        ..d
     };
     let mut run = Run::new(&lab);
     run.stepper.provot.params = params;
