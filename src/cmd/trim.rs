@@ -121,7 +121,7 @@ pub fn main(args: Args) -> CmdResult {
         }
         println!("{}", summary(&result));
     }
-    if chosen.verdict != "within" {
+    if chosen.verdict != "within" || !result.judged() {
         return Ok(exit::CHECK_FAILED);
     }
     if args.write {
@@ -174,6 +174,13 @@ pub fn row_line(r: &Row, by_stats: bool) -> String {
 /// The closing line: what the chosen lab changes and what it saves.
 pub fn summary(t: &trim::Trim) -> String {
     let c = t.chosen();
+    if !t.judged() {
+        let reference = t.reference.error.max(t.reference.error_frames);
+        return format!(
+            "the reference's own error {reference:.1e} is over {:.1e} (RK4 at half its step differs by that much): nothing can be judged at this tolerance; try a looser one or a shorter --until",
+            t.tolerance
+        );
+    }
     let fields: Vec<String> = c.edits.iter().map(|(k, v)| format!("{k} = {v}")).collect();
     match c.error {
         Some(e) if c.verdict == "within" => format!(

@@ -130,7 +130,11 @@ pub fn trajectory(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Tra
     let (steps, dt) = steps_for(dt, opts.until, opts.samples);
     let mut run = prepare(lab, method, dt, opts);
     let per = steps / opts.samples.max(1) as u64;
-    run.scene.steps_per_frame = per.min(u32::MAX as u64) as u32;
+    // the lab's frame at this step, not the sample's: self-collision spreads its push over a
+    // frame's steps (`apply_pushes`), so the push per second stays the lab's at any step
+    run.scene.steps_per_frame = (1.0 / (lab.sim.fps * dt))
+        .round()
+        .clamp(1.0, u32::MAX as f64) as u32;
     let mut frames = Vec::with_capacity(opts.samples);
     let mut stats = Vec::with_capacity(opts.samples);
     let mut exploded = None;

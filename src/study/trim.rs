@@ -111,6 +111,16 @@ impl Trim {
             .last()
             .expect("a trim has the lab as written at least")
     }
+
+    /// Whether the reference is good enough to judge at the tolerance: its own error (RK4 at
+    /// half its step) within it. When it is not, no verdict is certain.
+    pub fn judged(&self) -> bool {
+        judged(&self.reference, self.tolerance)
+    }
+}
+
+fn judged(reference: &Reference, tolerance: f64) -> bool {
+    reference.error.max(reference.error_frames) <= tolerance
 }
 
 /// How to trim.
@@ -295,11 +305,19 @@ pub fn trim(lab: &Lab, settings: &Settings, hooks: &Hooks) -> Option<Trim> {
     let combination = rows.last().expect("just pushed").clone();
     let mut method = None;
     let mut chosen_edits = combination.edits.clone();
-    if settings.method && combination.error.is_some() {
+    // a reference whose own error is over the tolerance cannot tell a setting within it from
+    // one over it: tune's search would only spend time
+    if settings.method && judged(&reference, tolerance) && combination.error.is_some() {
         let model = edited(lab, &combination.edits).expect("a measured combination is valid");
         let score = |t: &Trajectory| {
             let e = judge.score(&model, t).0;
             (e, e)
+        };
+        // a setting no cheaper than the combination at the lab's method would not be kept
+        let against = tune::Against {
+            reference: reference.clone(),
+            score: &score,
+            cap: combination.cost,
         };
         let tuning = tune::search(
             &model,
@@ -307,8 +325,7 @@ pub fn trim(lab: &Lab, settings: &Settings, hooks: &Hooks) -> Option<Trim> {
             &opts,
             settings.threads,
             progress,
-            reference.clone(),
-            &score,
+            against,
         );
         let beats = |c: &tune::Choice| combination.cost.is_none_or(|own| c.cost < own);
         if let Some(c) = tuning.choice.filter(beats) {

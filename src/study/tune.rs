@@ -229,22 +229,40 @@ pub fn tune_with_progress(
     progress.set_total(reference_runs(lab));
     let (reference_run, reference) = reference(lab, tolerance, &opts, size, springs, progress);
     let score = |t: &Trajectory| errors(t, &reference_run, by_stats, size, springs);
-    search(lab, tolerance, &opts, threads, progress, reference, &score)
+    let against = Against {
+        reference,
+        score: &score,
+        cap: None,
+    };
+    search(lab, tolerance, &opts, threads, progress, against)
 }
 
-/// The search of [`tune`] against a reference already run: `score` gives a run's (end-time,
-/// sampled-frame) errors against it, so a caller may compare a changed model (`trim` compares a
-/// coarser grid resampled onto the reference's). `opts` must be [`frame_aligned`]; `progress`
-/// gets the search's runs added to its total.
+/// What [`search`] scores its runs against.
+pub struct Against<'a> {
+    pub reference: Reference,
+    /// a run's (end-time, sampled-frame) errors against the reference
+    pub score: &'a dyn Fn(&Trajectory) -> (f64, f64),
+    /// a cost the choice must beat (trim's model at the lab's own method): a run predicted to
+    /// cost no less is dominated from the start
+    pub cap: Option<f64>,
+}
+
+/// The search of [`tune`] against a reference already run, so a caller may compare a changed
+/// model (`trim` compares a coarser grid resampled onto the reference's). `opts` must be
+/// [`frame_aligned`]; `progress` gets the search's runs added to its total.
 pub fn search(
     lab: &Lab,
     tolerance: f64,
     opts: &Options,
     threads: usize,
     progress: &Progress,
-    reference: Reference,
-    score: &dyn Fn(&Trajectory) -> (f64, f64),
+    against: Against,
 ) -> Tuning {
+    let Against {
+        reference,
+        score,
+        cap,
+    } = against;
     let opts = opts.clone();
     let by_stats = compared_by_statistics(lab);
     let spfs = candidate_spf(lab);
@@ -273,7 +291,10 @@ pub fn search(
                     cost: unit_cost.map_or(0.0, |u| u * spf as f64 * w),
                     verdict: "dominated",
                 };
-                let best_cost = best.map(|b| candidates[b].cost);
+                let best_cost = match (best.map(|b| candidates[b].cost), cap) {
+                    (Some(b), Some(c)) => Some(b.min(c)),
+                    (b, c) => b.or(c),
+                };
                 if let (Some(_), Some(bc)) = (unit_cost, best_cost) {
                     if c.cost >= bc {
                         // finer steps of this setting cost more still

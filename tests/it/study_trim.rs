@@ -7,9 +7,11 @@ use std::process::Command;
 use clothlab::lab::{parse_toml, Lab};
 use clothlab::out::progress::Progress;
 use clothlab::sim::build::build_cloth;
-use clothlab::study::resample::{grid_edits, onto};
+use clothlab::sim::run::{simulate, Duration};
+use clothlab::study::resample::{comparable, grid_edits, grid_of, onto};
 use clothlab::study::trim::{edited, trim, Hooks, Part, Row, Settings, Trim};
-use clothlab::study::{rms_error, Options};
+use clothlab::study::tune::{self, frame_aligned};
+use clothlab::study::{cloth_size, errors, rms_error, trajectory, Options};
 use glam::DVec3;
 
 /// A flat horizontal cloth (no jitter) on an nx × ny grid.
@@ -92,6 +94,11 @@ pinned = [[0, 6], [6, 6]]
 ";
 
 fn trimmed(lab: &Lab, tolerance: f64, until: f64) -> Trim {
+    trimmed_with(lab, tolerance, until, false)
+}
+
+/// [`trimmed`], with tune's search for the method and step when `method`.
+fn trimmed_with(lab: &Lab, tolerance: f64, until: f64, method: bool) -> Trim {
     let on_row = |_: &Row| {};
     let hooks = Hooks {
         progress: &Progress::hidden(),
@@ -105,7 +112,7 @@ fn trimmed(lab: &Lab, tolerance: f64, until: f64) -> Trim {
             ..Options::default()
         },
         threads: 1,
-        method: false,
+        method,
     };
     trim(lab, &settings, &hooks).expect("not cancelled")
 }
@@ -151,6 +158,85 @@ fn a_candidate_that_explodes_is_marked_exploded() {
     assert!(bending.reason.is_some());
     assert_eq!(row(&t, "as written").verdict, "exploded");
     assert_eq!(row(&t, "grid 5×5").verdict, "droppable");
+}
+
+#[test]
+fn the_chosen_lab_s_error_is_a_run_of_the_chosen_lab() {
+    let lab = parse_toml(HANGING, "hanging.toml").unwrap();
+    let (tolerance, until) = (5e-2, 0.1);
+    let t = trimmed_with(&lab, tolerance, until, true);
+    let chosen = t.chosen();
+    assert_eq!(chosen.verdict, "within");
+    // at 5e-2 the 7² cloth gets a coarser grid and tune's method: the chosen lab differs from
+    // every row before it and its run is its own
+    assert!(t.method.is_some(), "{:#?}", t.rows);
+    let fields: Vec<&str> = chosen.edits.iter().map(|(f, _)| f.as_str()).collect();
+    assert!(
+        fields.contains(&"cloth.nx") && fields.contains(&"sim.integrator"),
+        "{fields:?}"
+    );
+    // the chosen lab run from its edits, against the full model's reference, reads the same
+    let model = edited(&lab, &chosen.edits).unwrap();
+    let opts = frame_aligned(
+        &lab,
+        &Options {
+            until,
+            ..Options::default()
+        },
+    );
+    let (size, springs) = (cloth_size(&lab), build_cloth(&lab).springs.len() as f64);
+    let (reference, r) =
+        tune::reference(&lab, tolerance, &opts, size, springs, &Progress::hidden());
+    assert_eq!(r.dt, t.reference.dt);
+    let run = trajectory(&model, model.sim.integrator, model.sim.dt(), &opts);
+    let ratio = springs / build_cloth(&model).springs.len() as f64;
+    let resampled = comparable(&run, grid_of(&model), grid_of(&lab), ratio);
+    let (e, ef) = errors(&resampled, &reference, false, size, springs);
+    let reported = chosen.error.unwrap();
+    assert!(
+        (reported - e.max(ef)).abs() <= 1e-9 * reported,
+        "reported {reported}, the chosen lab's run {}",
+        e.max(ef)
+    );
+    assert!(reported <= tolerance);
+}
+
+/// A small cloth that falls onto a plane and folds onto itself, self-collision on.
+const FOLDING: &str = "[cloth]
+nx = 12
+ny = 12
+orientation = \"vertical\"
+pinned = []
+offset = [0.0, 0.3, 0.0]
+[sim]
+integrator = \"symplectic_euler\"
+provot = false
+[self_collision]
+enabled = true
+[[plane]]
+";
+
+#[test]
+fn a_study_run_at_the_lab_s_step_is_the_lab_s_own_run() {
+    // trim and tune score the lab as it runs: self-collision's push (spread over a frame's
+    // steps) must be the lab's in a study run too, whatever the samples
+    let lab = parse_toml(FOLDING, "folding.toml").unwrap();
+    let opts = frame_aligned(
+        &lab,
+        &Options {
+            until: 0.6,
+            ..Options::default()
+        },
+    );
+    let t = trajectory(&lab, lab.sim.integrator, lab.sim.dt(), &opts);
+    assert_eq!(t.dt, lab.sim.dt());
+    let own = simulate(&lab, Duration::Steps(t.steps));
+    assert!(
+        own.stats.self_collision_pairs_peak > 0,
+        "the cloth must touch itself for this test to mean anything"
+    );
+    let e = rms_error(t.frames.last().unwrap(), &own.cloth.pos, cloth_size(&lab));
+    assert!(e < 1e-12, "the study's run is {e} from the lab's own");
 }
 
 fn clothlab(args: &[&str]) -> std::process::Output {
