@@ -201,10 +201,14 @@ fn the_chosen_lab_s_error_is_a_run_of_the_chosen_lab() {
     assert!(reported <= tolerance);
 }
 
-/// A small cloth that falls onto a plane and folds onto itself, self-collision on.
+/// A small cloth (30 cm, points 2.7 cm apart, pushed apart closer than 2.4 cm) that falls onto
+/// a plane and folds onto itself, self-collision on.
 const FOLDING: &str = "[cloth]
 nx = 12
 ny = 12
+width = 0.3
+height = 0.3
+thickness = 0.012
 orientation = \"vertical\"
 pinned = []
 offset = [0.0, 0.3, 0.0]
