@@ -201,6 +201,39 @@ fn the_chosen_lab_s_error_is_a_run_of_the_chosen_lab() {
     assert!(reported <= tolerance);
 }
 
+#[test]
+fn a_reference_not_converged_at_the_tolerance_judges_nothing() {
+    // RK4 at 1/32 of the step still differs from itself at half that step by far more than
+    // 1e-17: no verdict at that tolerance is certain, so tune's search is not run
+    let lab = parse_toml(HANGING, "hanging.toml").unwrap();
+    let t = trimmed_with(&lab, 1e-17, 0.1, true);
+    assert!(!t.judged());
+    assert!(t.reference.error.max(t.reference.error_frames) > 1e-17);
+    assert!(t.method.is_none());
+    assert_eq!(t.chosen().change, "chosen (the lab's method and step)");
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hanging.toml");
+    std::fs::write(&path, HANGING).unwrap();
+    let file = path.to_str().unwrap();
+    let out = clothlab(&[
+        "trim",
+        file,
+        "--tolerance",
+        "1e-17",
+        "--until",
+        "0.1",
+        "--write",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("is over 1.0e-17 (RK4 at half its step differs by that much): nothing can be judged at this tolerance"),
+        "{stdout}"
+    );
+    // nothing is written from a trim that judged nothing
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), HANGING);
+}
+
 /// A small cloth (30 cm, points 2.7 cm apart, pushed apart closer than 2.4 cm) that falls onto
 /// a plane and folds onto itself, self-collision on.
 const FOLDING: &str = "[cloth]
