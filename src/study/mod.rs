@@ -127,16 +127,21 @@ pub fn prepare(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Run {
     run
 }
 
+/// The steps of the lab's frame at step `dt`: a study run's `steps_per_frame`, not its sample
+/// interval's, because self-collision spreads its push over a frame's steps (`apply_pushes`), so
+/// the push per second stays the lab's at any step.
+pub fn lab_frame_steps(lab: &Lab, dt: f64) -> u32 {
+    (1.0 / (lab.sim.fps * dt))
+        .round()
+        .clamp(1.0, u32::MAX as f64) as u32
+}
+
 /// Runs `lab` with `method` at (about) `dt` to `opts.until`, recording every sample frame.
 pub fn trajectory(lab: &Lab, method: Integrator, dt: f64, opts: &Options) -> Trajectory {
     let (steps, dt) = steps_for(dt, opts.until, opts.samples);
     let mut run = prepare(lab, method, dt, opts);
     let per = steps / opts.samples.max(1) as u64;
-    // the lab's frame at this step, not the sample's: self-collision spreads its push over a
-    // frame's steps (`apply_pushes`), so the push per second stays the lab's at any step
-    run.scene.steps_per_frame = (1.0 / (lab.sim.fps * dt))
-        .round()
-        .clamp(1.0, u32::MAX as f64) as u32;
+    run.scene.steps_per_frame = lab_frame_steps(lab, dt);
     let mut frames = Vec::with_capacity(opts.samples);
     let mut stats = Vec::with_capacity(opts.samples);
     let mut exploded = None;

@@ -61,7 +61,7 @@ pub fn survives(lab: &Lab, method: Integrator, dt: f64, steps: u64) -> bool {
             run.cloth.prev[k] += d;
         }
     }
-    run.scene.steps_per_frame = 50;
+    run.scene.steps_per_frame = super::lab_frame_steps(lab, dt);
     for _ in 0..steps / 50 {
         for _ in 0..50 {
             run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
@@ -153,7 +153,7 @@ pub fn loaded_omega_max(lab: &Lab, method: Integrator, critical: f64) -> f64 {
     let mut run = prepare(lab, method, dt, &Options::default());
     let horizon = HORIZON_STEPS as f64 * critical;
     let per = ((horizon / LOAD_SAMPLES as f64) / dt).ceil().max(1.0) as u64;
-    run.scene.steps_per_frame = per.min(u32::MAX as u64) as u32;
+    run.scene.steps_per_frame = super::lab_frame_steps(lab, dt);
     let mut w2 = loaded_omega_squared(&run.cloth, &run.scene);
     for _ in 0..LOAD_SAMPLES {
         for _ in 0..per {

@@ -159,7 +159,10 @@ impl TrimView {
     /// combination is within the tolerance.
     pub fn chosen_edits(&self) -> Option<&[(String, String)]> {
         match &self.state {
-            TrimState::Done(t) if t.chosen().verdict == "within" => Some(&t.chosen().edits),
+            // a reference not converged at the tolerance judges nothing, so offers nothing
+            TrimState::Done(t) if t.judged() && t.chosen().verdict == "within" => {
+                Some(&t.chosen().edits)
+            }
             _ => None,
         }
     }
