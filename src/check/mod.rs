@@ -7,7 +7,6 @@ pub mod junit;
 pub mod run;
 pub mod stability;
 
-use glam::DVec3;
 use serde_json::Value;
 
 use crate::lab::{Lab, LabError};
@@ -175,22 +174,7 @@ pub fn points_inside(cloth: &Cloth, colliders: &[Collider]) -> usize {
     cloth
         .pos
         .iter()
-        .filter(|&&p| {
-            colliders.iter().any(|c| match c {
-                Collider::Sphere { origin, radius, .. } => p.distance(*origin) < radius - t,
-                Collider::Plane { point, normal, .. } => (p - *point).dot(*normal) < -t,
-                Collider::Box {
-                    center,
-                    half_extents,
-                    rotation,
-                    ..
-                } => {
-                    let local = rotation.transpose() * (p - *center);
-                    let inner = *half_extents - DVec3::splat(t);
-                    inner.cmpgt(DVec3::ZERO).all() && local.abs().cmplt(inner).all()
-                }
-            })
-        })
+        .filter(|&&p| colliders.iter().any(|c| c.shape().penetration(p) > t))
         .count()
 }
 
@@ -209,6 +193,7 @@ pub fn record(lab: &Lab, stats: &Stats, cloth: &Cloth, colliders: &[Collider]) -
 #[cfg(test)]
 mod tests {
     use super::*;
+    use glam::DVec3;
 
     #[test]
     fn known_stats_are_the_numeric_json_keys_of_stats() {
@@ -270,17 +255,19 @@ mod tests {
             DVec3::new(5.0, 0.5 + 0.6, 0.0), // above the box
         ];
         let colliders = [
-            Collider::Plane {
-                point: DVec3::ZERO,
-                normal: DVec3::Y,
+            crate::lab::Plane {
+                point: [0.0; 3],
+                normal: [0.0, 1.0, 0.0],
                 friction: 0.5,
-            },
-            Collider::Box {
-                center: DVec3::new(5.0, 0.5, 0.0),
-                half_extents: DVec3::splat(0.5),
-                rotation: glam::DMat3::IDENTITY,
+            }
+            .into(),
+            crate::lab::OrientedBox {
+                center: [5.0, 0.5, 0.0],
+                half_extents: [0.5; 3],
+                rotation: [0.0; 3],
                 friction: 0.5,
-            },
+            }
+            .into(),
         ];
         assert_eq!(points_inside(&cloth, &colliders), 2);
     }

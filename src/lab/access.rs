@@ -4,7 +4,7 @@
 use toml_edit::{Array, ArrayOfTables, DocumentMut, Item, Table, Value};
 
 use super::raw::Source;
-use super::schema::{self, Field, Kind, ARRAY_TABLES, TABLES};
+use super::schema::{self, array_tables, Field, Kind, TABLES};
 use super::*;
 
 /// A parsed field path: `sphere[1].radius` → field `sphere.radius`, index Some(1).
@@ -37,7 +37,7 @@ impl FieldPath {
             None => (table, None),
         };
         let field = schema::field(&format!("{table}.{key}")).ok_or_else(unknown)?;
-        let is_array = ARRAY_TABLES.contains(&field.table());
+        let is_array = array_tables().contains(&field.table());
         if index.is_some() && !is_array {
             return Err(format!(
                 "[{table}] is not an array table; write `{table}.{key}`"
@@ -74,6 +74,10 @@ impl Lab {
     /// The value of `field` (in table element `index`) as TOML; None when it is unset.
     pub(crate) fn value_of(&self, field: &Field, index: Option<usize>) -> Option<Value> {
         let i = index.unwrap_or(0);
+        if Collider::TABLES.contains(&field.table()) {
+            let c = self.colliders_of(field.table()).nth(i)?;
+            return c.shape().value(field.key());
+        }
         let (c, s, v) = (&self.cloth, &self.sim, &self.view);
         Some(match field.path {
             "cloth.width" => float(c.width),
@@ -110,16 +114,6 @@ impl Lab {
             "sim.iterations" => Value::from(s.iterations as i64),
             "sim.provot" => Value::from(s.provot),
             "sim.seed" => Value::from(s.seed as i64),
-            "sphere.origin" => vec3(self.spheres.get(i)?.origin),
-            "sphere.radius" => float(self.spheres.get(i)?.radius),
-            "sphere.friction" => float(self.spheres.get(i)?.friction),
-            "plane.point" => vec3(self.planes.get(i)?.point),
-            "plane.normal" => vec3(self.planes.get(i)?.normal),
-            "plane.friction" => float(self.planes.get(i)?.friction),
-            "box.center" => vec3(self.boxes.get(i)?.center),
-            "box.half_extents" => vec3(self.boxes.get(i)?.half_extents),
-            "box.rotation" => vec3(self.boxes.get(i)?.rotation),
-            "box.friction" => float(self.boxes.get(i)?.friction),
             "self_collision.enabled" => Value::from(self.self_collision.enabled),
             "self_collision.thickness" => float(self.self_collision.thickness),
             "wind.enabled" => Value::from(self.wind.enabled),
@@ -164,14 +158,18 @@ impl Lab {
         })
     }
 
+    /// The colliders of one table (`sphere`), in file order.
+    fn colliders_of<'a>(&'a self, table: &'a str) -> impl Iterator<Item = &'a Collider> + 'a {
+        self.colliders
+            .iter()
+            .filter(move |c| c.shape().table() == table)
+    }
+
     /// How many elements an array table has (`sphere` → number of spheres).
-    fn count(&self, table: &str) -> usize {
+    pub fn count(&self, table: &str) -> usize {
         match table {
-            "sphere" => self.spheres.len(),
-            "plane" => self.planes.len(),
-            "box" => self.boxes.len(),
             "check" => self.checks.len(),
-            _ => 0,
+            _ => self.colliders_of(table).count(),
         }
     }
 
@@ -187,7 +185,7 @@ impl Lab {
             }
             doc.insert(table, Item::Table(t));
         }
-        for &table in ARRAY_TABLES {
+        for &table in array_tables() {
             let n = self.count(table);
             if n == 0 {
                 continue;

@@ -1,7 +1,8 @@
 //! The lab format: a validated `Lab` built from a TOML lab file (or a CS184 JSON scene).
 //!
 //! Flow: file text → `raw` (serde types with spans) → `validate` → [`Lab`]. Nothing downstream
-//! re-checks a field. Units, defaults and limits of every field live in `schema` (one table).
+//! re-checks a field. Units, defaults and limits of every field live in `schema` (one table; the
+//! colliders' rows come from their files in `sim/collide/`).
 
 mod access;
 pub mod cs184;
@@ -12,7 +13,12 @@ pub mod schema;
 mod validate;
 pub use access::FieldPath;
 pub use error::LabError;
+pub(crate) use raw::Source;
 pub use validate::max_points;
+pub(crate) use validate::Section;
+
+use crate::sim::collide::Member;
+pub use crate::sim::collide::{Collider, OrientedBox, Plane, Sphere};
 
 use std::path::{Path, PathBuf};
 
@@ -129,33 +135,6 @@ impl SimSpec {
     pub fn dt(&self) -> f64 {
         1.0 / (self.fps * self.steps_per_frame as f64)
     }
-}
-
-/// `[[sphere]]`
-#[derive(Clone, Debug, PartialEq)]
-pub struct SphereSpec {
-    pub origin: [f64; 3],
-    pub radius: f64,
-    pub friction: f64,
-}
-
-/// `[[plane]]`
-#[derive(Clone, Debug, PartialEq)]
-pub struct PlaneSpec {
-    pub point: [f64; 3],
-    /// unit length after validation
-    pub normal: [f64; 3],
-    pub friction: f64,
-}
-
-/// `[[box]]`: an oriented box.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BoxSpec {
-    pub center: [f64; 3],
-    pub half_extents: [f64; 3],
-    /// degrees, Euler angles applied in x, then y, then z order
-    pub rotation: [f64; 3],
-    pub friction: f64,
 }
 
 /// `[self_collision]`
@@ -284,9 +263,9 @@ pub struct Lab {
     pub source: Option<PathBuf>,
     pub cloth: ClothSpec,
     pub sim: SimSpec,
-    pub spheres: Vec<SphereSpec>,
-    pub planes: Vec<PlaneSpec>,
-    pub boxes: Vec<BoxSpec>,
+    /// every `[[sphere]]`, `[[plane]]`, ... in the registry's order of tables, each table's in
+    /// file order (the order the scene collides with them)
+    pub colliders: Vec<Collider>,
     pub self_collision: SelfCollisionSpec,
     pub wind: WindSpec,
     pub tear: TearSpec,
@@ -299,6 +278,11 @@ impl Lab {
     pub fn with_source(mut self, source: Option<PathBuf>) -> Lab {
         self.source = source;
         self
+    }
+
+    /// The colliders of one shape, in file order (`lab.shapes::<Sphere>()`).
+    pub fn shapes<T: Member>(&self) -> Vec<&T> {
+        self.colliders.iter().filter_map(T::of).collect()
     }
 
     /// Mass of each point in kg (PHYSICS.md: width·height·density·10 / (nx·ny)).

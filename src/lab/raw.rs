@@ -7,7 +7,7 @@ use std::ops::Range;
 
 use toml_edit::{Item, TableLike, Value};
 
-use super::schema::{self, Field, Kind, Limits, ARRAY_TABLES, TABLES};
+use super::schema::{self, array_tables, Field, Kind, Limits, TABLES};
 use super::LabError;
 
 /// Byte range in the lab text; None for values that did not come from it (defaults).
@@ -110,7 +110,7 @@ pub(crate) fn parse(src: &Source) -> Result<RawLab, LabError> {
             let span = item.span().or(key_span);
             raw.tables
                 .insert(table, parse_table(src, t, table, table, span)?);
-        } else if let Some(&table) = ARRAY_TABLES.iter().find(|&&t| t == name) {
+        } else if let Some(&table) = array_tables().iter().find(|&&t| t == name) {
             let mut list = Vec::new();
             match item {
                 Item::ArrayOfTables(a) => {
@@ -139,7 +139,7 @@ pub(crate) fn parse(src: &Source) -> Result<RawLab, LabError> {
             }
             raw.arrays.insert(table, list);
         } else {
-            let allowed = TABLES.iter().chain(ARRAY_TABLES).copied();
+            let allowed = TABLES.iter().chain(array_tables()).copied();
             let hint = match schema::closest(name, allowed.clone()) {
                 Some(c) => format!("did you mean `{c}`?"),
                 None => format!("allowed: {}", allowed.collect::<Vec<_>>().join(", ")),

@@ -1,6 +1,11 @@
 //! The one table of lab fields: dotted path, unit, default, limits, documentation, and whether a
 //! change applies live or rebuilds the cloth. Parsing, validation, `--set`, the TUI editor and
-//! `labs/reference.toml` all read it.
+//! `labs/reference.toml` all read it. Each collider's fields are declared in its own file under
+//! `sim/collide/` and joined in here.
+
+use std::sync::LazyLock;
+
+use crate::sim::Collider;
 
 /// What changing a field does to a running simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -143,6 +148,17 @@ pub struct Field {
 }
 
 impl Field {
+    /// A field row (the colliders' files declare theirs with it).
+    pub const fn new(
+        path: &'static str,
+        unit: &'static str,
+        default: &'static str,
+        kind: Kind,
+        effect: Effect,
+        doc: &'static str,
+    ) -> Field {
+        f(path, unit, default, kind, effect, doc)
+    }
     /// The table part of the path: `cloth` for `cloth.ks`.
     pub fn table(&self) -> &'static str {
         self.path.split_once('.').map(|(t, _)| t).unwrap_or("")
@@ -158,8 +174,13 @@ impl Field {
 
 /// Tables that appear once (`[cloth]`), in file order.
 pub const TABLES: &[&str] = &["cloth", "sim", "self_collision", "wind", "tear", "view"];
-/// Array tables (`[[sphere]]`), in file order.
-pub const ARRAY_TABLES: &[&str] = &["sphere", "plane", "box", "check"];
+/// Array tables (`[[sphere]]`), in file order: the colliders' (their registry,
+/// `sim::collide::Collider`), then `check`.
+pub fn array_tables() -> &'static [&'static str] {
+    static TABLES: LazyLock<Vec<&'static str>> =
+        LazyLock::new(|| Collider::TABLES.iter().copied().chain(["check"]).collect());
+    &TABLES
+}
 /// Names accepted for `cloth.orientation`.
 pub const ORIENTATIONS: &[&str] = &["horizontal", "vertical"];
 /// Names accepted for `sim.integrator` (same order as `Integrator::ALL`).
@@ -208,7 +229,8 @@ const fn f(
     }
 }
 
-static FIELDS: &[Field] = &[
+/// The fields before the colliders' tables.
+static HEAD_FIELDS: &[Field] = &[
     // [cloth]
     f("cloth.width", "m", "1.0", Float(Limits::POSITIVE), Rebuild, "extent along i"),
     f("cloth.height", "m", "1.0", Float(Limits::POSITIVE), Rebuild, "extent along j"),
@@ -251,21 +273,11 @@ static FIELDS: &[Field] = &[
         "vbd only: Gauss-Seidel sweeps over the points per step; other integrators ignore it"),
     f("sim.provot", "", "true", Bool, Live, "Provot's pass: springs at most 10 % over rest length"),
     f("sim.seed", "", "1", Int(Limits::NON_NEGATIVE), Rebuild, "seed of the vertical orientation's jitter"),
-    // [[sphere]]
-    f("sphere.origin", "m", "[0.5, 0.2, 0.5]", Vec3(Limits::ANY), Live, "centre"),
-    f("sphere.radius", "m", "0.2", Float(Limits::POSITIVE), Live, "radius"),
-    f("sphere.friction", "", "0.3", Float(Limits::UNIT), Live, "0 slides freely, 1 sticks"),
-    // [[plane]]
-    f("plane.point", "m", "[0.0, 0.0, 0.0]", Vec3(Limits::ANY), Live, "a point on the plane"),
-    f("plane.normal", "", "[0.0, 1.0, 0.0]", Vec3(Limits::ANY), Live,
-        "normal, any non-zero length (normalised)"),
-    f("plane.friction", "", "0.5", Float(Limits::UNIT), Live, "0 slides freely, 1 sticks"),
-    // [[box]]
-    f("box.center", "m", "[0.5, 0.2, 0.5]", Vec3(Limits::ANY), Live, "centre"),
-    f("box.half_extents", "m", "[0.2, 0.2, 0.2]", Vec3(Limits::POSITIVE), Live, "half sizes along its axes"),
-    f("box.rotation", "deg", "[0.0, 0.0, 0.0]", Vec3(Limits::ANY), Live,
-        "Euler angles applied about x, then y, then z"),
-    f("box.friction", "", "0.5", Float(Limits::UNIT), Live, "0 slides freely, 1 sticks"),
+];
+
+/// The fields after the colliders' tables.
+#[rustfmt::skip]
+static TAIL_FIELDS: &[Field] = &[
     // [self_collision]
     f("self_collision.enabled", "", "false", Bool, Live, "points of the cloth repel each other"),
     f("self_collision.thickness", "m", "", Float(Limits::POSITIVE), Live,
@@ -313,19 +325,28 @@ static FIELDS: &[Field] = &[
     f("check.expect", "", "", Text, Live, "the expectation, e.g. \"max_strain < 0.1\" (required)"),
 ];
 
-/// Every field of the lab format, in file order.
+/// Every field of the lab format, in file order: the colliders' fields come from their own files
+/// (`sim/collide/`), in the registry's order.
 pub fn fields() -> &'static [Field] {
-    FIELDS
+    static FIELDS: LazyLock<Vec<Field>> = LazyLock::new(|| {
+        HEAD_FIELDS
+            .iter()
+            .chain(Collider::fields())
+            .chain(TAIL_FIELDS)
+            .copied()
+            .collect()
+    });
+    &FIELDS
 }
 
 /// The field at a dotted path without index (`cloth.ks`, `sphere.radius`).
 pub fn field(path: &str) -> Option<&'static Field> {
-    FIELDS.iter().find(|f| f.path == path)
+    fields().iter().find(|f| f.path == path)
 }
 
 /// The fields of one table, in file order.
 pub fn fields_of(table: &str) -> impl Iterator<Item = &'static Field> + Clone + '_ {
-    FIELDS.iter().filter(move |f| f.table() == table)
+    fields().iter().filter(move |f| f.table() == table)
 }
 
 /// The allowed name closest to `name` (edit distance at most 2, or a prefix), for "did you mean".
@@ -362,8 +383,8 @@ pub fn reference_toml() -> String {
          # do not edit by hand. A commented-out key has no fixed default: its comment says what\n\
          # leaving it out means.\n",
     );
-    for &table in TABLES.iter().chain(ARRAY_TABLES) {
-        let is_array = ARRAY_TABLES.contains(&table);
+    for &table in TABLES.iter().chain(array_tables()) {
+        let is_array = array_tables().contains(&table);
         out.push('\n');
         if table == "check" {
             // a check has no default expectation, so the example stays a comment
@@ -407,13 +428,14 @@ mod tests {
 
     #[test]
     fn every_path_is_table_dot_key_and_unique() {
-        for (i, f) in FIELDS.iter().enumerate() {
+        let all = fields();
+        for (i, f) in all.iter().enumerate() {
             assert!(
-                TABLES.contains(&f.table()) || ARRAY_TABLES.contains(&f.table()),
+                TABLES.contains(&f.table()) || array_tables().contains(&f.table()),
                 "{}",
                 f.path
             );
-            assert!(FIELDS[..i].iter().all(|g| g.path != f.path), "{}", f.path);
+            assert!(all[..i].iter().all(|g| g.path != f.path), "{}", f.path);
         }
     }
 

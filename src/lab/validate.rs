@@ -9,7 +9,7 @@ use super::schema::{self, DEFAULT_MAX_POINTS};
 use super::*;
 
 /// One table being read: its values as written, falling back to the schema's defaults.
-struct Section<'a> {
+pub(crate) struct Section<'a> {
     table: &'static str,
     /// `sphere[1]` for array tables
     shown: String,
@@ -17,53 +17,53 @@ struct Section<'a> {
 }
 
 impl Section<'_> {
-    fn val(&self, key: &str) -> Option<Val> {
+    pub(crate) fn val(&self, key: &str) -> Option<Val> {
         if let Some((v, _)) = self.raw.and_then(|r| r.values.get(key)) {
             return Some(v.clone());
         }
         let path = format!("{}.{key}", self.table);
         default_val(schema::field(&path).unwrap_or_else(|| panic!("no schema field {path}")))
     }
-    fn span(&self, key: &str) -> Span {
+    pub(crate) fn span(&self, key: &str) -> Span {
         self.raw
             .and_then(|r| r.values.get(key))
             .and_then(|(_, s)| s.clone())
     }
-    fn given(&self, key: &str) -> bool {
+    pub(crate) fn given(&self, key: &str) -> bool {
         self.raw.is_some_and(|r| r.values.contains_key(key))
     }
-    fn path(&self, key: &str) -> String {
+    pub(crate) fn path(&self, key: &str) -> String {
         format!("{}.{key}", self.shown)
     }
-    fn f64(&self, key: &str) -> f64 {
+    pub(crate) fn f64(&self, key: &str) -> f64 {
         self.opt_f64(key)
             .unwrap_or_else(|| panic!("{}.{key} has no default", self.table))
     }
-    fn opt_f64(&self, key: &str) -> Option<f64> {
+    pub(crate) fn opt_f64(&self, key: &str) -> Option<f64> {
         match self.val(key)? {
             Val::Float(x) => Some(x),
             other => panic!("{}.{key}: schema says number, got {other:?}", self.table),
         }
     }
-    fn int(&self, key: &str) -> i64 {
+    pub(crate) fn int(&self, key: &str) -> i64 {
         match self.val(key) {
             Some(Val::Int(i)) => i,
             other => panic!("{}.{key}: schema says integer, got {other:?}", self.table),
         }
     }
-    fn bool(&self, key: &str) -> bool {
+    pub(crate) fn bool(&self, key: &str) -> bool {
         match self.val(key) {
             Some(Val::Bool(b)) => b,
             other => panic!("{}.{key}: schema says bool, got {other:?}", self.table),
         }
     }
-    fn str(&self, key: &str) -> Option<String> {
+    pub(crate) fn str(&self, key: &str) -> Option<String> {
         match self.val(key)? {
             Val::Str(s) => Some(s),
             other => panic!("{}.{key}: schema says string, got {other:?}", self.table),
         }
     }
-    fn vec3(&self, key: &str) -> [f64; 3] {
+    pub(crate) fn vec3(&self, key: &str) -> [f64; 3] {
         match self.val(key) {
             Some(Val::Vec3(v)) => v,
             other => panic!("{}.{key}: schema says vec3, got {other:?}", self.table),
@@ -197,40 +197,12 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         seed: s.int("seed") as u64,
     };
 
-    let spheres = many("sphere")
-        .iter()
-        .map(|t| SphereSpec {
-            origin: t.vec3("origin"),
-            radius: t.f64("radius"),
-            friction: t.f64("friction"),
-        })
-        .collect();
-    let mut planes = Vec::new();
-    for t in many("plane") {
-        let n = t.vec3("normal");
-        let len = (n[0] * n[0] + n[1] * n[1] + n[2] * n[2]).sqrt();
-        if len == 0.0 || !len.is_finite() {
-            return Err(src.error(
-                &t.span("normal"),
-                t.path("normal"),
-                "must not be zero length",
-            ));
+    let mut colliders = Vec::new();
+    for &table in Collider::TABLES {
+        for t in many(table) {
+            colliders.push(Collider::read(table, &t, src).expect("a collider's table")?);
         }
-        planes.push(PlaneSpec {
-            point: t.vec3("point"),
-            normal: n.map(|x| x / len),
-            friction: t.f64("friction"),
-        });
     }
-    let boxes = many("box")
-        .iter()
-        .map(|t| BoxSpec {
-            center: t.vec3("center"),
-            half_extents: t.vec3("half_extents"),
-            rotation: t.vec3("rotation"),
-            friction: t.f64("friction"),
-        })
-        .collect();
 
     let sc = single("self_collision");
     let self_collision = SelfCollisionSpec {
@@ -307,9 +279,7 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         source: None,
         cloth,
         sim,
-        spheres,
-        planes,
-        boxes,
+        colliders,
         self_collision,
         wind,
         tear,

@@ -140,11 +140,7 @@ pub fn collider_parts(
         .iter()
         .enumerate()
         .map(|(k, c)| {
-            let kind = match c {
-                Collider::Sphere { .. } => "sphere",
-                Collider::Plane { .. } => "plane",
-                Collider::Box { .. } => "box",
-            };
+            let kind = c.shape().table();
             let mesh = collider_mesh(c, view.sphere_lat, view.sphere_lon, focus);
             (format!("{kind}_{k}"), mesh)
         })

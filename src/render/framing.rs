@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{camera, mesh, FrameInput};
+use super::{camera, FrameInput};
 use crate::lab::ViewSpec;
 use crate::sim::{Cloth, Collider};
 
@@ -18,19 +18,9 @@ pub(super) fn collider_inset(cloth: &Cloth) -> f64 {
     }
 }
 
-/// `c` shrunk for drawing (never below half its size), `h` being the cloth's grid spacing: a
-/// quarter of h covers a triangle's chord over a sphere and the cloth lying on a plane; a box
-/// takes 0.7 h, about as deep as a triangle across one of its corners cuts into it.
+/// `c` shrunk for drawing, `h` being the cloth's grid spacing (each shape says by how much).
 pub(super) fn inset_collider(c: &Collider, h: f64) -> Collider {
-    let mut c = c.clone();
-    match &mut c {
-        Collider::Sphere { radius, .. } => *radius = (*radius - 0.25 * h).max(*radius * 0.5),
-        Collider::Box { half_extents, .. } => {
-            *half_extents = (*half_extents - DVec3::splat(0.7 * h)).max(*half_extents * 0.5)
-        }
-        Collider::Plane { point, normal, .. } => *point -= normal.normalize_or_zero() * 0.25 * h,
-    }
-    c
+    c.shape().inset(h)
 }
 
 /// Where `view.fit` put the camera, kept while the scene and the camera's angles stay the same,
@@ -52,25 +42,8 @@ pub fn scene_points(cloth: &Cloth, colliders: &[Collider], view: &ViewSpec) -> V
         .collect();
     let n = points.len();
     for c in colliders {
-        match c {
-            Collider::Plane { point, normal, .. } => {
-                let nn = normal.normalize_or_zero();
-                for k in 0..n {
-                    let h = (points[k] - *point).dot(nn);
-                    if h > 0.0 {
-                        points.push(points[k] - nn * h);
-                    }
-                }
-            }
-            _ => {
-                let m = mesh::collider_mesh(c, view.sphere_lat, view.sphere_lon, DVec3::ZERO);
-                points.extend(
-                    m.vertices
-                        .iter()
-                        .map(|v| DVec3::from_array(v.position.map(f64::from))),
-                );
-            }
-        }
+        c.shape()
+            .frame_points(&mut points, n, view.sphere_lat, view.sphere_lon);
     }
     points
 }

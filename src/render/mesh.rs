@@ -213,16 +213,7 @@ pub fn box_mesh(center: DVec3, half: DVec3, rotation: glam::DMat3) -> Mesh {
 
 /// The mesh of one collider. Planes are cut to a square near `focus` (the camera target).
 pub fn collider_mesh(c: &Collider, lat: u32, lon: u32, focus: DVec3) -> Mesh {
-    match c {
-        Collider::Sphere { origin, radius, .. } => sphere_mesh(*origin, *radius, lat, lon),
-        Collider::Plane { point, normal, .. } => plane_mesh(*point, *normal, focus),
-        Collider::Box {
-            center,
-            half_extents,
-            rotation,
-            ..
-        } => box_mesh(*center, *half_extents, *rotation),
-    }
+    c.shape().mesh(lat, lon, focus)
 }
 
 /// Every live spring as a line, drawn bending first and structural last so that, where a bending

@@ -2,8 +2,9 @@
 //! per frame it uploads the cloth mesh (and colliders when they change) and reads the image back.
 //!
 //! Colour is computed in linear RGB and written to an sRGB target, so the returned image is
-//! sRGB-encoded like any PNG. The look (`view.shader`) applies to the cloth, spheres and boxes;
-//! planes are drawn plain (ambient + diffuse in `collider_color`), as in the course.
+//! sRGB-encoded like any PNG. The look (`view.shader`) applies to the cloth and the solid
+//! colliders; planes (`Shape::plain`) are drawn plain (ambient + diffuse in `collider_color`), as
+//! in the course.
 
 pub mod camera;
 mod framing;
@@ -759,9 +760,10 @@ impl Renderer {
                     view.sphere_lon,
                     target,
                 );
-                let slot = match c {
-                    Collider::Plane { .. } => SLOT_PLAIN,
-                    _ => SLOT_SOLID,
+                let slot = if c.shape().plain() {
+                    SLOT_PLAIN
+                } else {
+                    SLOT_SOLID
                 };
                 let buffer = |label, bytes: &[u8], usage| {
                     let b = self.device.create_buffer(&wgpu::BufferDescriptor {

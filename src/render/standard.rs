@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 
-use crate::lab::{Lab, Orientation, Shader, ViewSpec};
+use crate::lab::{Lab, Orientation, Plane, Shader, Sphere, ViewSpec};
 use crate::sim::build::build_cloth;
 use crate::sim::{Cloth, Collider};
 
@@ -47,21 +47,24 @@ pub fn draped_cloth(n: usize) -> Cloth {
 /// The colliders of the standard scene.
 pub fn colliders() -> Vec<Collider> {
     vec![
-        Collider::Sphere {
-            origin: DRAPE_CENTER,
+        Sphere {
+            origin: DRAPE_CENTER.to_array(),
             radius: DRAPE_RADIUS,
             friction: 0.3,
-        },
-        Collider::Sphere {
-            origin: BARE_CENTER,
+        }
+        .into(),
+        Sphere {
+            origin: BARE_CENTER.to_array(),
             radius: BARE_RADIUS,
             friction: 0.3,
-        },
-        Collider::Plane {
-            point: DVec3::new(0.0, FLOOR_Y, 0.0),
-            normal: DVec3::Y,
+        }
+        .into(),
+        Plane {
+            point: [0.0, FLOOR_Y, 0.0],
+            normal: [0.0, 1.0, 0.0],
             friction: 0.5,
-        },
+        }
+        .into(),
     ]
 }
 

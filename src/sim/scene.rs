@@ -1,7 +1,7 @@
 //! The scene a cloth lives in: material, forces and colliders resolved from a `Lab`.
 //! Everything here may change live without rebuilding the cloth.
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 
 use crate::lab::{Integrator, Lab};
 
@@ -11,27 +11,7 @@ pub const PROVOT_LIMIT: f64 = 0.1;
 /// How far collision responses keep a point off a surface, metres (the course's SURFACE_OFFSET).
 pub const SURFACE_OFFSET: f64 = 0.0001;
 
-/// A solid object the cloth collides with.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Collider {
-    Sphere {
-        origin: DVec3,
-        radius: f64,
-        friction: f64,
-    },
-    Plane {
-        point: DVec3,
-        normal: DVec3,
-        friction: f64,
-    },
-    /// oriented box: world = center + rotation · local, |local| ≤ half_extents
-    Box {
-        center: DVec3,
-        half_extents: DVec3,
-        rotation: DMat3,
-        friction: f64,
-    },
-}
+pub use crate::sim::collide::Collider;
 
 /// Parameters of the step pipeline. Options are `None` when the scene does not contain them, so
 /// the stepper does no work for them.
@@ -69,34 +49,6 @@ impl Scene {
     /// `colliders`, so the stepper skips them entirely.
     pub fn from_lab(lab: &Lab) -> Scene {
         let v = DVec3::from_array;
-        let mut colliders = Vec::new();
-        for s in &lab.spheres {
-            colliders.push(Collider::Sphere {
-                origin: v(s.origin),
-                radius: s.radius,
-                friction: s.friction,
-            });
-        }
-        for p in &lab.planes {
-            colliders.push(Collider::Plane {
-                point: v(p.point),
-                normal: v(p.normal).normalize(),
-                friction: p.friction,
-            });
-        }
-        for b in &lab.boxes {
-            let [rx, ry, rz] = b.rotation.map(f64::to_radians);
-            // x first, then y, then z: world = Rz·Ry·Rx·local
-            let rotation = DMat3::from_rotation_z(rz)
-                * DMat3::from_rotation_y(ry)
-                * DMat3::from_rotation_x(rx);
-            colliders.push(Collider::Box {
-                center: v(b.center),
-                half_extents: v(b.half_extents),
-                rotation,
-                friction: b.friction,
-            });
-        }
         Scene {
             dt: lab.sim.dt(),
             steps_per_frame: lab.sim.steps_per_frame,
@@ -110,7 +62,7 @@ impl Scene {
             damping_percent: lab.cloth.damping,
             spring_damping: lab.cloth.spring_damping,
             provot: lab.sim.provot.then_some(PROVOT_LIMIT),
-            colliders,
+            colliders: lab.colliders.clone(),
             self_collision: lab
                 .self_collision
                 .enabled

@@ -70,11 +70,7 @@ pub struct Trajectory {
 
 /// Whether a lab has contact or tearing, so runs are compared by statistics, not trajectories.
 pub fn compared_by_statistics(lab: &Lab) -> bool {
-    !lab.spheres.is_empty()
-        || !lab.planes.is_empty()
-        || !lab.boxes.is_empty()
-        || lab.self_collision.enabled
-        || lab.tear.enabled
+    !lab.colliders.is_empty() || lab.self_collision.enabled || lab.tear.enabled
 }
 
 /// The number of steps for `dt` over `until` in `samples` equal frames, and the step it gives.

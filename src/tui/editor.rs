@@ -2,7 +2,7 @@
 //! a cursor, a value prompt, and the live-vs-rebuild classification of a change.
 
 use crate::lab::schema::{Effect, Field};
-use crate::lab::Lab;
+use crate::lab::{Collider, Lab};
 use crate::tui::prompt::LineInput;
 
 /// One line of the editor: a concrete path (array tables indexed, `sphere[0].radius`).
@@ -89,10 +89,8 @@ pub fn effect_of(fields: &[Field], path: &str) -> Option<Effect> {
 /// table. `check` entries are scripted expectations, not parameters, so the editor skips them.
 fn array_len(lab: &Lab, table: &str) -> Option<usize> {
     match table {
-        "sphere" => Some(lab.spheres.len()),
-        "plane" => Some(lab.planes.len()),
-        "box" => Some(lab.boxes.len()),
         "check" => Some(0),
+        t if Collider::TABLES.contains(&t) => Some(lab.count(t)),
         _ => None,
     }
 }
@@ -133,9 +131,9 @@ pub fn rows_for(lab: &Lab, fields: &[Field]) -> Vec<FieldRow> {
 /// field (or the number of colliders) differs, else Live.
 pub fn classify_change(old: &Lab, new: &Lab, fields: &[Field]) -> Option<Effect> {
     let mut effect = None;
-    if old.spheres.len() != new.spheres.len()
-        || old.planes.len() != new.planes.len()
-        || old.boxes.len() != new.boxes.len()
+    if Collider::TABLES
+        .iter()
+        .any(|t| old.count(t) != new.count(t))
     {
         // Colliders live in the scene, so adding one is still live.
         effect = Some(Effect::Live);
@@ -184,12 +182,12 @@ mod tests {
         };
         assert!(paths(&lab).iter().any(|p| p == "cloth.ks"));
         assert!(!paths(&lab).iter().any(|p| p.starts_with("sphere")));
-        let s = crate::lab::SphereSpec {
+        let s = crate::lab::Sphere {
             origin: [0.0; 3],
             radius: 0.2,
             friction: 0.3,
         };
-        lab.spheres = vec![s.clone(), s];
+        lab.colliders = vec![s.clone().into(), s.into()];
         let with_spheres = paths(&lab);
         assert!(with_spheres.iter().any(|p| p == "sphere[0].radius"));
         assert!(with_spheres.iter().any(|p| p == "sphere[1].radius"));

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use clothlab::lab::{OrientedBox, Plane, Sphere};
 use clothlab::render::mesh::cloth_mesh;
 use clothlab::sim::run::{simulate, Duration};
 use glam::{DVec3, Vec3};
@@ -328,7 +329,7 @@ fn colliders_are_written_once_at_their_true_size() {
     assert_eq!(parts[0].positions.len(), (lat + 1) * (lon + 1));
     // The renderer draws the sphere a quarter of the grid spacing smaller; the export is the
     // collider itself.
-    let ball = &l.spheres[0];
+    let ball = &l.shapes::<Sphere>()[0];
     let centre = DVec3::from_array(ball.origin);
     for p in &parts[0].positions {
         let r = (DVec3::from_array(p.map(f64::from)) - centre).length();
@@ -348,7 +349,7 @@ fn colliders_are_written_once_at_their_true_size() {
     let o = clothlab(&["export", s(&box_lab), "--until", "0", "--obj", s(&boxed)]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let l = clothlab::lab::load(&box_lab).unwrap();
-    let (b, ground) = (&l.boxes[0], &l.planes[0]);
+    let (b, ground) = (&l.shapes::<OrientedBox>()[0], &l.shapes::<Plane>()[0]);
     assert_eq!(
         b.rotation, [0.0; 3],
         "the check below is for an unrotated box"

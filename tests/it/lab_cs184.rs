@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use clothlab::lab::{self, Integrator, Orientation};
+use clothlab::lab::{self, Integrator, Orientation, Plane, Sphere};
 
 fn scene(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -33,7 +33,13 @@ fn scenes_import_as_the_course_runs_them() {
     assert!(!lab.cloth.bending && lab.cloth.shearing);
     assert!((lab.cloth.density - 15.5).abs() < 1e-12);
     assert_eq!(lab.self_collision.thickness, 0.01);
-    assert_eq!((lab.spheres[0].radius, lab.spheres[0].friction), (0.2, 0.3));
+    assert_eq!(
+        (
+            lab.shapes::<Sphere>()[0].radius,
+            lab.shapes::<Sphere>()[0].friction
+        ),
+        (0.2, 0.3)
+    );
 
     let lab = lab::load(&scene("plane.json")).unwrap();
     assert_eq!(
@@ -45,7 +51,11 @@ fn scenes_import_as_the_course_runs_them() {
         ),
         (30, 20, 1.2, 0.8)
     );
-    assert_eq!(lab.planes[0].normal, [0.0, 1.0, 0.0], "normalised");
+    assert_eq!(
+        lab.shapes::<Plane>()[0].normal,
+        [0.0, 1.0, 0.0],
+        "normalised"
+    );
 }
 
 #[test]

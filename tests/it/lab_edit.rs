@@ -1,7 +1,7 @@
 //! Write-back for the TUI editor: edits change only their values; every comment, key order and
 //! blank line elsewhere stays byte-identical, and the file is saved atomically.
 
-use clothlab::lab::{self, edit};
+use clothlab::lab::{self, edit, Sphere};
 
 const COMMENTED: &str = r#"# A heavily commented lab: every line below that is a comment must survive edits.
 #
@@ -55,8 +55,8 @@ fn edits_keep_every_comment_line_byte_identical() {
     let lab = lab::parse_toml(&out, "lab.toml").unwrap();
     assert_eq!(lab.cloth.damping, 0.5);
     assert_eq!(lab.sim.steps_per_frame, 60);
-    assert_eq!(lab.spheres[1].friction, 0.9);
-    assert_eq!(lab.spheres[0].friction, 0.3);
+    assert_eq!(lab.shapes::<Sphere>()[1].friction, 0.9);
+    assert_eq!(lab.shapes::<Sphere>()[0].friction, 0.3);
     assert!(lab.wind.enabled);
     // lines not edited are byte-identical, in the same order
     let edited = ["damping = 0.2", "steps_per_frame = 30"];
@@ -98,5 +98,5 @@ fn save_writes_the_whole_text_atomically() {
         .map(|e| e.unwrap().file_name())
         .collect();
     assert_eq!(names, ["lab.toml"], "no temp file left behind");
-    assert_eq!(lab::load(&path).unwrap().spheres.len(), 2);
+    assert_eq!(lab::load(&path).unwrap().shapes::<Sphere>().len(), 2);
 }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use clothlab::lab::{self, Integrator, Lab, Orientation, Shader};
+use clothlab::lab::{self, Integrator, Lab, Orientation, OrientedBox, Plane, Shader, Sphere};
 
 fn shipped(name: &str) -> Lab {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -37,18 +37,22 @@ fn defaults_are_the_course_defaults() {
     assert_eq!(lab.tear.threshold, 2.0);
     assert_eq!(lab.self_collision.thickness, 0.0095);
     assert_eq!(lab.view.shader, Shader::BlinnPhong);
-    assert!(lab.spheres.is_empty() && lab.planes.is_empty() && lab.boxes.is_empty());
+    assert!(
+        lab.shapes::<Sphere>().is_empty()
+            && lab.shapes::<Plane>().is_empty()
+            && lab.shapes::<OrientedBox>().is_empty()
+    );
 }
 
 #[test]
 fn a_sphere_table_without_keys_is_the_course_sphere_and_plane() {
     let lab = lab::parse_toml("[[sphere]]\n[[plane]]\n", "t.toml").unwrap();
-    let s = &lab.spheres[0];
+    let s = &lab.shapes::<Sphere>()[0];
     assert_eq!(
         (s.origin, s.radius, s.friction),
         ([0.5, 0.2, 0.5], 0.2, 0.3)
     );
-    let p = &lab.planes[0];
+    let p = &lab.shapes::<Plane>()[0];
     assert_eq!(
         (p.point, p.normal, p.friction),
         ([0.0; 3], [0.0, 1.0, 0.0], 0.5)
@@ -100,13 +104,15 @@ fn shipped_labs_set_up_what_their_names_say() {
     assert_eq!(l.cloth.pinned.len(), 4);
     assert_eq!(l, lab::builtin().with_source(l.source.clone()));
     let l = shipped("sphere.toml");
-    assert!(l.cloth.pinned.is_empty() && l.spheres.len() == 1);
+    assert!(l.cloth.pinned.is_empty() && l.shapes::<Sphere>().len() == 1);
     let l = shipped("plane.toml");
-    assert!(l.cloth.pinned.is_empty() && l.planes.len() == 1);
+    assert!(l.cloth.pinned.is_empty() && l.shapes::<Plane>().len() == 1);
     let l = shipped("self_collision.toml");
-    assert!(l.self_collision.enabled && l.planes.len() == 1 && l.cloth.pinned.is_empty());
+    assert!(
+        l.self_collision.enabled && l.shapes::<Plane>().len() == 1 && l.cloth.pinned.is_empty()
+    );
     let l = shipped("box.toml");
-    assert!(l.boxes.len() == 1 && l.planes.len() == 1);
+    assert!(l.shapes::<OrientedBox>().len() == 1 && l.shapes::<Plane>().len() == 1);
     assert!(shipped("wind.toml").wind.enabled);
     let l = shipped("tear.toml");
     assert!(l.tear.enabled && !l.sim.provot);
@@ -135,7 +141,11 @@ fn shipped_labs_set_up_what_their_names_say() {
         (Integrator::SymplecticEuler, 1.0 / 960.0, false)
     );
     assert_eq!(w.sim.gravity, [0.0, -9.81, 0.0]);
-    assert!(w.spheres.is_empty() && w.planes.is_empty() && w.boxes.is_empty());
+    assert!(
+        w.shapes::<Sphere>().is_empty()
+            && w.shapes::<Plane>().is_empty()
+            && w.shapes::<OrientedBox>().is_empty()
+    );
 }
 
 #[test]
@@ -165,7 +175,13 @@ fn set_applies_with_file_validation() {
     assert_eq!(lab.cloth.pinned, vec![[0, 49], [19, 49]]);
     let mut lab = lab::parse_toml("[[sphere]]\n[[sphere]]\n", "t.toml").unwrap();
     lab.set("sphere[1].radius", "0.5").unwrap();
-    assert_eq!((lab.spheres[0].radius, lab.spheres[1].radius), (0.2, 0.5));
+    assert_eq!(
+        (
+            lab.shapes::<Sphere>()[0].radius,
+            lab.shapes::<Sphere>()[1].radius
+        ),
+        (0.2, 0.5)
+    );
 }
 
 #[test]

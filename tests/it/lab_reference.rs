@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use clothlab::lab::{self, schema, Lab};
+use clothlab::lab::{self, schema, Collider, Lab, Sphere};
 
 #[test]
 fn reference_toml_is_up_to_date() {
@@ -38,16 +38,19 @@ fn reference_lists_every_field_with_its_unit() {
 fn reference_is_the_default_lab_plus_one_of_each_object() {
     let lab = lab::parse_toml(&schema::reference_toml(), "reference.toml").unwrap();
     let mut want = Lab::default();
-    want.spheres = lab.spheres.clone();
-    want.planes = lab.planes.clone();
-    want.boxes = lab.boxes.clone();
+    want.colliders = lab.colliders.clone();
     assert_eq!(lab, want);
+    // one of each collider the registry lists, each with the defaults of an empty table
+    assert_eq!(lab.colliders.len(), Collider::TABLES.len());
+    for (c, &table) in lab.colliders.iter().zip(Collider::TABLES) {
+        assert_eq!(c.shape().table(), table);
+        let alone = lab::parse_toml(&format!("[[{table}]]"), "t").unwrap();
+        assert_eq!(alone.colliders, [c.clone()]);
+    }
     assert_eq!(
-        (lab.spheres.len(), lab.planes.len(), lab.boxes.len()),
-        (1, 1, 1)
-    );
-    assert_eq!(
-        lab.spheres[0],
-        lab::parse_toml("[[sphere]]", "s").unwrap().spheres[0]
+        lab.shapes::<Sphere>()[0],
+        lab::parse_toml("[[sphere]]", "s")
+            .unwrap()
+            .shapes::<Sphere>()[0]
     );
 }

@@ -10,7 +10,7 @@ use std::sync::{Mutex, MutexGuard, OnceLock};
 use glam::{DVec3, Vec3};
 use image::RgbaImage;
 
-use clothlab::lab::{Lab, Orientation, Shader, ViewSpec};
+use clothlab::lab::{Lab, Orientation, Shader, Sphere, ViewSpec};
 use clothlab::render::textures::{srgb_byte, CUBE_FACE_COLORS};
 use clothlab::render::{mesh, standard, Camera, FrameInput, Renderer, ShaderSource};
 use clothlab::sim::build::build_cloth;
@@ -293,11 +293,12 @@ fn mirror_shows_the_face_the_reflected_ray_points_at() {
     });
     assert_eq!(nearest_face(rgb(&img, W / 2, H / 2)), 2);
     // From +x at a sphere: its nearest point reflects the ray straight back along +x (face 0, red).
-    let sphere = [Collider::Sphere {
-        origin: DVec3::new(0.0, 0.0, 0.0),
+    let sphere: [Collider; 1] = [Sphere {
+        origin: [0.0; 3],
         radius: 0.3,
         friction: 0.0,
-    }];
+    }
+    .into()];
     let mut v = Lab::default().view;
     v.fit = false; // the camera this test computes with
     v.shader = Shader::Mirror;

@@ -1,7 +1,7 @@
 //! The spatial hash finds exactly the brute-force pairs, and the engine gives the same bits on one
 //! and two threads.
 
-use clothlab::lab::{Lab, Orientation, PlaneSpec, SphereSpec};
+use clothlab::lab::{Collider, Lab, Orientation, Plane, Sphere};
 use clothlab::sim::collide::spatial_hash::{brute_force_pairs, Layout};
 use clothlab::sim::collide::{self_collision, NearList, SpatialHash};
 use clothlab::sim::run::{simulate, Duration, Run};
@@ -40,11 +40,11 @@ fn crumpled_lab(n: usize) -> Lab {
     lab.cloth.point_mass = Some(0.06);
     lab.cloth.orientation = Orientation::Vertical;
     lab.cloth.offset = [0.0, 0.05, 0.0];
-    lab.planes.push(PlaneSpec {
+    lab.colliders.push(Collider::from(Plane {
         point: [0.0; 3],
         normal: [0.0, 1.0, 0.0],
         friction: 0.5,
-    });
+    }));
     lab.self_collision.enabled = true;
     lab
 }
@@ -112,11 +112,11 @@ fn one_and_two_threads_give_bitwise_equal_positions() {
     // 72 × 72 points: above the size where the loops go parallel
     let mut lab = crumpled_lab(72);
     lab.wind.enabled = true;
-    lab.spheres.push(SphereSpec {
+    lab.colliders.push(Collider::from(Sphere {
         origin: [0.5, 0.2, 0.3],
         radius: 0.2,
         friction: 0.3,
-    });
+    }));
     lab.tear.enabled = true;
     let (a, sa) = run_on(1, &lab, 60);
     let (b, sb) = run_on(2, &lab, 60);

@@ -1,7 +1,7 @@
 //! Physical invariants of the engine on small hand-built labs: pins, Provot's bound, colliders,
 //! tearing, wind, energy, divergence.
 
-use clothlab::lab::{BoxSpec, Integrator, Lab, Orientation, PlaneSpec, SphereSpec};
+use clothlab::lab::{Collider, Integrator, Lab, Orientation, OrientedBox, Plane, Sphere};
 use clothlab::sim::collide::penetration;
 use clothlab::sim::constraints::{max_excess_strain, GUARANTEED_TOLERANCE};
 use clothlab::sim::run::{simulate, Duration, Run};
@@ -86,11 +86,11 @@ fn deepest(run: &mut Run, steps: usize) -> f64 {
 #[test]
 fn a_cloth_dropped_on_a_sphere_stays_outside_it() {
     let mut lab = falling(20, 0.45);
-    lab.spheres.push(SphereSpec {
+    lab.colliders.push(Collider::from(Sphere {
         origin: [0.5, 0.2, 0.5],
         radius: 0.2,
         friction: 0.3,
-    });
+    }));
     let mut run = Run::new(&lab);
     // the friction blend lands a point on the chord between its last and tangent positions, a
     // hair inside the surface; 1 mm bounds it with a wide margin
@@ -104,11 +104,11 @@ fn a_cloth_dropped_on_a_sphere_stays_outside_it() {
 #[test]
 fn a_cloth_dropped_on_a_plane_stays_above_it() {
     let mut lab = falling(16, 0.1);
-    lab.planes.push(PlaneSpec {
+    lab.colliders.push(Collider::from(Plane {
         point: [0.0, 0.0, 0.0],
         normal: [0.0, 1.0, 0.0],
         friction: 0.5,
-    });
+    }));
     let mut run = Run::new(&lab);
     let worst = deepest(&mut run, 900);
     assert!(worst < 1e-6, "a point went {worst} m below the plane");
@@ -117,12 +117,12 @@ fn a_cloth_dropped_on_a_plane_stays_above_it() {
 
 fn box_lab(rotation: [f64; 3], top: f64) -> Lab {
     let mut lab = falling(20, top + 0.02);
-    lab.boxes.push(BoxSpec {
+    lab.colliders.push(Collider::from(OrientedBox {
         center: [0.5, 0.25, 0.5],
         half_extents: [0.25, 0.25, 0.25],
         rotation,
         friction: 0.5,
-    });
+    }));
     lab.cloth.damping = 0.5;
     lab
 }
