@@ -61,7 +61,16 @@ fn every_shipped_lab_passes_its_checks() {
         .children()
         .filter(|n| n.has_tag_name("testsuite"))
         .collect();
-    assert_eq!(suites.len(), 10);
+    // every shipped lab but reference.toml, which has no checks
+    let with_checks = std::fs::read_dir("labs")
+        .unwrap()
+        .filter(|e| {
+            let name = e.as_ref().unwrap().file_name();
+            let name = name.to_string_lossy();
+            name.ends_with(".toml") && name != "reference.toml"
+        })
+        .count();
+    assert_eq!(suites.len(), with_checks);
     let cases: usize = suites
         .iter()
         .map(|s| s.children().filter(|n| n.has_tag_name("testcase")).count())

@@ -8,6 +8,7 @@ use std::process::{Command, Output};
 
 use clothlab::lab::{OrientedBox, Plane, Sphere};
 use clothlab::render::mesh::cloth_mesh;
+use clothlab::sim::collide::Capsule;
 use clothlab::sim::run::{simulate, Duration};
 use glam::{DVec3, Vec3};
 
@@ -455,4 +456,37 @@ fn a_diverging_run_keeps_the_frames_before_it() {
     assert_eq!(names_in(&obj), ["cloth_0000.obj"]);
     let first = &read_obj(&obj.join("cloth_0000.obj"))[0];
     assert!(first.positions.iter().flatten().all(|x| x.is_finite()));
+}
+
+#[test]
+fn the_capsule_is_exported_at_its_true_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("obj");
+    let path = lab("capsule.toml");
+    let o = clothlab(&["export", s(&path), "--until", "0", "--obj", s(&out)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let parts = read_obj(&out.join("colliders.obj"));
+    let names: Vec<&str> = parts.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["capsule_0"]);
+    let l = clothlab::lab::load(&path).unwrap();
+    let c = l.shapes::<Capsule>()[0];
+    let (a, b) = (DVec3::from_array(c.a), DVec3::from_array(c.b));
+    // every vertex at the radius from the axis (the renderer's inset is not exported), and the
+    // mesh reaching both poles, one radius past each end
+    let mut reach = [f64::INFINITY, f64::NEG_INFINITY];
+    for p in &parts[0].positions {
+        let p = DVec3::from_array(p.map(f64::from));
+        let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+        let d = p.distance(a + (b - a) * t);
+        assert!(
+            (d - c.radius).abs() < 1e-6,
+            "vertex {p} at {d} from the axis"
+        );
+        let along = (p - a).dot((b - a).normalize());
+        reach = [reach[0].min(along), reach[1].max(along)];
+    }
+    let len = (b - a).length();
+    assert!((reach[0] + c.radius).abs() < 1e-6, "{reach:?}");
+    assert!((reach[1] - len - c.radius).abs() < 1e-6, "{reach:?}");
+    assert!(!parts[0].faces.is_empty());
 }

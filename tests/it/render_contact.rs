@@ -86,3 +86,15 @@ fn the_box_and_floor_do_not_show_through_the_cloth_on_them() {
     assert!(inside > 5_000, "the cloth covers {inside} px");
     assert_eq!(shown, 0, "the box shows at {shown} of {inside} px");
 }
+
+#[test]
+fn the_capsule_does_not_show_through_its_drape() {
+    for shader in [Shader::Normal, Shader::BlinnPhong] {
+        let (inside, shown) = colliders_show_through_the_cloth("capsule.toml", shader);
+        assert!(inside > 5_000, "the drape covers {inside} px");
+        assert_eq!(
+            shown, 0,
+            "{shader:?}: the capsule shows at {shown} of {inside} px"
+        );
+    }
+}

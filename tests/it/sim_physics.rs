@@ -2,7 +2,7 @@
 //! tearing, wind, energy, divergence.
 
 use clothlab::lab::{Collider, Integrator, Lab, Orientation, OrientedBox, Plane, Sphere};
-use clothlab::sim::collide::penetration;
+use clothlab::sim::collide::{penetration, Capsule};
 use clothlab::sim::constraints::{max_excess_strain, GUARANTEED_TOLERANCE};
 use clothlab::sim::run::{simulate, Duration, Run};
 use clothlab::sim::{Scene, SpringKind};
@@ -257,4 +257,57 @@ fn a_stiff_verlet_cloth_is_reported_as_diverged() {
     assert!(d.step > 0 && d.step <= 5400);
     assert!(d.time_s > 0.0);
     assert!(!d.reason.is_empty());
+}
+
+fn capsule_lab(friction: f64) -> Lab {
+    let mut lab = falling(20, 0.7);
+    lab.colliders.push(Collider::from(Capsule {
+        a: [0.1, 0.5, 0.5],
+        b: [0.9, 0.5, 0.5],
+        radius: 0.12,
+        friction,
+    }));
+    lab
+}
+
+#[test]
+fn a_cloth_dropped_on_a_capsule_stays_outside_it_and_drapes_over_it() {
+    let mut run = Run::new(&capsule_lab(0.5));
+    // as for the sphere, the friction blend may land a point a hair inside the surface
+    let worst = deepest(&mut run, 2700);
+    assert!(worst < 1e-3, "a point went {worst} m into the capsule");
+    let p = |i, j| run.cloth.pos[run.cloth.index(i, j)];
+    // the row over the axis rests on top, the free edges hang down on both sides
+    assert!(
+        p(10, 10).y > 0.5 + 0.12 - 0.01,
+        "middle at y = {}",
+        p(10, 10).y
+    );
+    for j in [0, 19] {
+        assert!(p(10, j).y < 0.45, "edge row {j} at y = {}", p(10, j).y);
+    }
+}
+
+#[test]
+fn friction_holds_a_cloth_hung_off_centre_on_a_capsule_that_slides_off_without_it() {
+    // hung 0.15 m to one side, the longer side pulls the cloth over the capsule unless friction
+    // holds it; followed: the point that lands on top (z = 0.15 + 7/19 m, over the axis)
+    let moved = |friction: f64| {
+        let mut lab = capsule_lab(friction);
+        lab.cloth.offset[2] = 0.15;
+        let mut run = Run::new(&lab);
+        let k = run.cloth.index(10, 7);
+        let start = run.cloth.pos[k].z;
+        deepest(&mut run, 2700);
+        (run.cloth.pos[k].z - start).abs()
+    };
+    let (held, slipping) = (moved(1.0), moved(0.0));
+    assert!(
+        held < 0.03,
+        "with friction 1 the cloth moved {held} m across"
+    );
+    assert!(
+        slipping > 3.0 * held && slipping > 0.05,
+        "without friction it moved {slipping} m, with {held} m"
+    );
 }

@@ -5,6 +5,7 @@
 //! Each solid shape lives in its own file behind [`shape::Shape`]; [`Collider`] is the registry
 //! of them, the one list a new shape is added to.
 
+pub mod capsule;
 pub mod near_list;
 pub mod oriented_box;
 pub mod plane;
@@ -13,6 +14,7 @@ pub mod shape;
 pub mod spatial_hash;
 pub mod sphere;
 
+pub use capsule::Capsule;
 pub use near_list::NearList;
 pub use oriented_box::OrientedBox;
 pub use plane::Plane;
@@ -88,6 +90,7 @@ colliders! {
     Sphere(Sphere),
     Plane(Plane),
     Box(OrientedBox),
+    Capsule(Capsule),
 }
 
 /// The shape type inside a [`Collider`] variant (`lab.shapes::<Sphere>()`).
