@@ -7,22 +7,23 @@
 //! in the course.
 
 pub mod camera;
+mod error;
 mod framing;
 pub mod mesh;
+mod pipelines;
 pub mod shaders;
 pub mod standard;
 pub mod textures;
-
-use std::fmt;
-use std::path::PathBuf;
 
 use glam::DVec3;
 
 use crate::lab::{Shader, ViewSpec};
 use crate::sim::{Cloth, Collider};
 pub use camera::Camera;
+use error::backends_from_env;
+pub use error::{quiet_graphics_environment, RenderError};
 pub use framing::scene_points;
-use mesh::{LineVertex, Mesh, Vertex};
+use mesh::Mesh;
 pub use shaders::ShaderSource;
 use textures::{TextureImages, TextureSources};
 
@@ -33,86 +34,6 @@ pub struct FrameInput<'a> {
     pub view: &'a ViewSpec,
     pub width: u32,
     pub height: u32,
-}
-
-/// Why a frame could not be made.
-#[derive(Clone, Debug, PartialEq)]
-pub enum RenderError {
-    /// No adapter at all (not even a software one).
-    NoAdapter(String),
-    /// The device could not be created or a GPU operation failed.
-    Device(String),
-    /// A WGSL file did not compile; line and column are 1-based (0 when unknown).
-    Shader {
-        file: String,
-        line: usize,
-        column: usize,
-        message: String,
-    },
-    /// An image named by the lab could not be used.
-    Texture { path: PathBuf, message: String },
-    /// The requested image size is zero or beyond the device's limit.
-    Size { width: u32, height: u32, max: u32 },
-}
-
-impl fmt::Display for RenderError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            RenderError::NoAdapter(detail) => write!(
-                f,
-                "no graphics adapter found ({detail}); clothlab renders on the CPU with Mesa's \
-                 software driver: install it with `apt-get install mesa-vulkan-drivers`"
-            ),
-            RenderError::Device(m) => write!(f, "graphics device: {m}"),
-            RenderError::Shader {
-                file,
-                line,
-                column,
-                message,
-            } => {
-                if *line > 0 {
-                    write!(f, "{file}:{line}:{column}: shader error: {message}")
-                } else {
-                    write!(f, "{file}: shader error: {message}")
-                }
-            }
-            RenderError::Texture { path, message } => {
-                write!(f, "texture {}: {message}", path.display())
-            }
-            RenderError::Size { width, height, max } => write!(
-                f,
-                "image size {width}×{height} is not possible: each side must be 1..={max} pixels"
-            ),
-        }
-    }
-}
-
-impl std::error::Error for RenderError {}
-
-/// Keeps the graphics stack from probing for a window system that an offscreen renderer never
-/// uses: Mesa's Vulkan device-select layer connects to Wayland to rank devices, and without a
-/// desktop session that prints `error: XDG_RUNTIME_DIR is invalid...` on every adapter query.
-/// A user who picks a device through the layer (`MESA_VK_DEVICE_SELECT`) keeps it. Call before
-/// any other thread starts: changing the environment races with threads reading it.
-pub fn quiet_graphics_environment() {
-    let set = |k: &str| std::env::var_os(k).is_some();
-    if !set("MESA_VK_DEVICE_SELECT") && !set("NODEVICE_SELECT") {
-        std::env::set_var("NODEVICE_SELECT", "1");
-    }
-}
-
-/// The backends to ask for: `WGPU_BACKEND` (a comma list: vulkan, gl, ...) when it names some,
-/// every backend when it is unset or empty, and an error naming the variable when it names none.
-fn backends_from_env() -> Result<wgpu::Backends, RenderError> {
-    match std::env::var("WGPU_BACKEND") {
-        Ok(v) if !v.trim().is_empty() => match wgpu::Backends::from_env() {
-            Some(b) if !b.is_empty() => Ok(b),
-            _ => Err(RenderError::Device(format!(
-                "WGPU_BACKEND={v} names no graphics backend; use vulkan, gl or a comma list"
-            ))),
-        },
-        _ => Ok(wgpu::InstanceDescriptor::new_without_display_handle().backends),
-    }
 }
 
 const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -273,52 +194,7 @@ impl Renderer {
         }))
         .map_err(|e| RenderError::Device(e.to_string()))?;
 
-        let uniform =
-            |binding, visibility, dynamic: bool, size: usize| wgpu::BindGroupLayoutEntry {
-                binding,
-                visibility,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: dynamic,
-                    min_binding_size: std::num::NonZeroU64::new(size as u64),
-                },
-                count: None,
-            };
-        let both = wgpu::ShaderStages::VERTEX_FRAGMENT;
-        let texture = |binding, dim| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: both,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                view_dimension: dim,
-                multisampled: false,
-            },
-            count: None,
-        };
-        let frame_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("frame"),
-            entries: &[
-                uniform(0, both, false, std::mem::size_of::<Globals>()),
-                texture(1, wgpu::TextureViewDimension::D2),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 2,
-                    visibility: both,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-                texture(3, wgpu::TextureViewDimension::D2),
-                texture(4, wgpu::TextureViewDimension::Cube),
-            ],
-        });
-        let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("object"),
-            entries: &[uniform(0, both, true, std::mem::size_of::<ObjectUniform>())],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("clothlab"),
-            bind_group_layouts: &[Some(&frame_layout), Some(&object_layout)],
-            immediate_size: 0,
-        });
+        let p = pipelines::build(&device, source)?;
         let globals = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("globals"),
             size: std::mem::size_of::<Globals>() as u64,
@@ -333,7 +209,7 @@ impl Renderer {
         });
         let objects_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("objects"),
-            layout: &object_layout,
+            layout: &p.object_layout,
             entries: &[wgpu::BindGroupEntry {
                 binding: 0,
                 resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
@@ -353,96 +229,6 @@ impl Renderer {
             ..Default::default()
         });
 
-        let vertex_attrs = wgpu::vertex_attr_array![
-            0 => Float32x3, 1 => Float32x3, 2 => Float32x2, 3 => Float32x4
-        ];
-        let mesh_layout = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<Vertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &vertex_attrs,
-        };
-        let line_attrs = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3];
-        let line_layout = wgpu::VertexBufferLayout {
-            array_stride: std::mem::size_of::<LineVertex>() as u64,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &line_attrs,
-        };
-        let pipeline = |module: &wgpu::ShaderModule,
-                        vs: &str,
-                        fs: &str,
-                        buffers: &[Option<wgpu::VertexBufferLayout>],
-                        topology| {
-            // Springs are tested against the solids' depth but do not write it: a bending spring
-            // and the two structural ones along it rasterise to slightly different depths, so
-            // draw order (structural last) must decide which colour shows, not depth.
-            let lines = topology == wgpu::PrimitiveTopology::LineList;
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(fs),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module,
-                    entry_point: Some(vs),
-                    compilation_options: Default::default(),
-                    buffers,
-                },
-                primitive: wgpu::PrimitiveState {
-                    topology,
-                    // Cloth is two-sided: no culling; shaders turn normals towards the eye.
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: Some(wgpu::DepthStencilState {
-                    format: DEPTH_FORMAT,
-                    depth_write_enabled: Some(!lines),
-                    depth_compare: Some(wgpu::CompareFunction::LessEqual),
-                    stencil: Default::default(),
-                    bias: Default::default(),
-                }),
-                multisample: Default::default(),
-                fragment: Some(wgpu::FragmentState {
-                    module,
-                    entry_point: Some(fs),
-                    compilation_options: Default::default(),
-                    targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
-                        blend: None,
-                        write_mask: wgpu::ColorWrites::ALL,
-                    })],
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let mut looks = Vec::new();
-        let mut lines = None;
-        let mut plain = None;
-        for &shader in Shader::ALL {
-            let module = shaders::compile(&device, source, shader)?;
-            let tri = wgpu::PrimitiveTopology::TriangleList;
-            looks.push(pipeline(
-                &module,
-                "vs_main",
-                "fs_main",
-                &[Some(mesh_layout.clone())],
-                tri,
-            ));
-            if shader == Shader::Wireframe {
-                plain = Some(pipeline(
-                    &module,
-                    "vs_main",
-                    "fs_plain",
-                    &[Some(mesh_layout.clone())],
-                    tri,
-                ));
-                lines = Some(pipeline(
-                    &module,
-                    "vs_line",
-                    "fs_line",
-                    &[Some(line_layout.clone())],
-                    wgpu::PrimitiveTopology::LineList,
-                ));
-            }
-        }
         let vertex = wgpu::BufferUsages::VERTEX;
         Ok(Renderer {
             cloth_vertices: GrowBuffer::new(&device, "cloth vertices", vertex),
@@ -454,11 +240,11 @@ impl Renderer {
             globals,
             objects,
             objects_group,
-            frame_layout,
+            frame_layout: p.frame_layout,
             sampler,
-            looks,
-            lines: lines.expect("Shader::ALL lists wireframe"),
-            plain: plain.expect("Shader::ALL lists wireframe"),
+            looks: p.looks,
+            lines: p.lines,
+            plain: p.plain,
             textures: None,
             target: None,
             colliders: None,
