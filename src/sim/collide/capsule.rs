@@ -220,7 +220,8 @@ mod tests {
             assert!((d - 0.2).abs() < 1e-6, "vertex {p} at {d} from the axis");
         }
         for t in m.indices.chunks(3) {
-            let p = t.map(|i| DVec3::from_array(m.vertices[i as usize].position.map(f64::from)));
+            let at = |k: usize| m.vertices[t[k] as usize].position.map(f64::from);
+            let p: [DVec3; 3] = std::array::from_fn(|k| DVec3::from_array(at(k)));
             let n = (p[1] - p[0]).cross(p[2] - p[0]);
             let centre = (p[0] + p[1] + p[2]) / 3.0;
             // degenerate triangles at the poles have no direction
