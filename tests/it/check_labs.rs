@@ -84,7 +84,7 @@ fn every_shipped_lab_passes_its_checks() {
     // the closing tally
     assert_eq!(
         stdout.lines().last().unwrap(),
-        format!("10 labs, {cases} checks: {cases} passed, 0 failed, 0 errors")
+        format!("{with_checks} labs, {cases} checks: {cases} passed, 0 failed, 0 errors")
     );
 }
 
