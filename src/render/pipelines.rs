@@ -130,7 +130,7 @@ pub(super) fn build(
     let mut lines = None;
     let mut plain = None;
     for &shader in Shader::ALL {
-        let module = shaders::compile(&device, source, shader)?;
+        let module = shaders::compile(device, source, shader)?;
         let tri = wgpu::PrimitiveTopology::TriangleList;
         looks.push(pipeline(
             &module,
