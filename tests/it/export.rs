@@ -6,7 +6,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use clothlab::lab::{OrientedBox, Plane, Sphere};
 use clothlab::render::mesh::cloth_mesh;
+use clothlab::sim::collide::Capsule;
 use clothlab::sim::run::{simulate, Duration};
 use glam::{DVec3, Vec3};
 
@@ -328,7 +330,7 @@ fn colliders_are_written_once_at_their_true_size() {
     assert_eq!(parts[0].positions.len(), (lat + 1) * (lon + 1));
     // The renderer draws the sphere a quarter of the grid spacing smaller; the export is the
     // collider itself.
-    let ball = &l.spheres[0];
+    let ball = &l.shapes::<Sphere>()[0];
     let centre = DVec3::from_array(ball.origin);
     for p in &parts[0].positions {
         let r = (DVec3::from_array(p.map(f64::from)) - centre).length();
@@ -348,7 +350,7 @@ fn colliders_are_written_once_at_their_true_size() {
     let o = clothlab(&["export", s(&box_lab), "--until", "0", "--obj", s(&boxed)]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
     let l = clothlab::lab::load(&box_lab).unwrap();
-    let (b, ground) = (&l.boxes[0], &l.planes[0]);
+    let (b, ground) = (&l.shapes::<OrientedBox>()[0], &l.shapes::<Plane>()[0]);
     assert_eq!(
         b.rotation, [0.0; 3],
         "the check below is for an unrotated box"
@@ -454,4 +456,37 @@ fn a_diverging_run_keeps_the_frames_before_it() {
     assert_eq!(names_in(&obj), ["cloth_0000.obj"]);
     let first = &read_obj(&obj.join("cloth_0000.obj"))[0];
     assert!(first.positions.iter().flatten().all(|x| x.is_finite()));
+}
+
+#[test]
+fn the_capsule_is_exported_at_its_true_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("obj");
+    let path = lab("capsule.toml");
+    let o = clothlab(&["export", s(&path), "--until", "0", "--obj", s(&out)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let parts = read_obj(&out.join("colliders.obj"));
+    let names: Vec<&str> = parts.iter().map(|p| p.name.as_str()).collect();
+    assert_eq!(names, ["capsule_0"]);
+    let l = clothlab::lab::load(&path).unwrap();
+    let c = l.shapes::<Capsule>()[0];
+    let (a, b) = (DVec3::from_array(c.a), DVec3::from_array(c.b));
+    // every vertex at the radius from the axis (the renderer's inset is not exported), and the
+    // mesh reaching both poles, one radius past each end
+    let mut reach = [f64::INFINITY, f64::NEG_INFINITY];
+    for p in &parts[0].positions {
+        let p = DVec3::from_array(p.map(f64::from));
+        let t = ((p - a).dot(b - a) / (b - a).length_squared()).clamp(0.0, 1.0);
+        let d = p.distance(a + (b - a) * t);
+        assert!(
+            (d - c.radius).abs() < 1e-6,
+            "vertex {p} at {d} from the axis"
+        );
+        let along = (p - a).dot((b - a).normalize());
+        reach = [reach[0].min(along), reach[1].max(along)];
+    }
+    let len = (b - a).length();
+    assert!((reach[0] + c.radius).abs() < 1e-6, "{reach:?}");
+    assert!((reach[1] - len - c.radius).abs() < 1e-6, "{reach:?}");
+    assert!(!parts[0].faces.is_empty());
 }
