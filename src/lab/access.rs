@@ -109,6 +109,8 @@ impl Lab {
             "sim.substeps" => Value::from(s.substeps as i64),
             "sim.iterations" => Value::from(s.iterations as i64),
             "sim.provot" => Value::from(s.provot),
+            "sim.provot_sweeps" => Value::from(s.provot_sweeps as i64),
+            "sim.provot_velocity" => Value::from(s.provot_velocity.name()),
             "sim.seed" => Value::from(s.seed as i64),
             "sphere.origin" => vec3(self.spheres.get(i)?.origin),
             "sphere.radius" => float(self.spheres.get(i)?.radius),

@@ -66,6 +66,29 @@ impl Integrator {
     }
 }
 
+/// What a Provot correction does to the velocity (`sim.provot_velocity`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ProvotVelocity {
+    /// the correction moves x only, so the next step's velocity includes it (the course's way)
+    Course,
+    /// the previous position moves with the correction: it adds no velocity
+    Keep,
+}
+
+impl ProvotVelocity {
+    pub const ALL: &'static [ProvotVelocity] = &[ProvotVelocity::Course, ProvotVelocity::Keep];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ProvotVelocity::Course => "course",
+            ProvotVelocity::Keep => "keep",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().copied().find(|m| m.name() == name)
+    }
+}
+
 /// `[cloth]`: the grid, its springs and its material.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ClothSpec {
@@ -120,6 +143,10 @@ pub struct SimSpec {
     pub iterations: u32,
     /// Provot's 10 % constraint pass on/off
     pub provot: bool,
+    /// Provot's sweeps per step at most (0: until the bound holds)
+    pub provot_sweeps: u32,
+    /// whether Provot's corrections become velocity
+    pub provot_velocity: ProvotVelocity,
     /// seed of the vertical-orientation jitter
     pub seed: u64,
 }

@@ -162,6 +162,8 @@ pub const TABLES: &[&str] = &["cloth", "sim", "self_collision", "wind", "tear", 
 pub const ARRAY_TABLES: &[&str] = &["sphere", "plane", "box", "check"];
 /// Names accepted for `cloth.orientation`.
 pub const ORIENTATIONS: &[&str] = &["horizontal", "vertical"];
+/// Names accepted for `sim.provot_velocity` (same order as `ProvotVelocity::ALL`).
+pub const PROVOT_VELOCITIES: &[&str] = &["course", "keep"];
 /// Names accepted for `sim.integrator` (same order as `Integrator::ALL`).
 pub const INTEGRATORS: &[&str] = &[
     "verlet",
@@ -250,6 +252,10 @@ static FIELDS: &[Field] = &[
     f("sim.iterations", "", "10", Int(Limits::closed(1.0, 1000.0)), Live,
         "vbd only: Gauss-Seidel sweeps over the points per step; other integrators ignore it"),
     f("sim.provot", "", "true", Bool, Live, "Provot's pass: springs at most 10 % over rest length"),
+    f("sim.provot_sweeps", "", "0", Int(Limits::closed(0.0, 2000.0)), Live,
+        "Provot's Gauss-Seidel sweeps per step at most; 0 sweeps until every spring is within the bound (guaranteed), 1 is the course's single pass (the bound then reached or not: see max_strain)"),
+    f("sim.provot_velocity", "", "\"course\"", Choice(PROVOT_VELOCITIES), Live,
+        "course: Provot's corrections become velocity at the next step, as in the course; keep: the previous position moves with them, so they add none"),
     f("sim.seed", "", "1", Int(Limits::NON_NEGATIVE), Rebuild, "seed of the vertical orientation's jitter"),
     // [[sphere]]
     f("sphere.origin", "m", "[0.5, 0.2, 0.5]", Vec3(Limits::ANY), Live, "centre"),
@@ -426,6 +432,11 @@ mod tests {
         assert_eq!(integrators, INTEGRATORS);
         let shaders: Vec<_> = crate::lab::Shader::ALL.iter().map(|s| s.name()).collect();
         assert_eq!(shaders, SHADERS);
+        let velocities: Vec<_> = crate::lab::ProvotVelocity::ALL
+            .iter()
+            .map(|v| v.name())
+            .collect();
+        assert_eq!(velocities, PROVOT_VELOCITIES);
     }
 
     #[test]

@@ -194,6 +194,10 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         substeps: s.int("substeps") as u32,
         iterations: s.int("iterations") as u32,
         provot: s.bool("provot"),
+        // the schema caps it at 2000, so the cast is exact
+        provot_sweeps: s.int("provot_sweeps") as u32,
+        provot_velocity: ProvotVelocity::from_name(&s.str("provot_velocity").unwrap_or_default())
+            .expect("schema lists the Provot velocity choices"),
         seed: s.int("seed") as u64,
     };
 

@@ -3,7 +3,7 @@
 
 use glam::{DMat3, DVec3};
 
-use crate::lab::{Integrator, Lab};
+use crate::lab::{Integrator, Lab, ProvotVelocity};
 
 /// Provot's limit: a spring may stretch at most 10 % over its rest length (PHYSICS.md).
 pub const PROVOT_LIMIT: f64 = 0.1;
@@ -33,6 +33,16 @@ pub enum Collider {
     },
 }
 
+/// Provot's pass as a scene runs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ProvotScene {
+    /// the limit as a strain (0.1 = 10 %)
+    pub limit: f64,
+    /// sweeps per step at most (`sim.provot_sweeps`; 0: until the bound holds)
+    pub sweeps: u32,
+    pub velocity: ProvotVelocity,
+}
+
 /// Parameters of the step pipeline. Options are `None` when the scene does not contain them, so
 /// the stepper does no work for them.
 #[derive(Clone, Debug, PartialEq)]
@@ -53,8 +63,8 @@ pub struct Scene {
     pub damping_percent: f64,
     /// N·s/m along springs
     pub spring_damping: f64,
-    /// Provot limit as a strain (0.1 = 10 %), None when off
-    pub provot: Option<f64>,
+    /// Provot's pass, None when off
+    pub provot: Option<ProvotScene>,
     pub colliders: Vec<Collider>,
     /// self-collision thickness, None when off
     pub self_collision: Option<f64>,
@@ -109,7 +119,11 @@ impl Scene {
             bending_scale: lab.cloth.bending_scale,
             damping_percent: lab.cloth.damping,
             spring_damping: lab.cloth.spring_damping,
-            provot: lab.sim.provot.then_some(PROVOT_LIMIT),
+            provot: lab.sim.provot.then_some(ProvotScene {
+                limit: PROVOT_LIMIT,
+                sweeps: lab.sim.provot_sweeps,
+                velocity: lab.sim.provot_velocity,
+            }),
             colliders,
             self_collision: lab
                 .self_collision

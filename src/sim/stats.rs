@@ -59,8 +59,11 @@ pub struct Stats {
     pub self_collision_pairs_peak: usize,
     /// max over springs of (length − rest) / rest
     pub max_strain: f64,
-    /// J
+    /// J, from the per-step velocities (what the integrator carries into the next step)
     pub kinetic_energy: f64,
+    /// J, from each point's displacement over the latest frame divided by the frame's time: real
+    /// motion, blind to back-and-forth jitter within the frame (0 before the first frame)
+    pub kinetic_energy_frame: f64,
     /// J: gravity (relative to y = 0) + elastic
     pub potential_energy: f64,
     /// m/s
@@ -97,6 +100,21 @@ pub struct Stats {
     /// `divergence` need not look for the first non-finite one
     #[serde(skip)]
     pub(crate) all_finite: bool,
+}
+
+/// ½ · `point_mass` · Σ |(pos − start) / interval|² over the points: the kinetic energy of the
+/// motion from `start` to `pos` in `interval` seconds (0 when the interval is not positive).
+pub fn frame_kinetic_energy(start: &[DVec3], pos: &[DVec3], point_mass: f64, interval: f64) -> f64 {
+    assert_eq!(start.len(), pos.len(), "positions of one cloth");
+    if interval <= 0.0 {
+        return 0.0;
+    }
+    let moved: f64 = start
+        .iter()
+        .zip(pos)
+        .map(|(a, b)| (*b - *a).length_squared())
+        .sum();
+    0.5 * point_mass * moved / (interval * interval)
 }
 
 /// What can feed kinetic energy: the initial total energy (kinetic + gravity + elastic), plus
@@ -297,6 +315,21 @@ mod tests {
     use super::*;
     use crate::lab::Lab;
     use crate::sim::build::{build_cloth, SplitMix64};
+
+    #[test]
+    fn the_frame_energy_of_a_uniform_motion_is_half_the_mass_times_the_speed_squared() {
+        // 12 points of 0.25 kg each moving (3, 0, 4) m/s for 1/90 s: ½ · 3 kg · 25 m²/s²
+        let start: Vec<DVec3> = (0..12).map(|k| DVec3::new(k as f64, 0.5, -1.0)).collect();
+        let dt = 1.0 / 90.0;
+        let pos: Vec<DVec3> = start
+            .iter()
+            .map(|p| *p + DVec3::new(3.0, 0.0, 4.0) * dt)
+            .collect();
+        let ke = frame_kinetic_energy(&start, &pos, 0.25, dt);
+        assert!((ke - 37.5).abs() < 1e-9, "{ke}");
+        assert_eq!(frame_kinetic_energy(&start, &start, 0.25, dt), 0.0);
+        assert_eq!(frame_kinetic_energy(&start, &pos, 0.25, 0.0), 0.0);
+    }
 
     /// A 70 × 70 cloth (28,702 springs, so the sums run in two pieces) stretched unevenly,
     /// moving, with every 17th spring torn; `stencil` false drops the stencil, so the sums take

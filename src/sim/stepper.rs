@@ -8,6 +8,7 @@ use std::time::Instant;
 
 use glam::DVec3;
 
+use crate::lab::ProvotVelocity;
 use crate::sim::collide::{self, self_collision, NearList};
 use crate::sim::grid::triangle_count;
 use crate::sim::kernels::vector::{coords, coords_mut, scaled_difference};
@@ -25,6 +26,11 @@ pub struct Stepper {
     integrated: Vec<DVec3>,
     /// the Provot pass: its tunables and cached springs
     pub provot: constraints::Provot,
+    /// positions before the Provot pass, when its corrections keep the velocity
+    before_provot: Vec<DVec3>,
+    /// positions and time at the latest publish, for the frame's kinetic energy
+    frame_start: Vec<DVec3>,
+    frame_start_s: f64,
     /// self-collision's pairs (a Verlet list over the spatial hash)
     near: NearList,
     pushes: self_collision::Pushes,
@@ -46,6 +52,8 @@ impl Stepper {
         if stats.steps == 0 {
             stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
             stats.budget = EnergyBudget::at_start(cloth, scene, stats);
+            self.frame_start.clone_from(&cloth.pos);
+            self.frame_start_s = stats.sim_time_s;
         }
         let n = cloth.point_count();
         let started = Instant::now();
@@ -116,8 +124,24 @@ impl Stepper {
         }
 
         // 6. Provot
-        if let Some(limit) = scene.provot {
-            let r = self.provot.run(cloth, limit);
+        if let Some(provot) = scene.provot {
+            let keep = provot.velocity == ProvotVelocity::Keep;
+            if keep {
+                self.before_provot.clone_from(&cloth.pos);
+            }
+            self.provot.params.sweeps = provot.sweeps;
+            let r = self.provot.run(cloth, provot.limit);
+            if keep {
+                // the correction moves the state the next step's velocity comes from with it
+                let base = if velocity_state {
+                    &mut self.integrated
+                } else {
+                    &mut cloth.prev
+                };
+                for ((b, &p), &q) in base.iter_mut().zip(&cloth.pos).zip(&self.before_provot) {
+                    *b += p - q;
+                }
+            }
             stats.provot_sweeps = r.sweeps;
             stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
             stats.provot_sweeps_total += r.sweeps as u64;
@@ -168,6 +192,19 @@ impl Stepper {
     /// `step`; call it at any other publish point).
     pub fn publish(&mut self, cloth: &Cloth, scene: &Scene, stats: &mut Stats) {
         stats::measure_with(cloth, scene, stats, self.kernel.live_rest());
+        let interval = stats.sim_time_s - self.frame_start_s;
+        if self.frame_start.len() == cloth.pos.len() && interval > 0.0 {
+            stats.kinetic_energy_frame = stats::frame_kinetic_energy(
+                &self.frame_start,
+                &cloth.pos,
+                scene.point_mass,
+                interval,
+            );
+        }
+        if interval != 0.0 || self.frame_start.len() != cloth.pos.len() {
+            self.frame_start.clone_from(&cloth.pos);
+            self.frame_start_s = stats.sim_time_s;
+        }
         if stats.diverged.is_none() && stats.steps > 0 {
             if let Some(reason) = stats::divergence(cloth, stats) {
                 stats.diverged = Some(Divergence {

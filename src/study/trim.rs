@@ -10,7 +10,8 @@
 //! tolerance alone are combined greedily (the least error first, then the grid that saves most)
 //! and each combination is run as a whole; tune's search then picks the cheapest method and step
 //! for the trimmed model against the same reference, and the chosen lab is run once more: the
-//! error reported for it is that run's.
+//! error reported for it is that run's. A lab with the pass on also gets two rows run with it
+//! (as written, and its single sweep) against the same reference: reported, not combined.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -24,8 +25,8 @@ use crate::lab::{Lab, LabError};
 use crate::out::progress::Progress;
 
 /// A part of the model that can be dropped by one edit: (what the row says, field, value,
-/// whether the lab has the part on). Wind and tearing are the scene, so they are not here; a new
-/// candidate (Provot's sweeps) is one more line.
+/// whether the lab has the part on). Wind and tearing are the scene, so they are not here;
+/// Provot's sweeps are judged with the pass on (`provot_rows`).
 pub type Drop = (&'static str, &'static str, &'static str, fn(&Lab) -> bool);
 
 /// The droppable parts, in the order their rows are shown.
@@ -64,6 +65,9 @@ pub enum Part {
     Combination,
     /// the combination with tune's method and step: what `--write` writes
     Chosen,
+    /// a lab with Provot's pass on, run with it (every other row runs it off): as written, and
+    /// with the single sweep; reported, never combined
+    Provot,
 }
 
 /// One row of the table.
@@ -230,7 +234,7 @@ pub fn trim(lab: &Lab, settings: &Settings, hooks: &Hooks) -> Option<Trim> {
     let tolerance = settings.tolerance;
     let (reference_run, reference) =
         tune::reference(lab, tolerance, &opts, size, springs, progress);
-    let judge = Judge {
+    let mut judge = Judge {
         lab,
         opts: opts.clone(),
         reference: reference_run,
@@ -290,6 +294,11 @@ pub fn trim(lab: &Lab, settings: &Settings, hooks: &Hooks) -> Option<Trim> {
             }
         }
     }
+    if lab.sim.provot && lab.sim.provot_sweeps != 1 {
+        for row in provot_rows(&mut judge, &cancelled)? {
+            push(row, &mut rows);
+        }
+    }
     let combination = combine(&judge, &rows, &cancelled)?;
     push(combination, &mut rows);
     let combination = rows.last().expect("just pushed").clone();
@@ -345,6 +354,39 @@ pub fn trim(lab: &Lab, settings: &Settings, hooks: &Hooks) -> Option<Trim> {
         samples: opts.samples,
         by_statistics: judge.by_stats,
     })
+}
+
+/// The lab run with Provot's pass on as written, and with its single sweep, against the same
+/// reference as every row: the single sweep is droppable when its own error is within the
+/// tolerance. None when cancelled.
+fn provot_rows(judge: &mut Judge, cancelled: &dyn Fn() -> bool) -> Option<[Row; 2]> {
+    judge.progress.set_total(judge.progress.total() + 2);
+    let off = judge.opts.provot;
+    judge.opts.provot = true;
+    let mut rows = Vec::new();
+    for (change, edits) in [
+        ("Provot pass on, as written", vec![]),
+        (
+            "Provot pass on, one sweep",
+            vec![("sim.provot_sweeps".to_string(), "1".to_string())],
+        ),
+    ] {
+        if cancelled() {
+            judge.opts.provot = off;
+            return None;
+        }
+        rows.push(judge.measure(change.into(), Part::Provot, edits));
+    }
+    judge.opts.provot = off;
+    let [written, mut single]: [Row; 2] = rows.try_into().ok()?;
+    if single.verdict == "within" || single.verdict == "over" {
+        single.verdict = if single.verdict == "within" {
+            "droppable"
+        } else {
+            "needed"
+        };
+    }
+    Some([written, single])
 }
 
 /// The greedy combination of the droppable rows: drops by least error first, then the grid

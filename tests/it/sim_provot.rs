@@ -22,7 +22,7 @@ fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 #[test]
 fn pinned4_keeps_every_spring_within_the_bound_after_every_step() {
     let mut run = Run::new(&shipped("pinned4.toml"));
-    assert_eq!(run.scene.provot, Some(PROVOT_LIMIT));
+    assert_eq!(run.scene.provot.map(|p| p.limit), Some(PROVOT_LIMIT));
     // 0.15 s: the cloth falls from flat into its four-corner bowl, the hardest part for the pass
     for _ in 0..400 {
         run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
@@ -141,4 +141,120 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
         "the pass checked every spring each step ({checks})"
     );
     assert_eq!(one, run_on(2).0);
+}
+
+/// A 20 × 20 sheet hanging from its top corners (pinned2's set-up, smaller), run `seconds`.
+fn hanging(sweeps: u32, velocity: &str, seconds: f64) -> Run {
+    let mut lab = shipped("pinned2.toml");
+    lab.set("cloth.nx", "20").unwrap();
+    lab.set("cloth.ny", "20").unwrap();
+    lab.set("cloth.pinned", "[[0, 19], [19, 19]]").unwrap();
+    lab.set("sim.provot_sweeps", &sweeps.to_string()).unwrap();
+    lab.set("sim.provot_velocity", &format!("\"{velocity}\""))
+        .unwrap();
+    let mut run = Run::new(&lab);
+    let steps = (seconds / run.scene.dt).round() as u64;
+    while run.stats.steps < steps {
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+    }
+    run
+}
+
+#[test]
+fn a_single_sweep_runs_one_sweep_a_step_and_reports_the_strain_it_reached() {
+    let run = hanging(1, "course", 0.5);
+    let s = &run.stats;
+    assert_eq!(s.provot_sweeps_total, s.steps, "one sweep every step");
+    assert_eq!(s.provot_sweeps_max, 1);
+    assert_eq!((s.provot_fallbacks, s.provot_fallback_t_min), (0, None));
+    // the bound is not promised: the sweep leaves springs over it, and max_strain shows it
+    let excess = max_excess_strain(&run.cloth, PROVOT_LIMIT);
+    assert!(excess > GUARANTEED_TOLERANCE, "{excess:e}");
+    assert!((s.max_strain - (PROVOT_LIMIT + excess)).abs() < 1e-9);
+    let exact = hanging(0, "course", 0.5);
+    assert!(max_excess_strain(&exact.cloth, PROVOT_LIMIT) <= GUARANTEED_TOLERANCE);
+    assert!(exact.stats.provot_sweeps_max > 1);
+}
+
+#[test]
+fn the_course_velocity_jitters_at_rest_while_the_frame_energy_shows_it_is_still() {
+    // course (today's default): the cloth hangs still over a frame, yet each step's velocity
+    // carries Provot's corrections, so the per-step energy stays several times the frame's
+    let run = hanging(0, "course", 6.0);
+    let s = &run.stats;
+    assert!(s.kinetic_energy_frame < 0.2, "{s:?}");
+    assert!(s.kinetic_energy > 3.0 * s.kinetic_energy_frame, "{s:?}");
+}
+
+#[test]
+fn keep_moves_the_previous_positions_with_the_correction_so_it_adds_no_velocity() {
+    // one step from rest: the same positions either way; keep's velocity is the integrator's
+    // alone (what the step would carry with the pass off), course's includes the correction
+    let step = |velocity: &str, provot: bool| {
+        let mut lab = shipped("pinned2.toml");
+        lab.set("sim.provot_velocity", &format!("\"{velocity}\""))
+            .unwrap();
+        lab.set("sim.provot", &provot.to_string()).unwrap();
+        let mut run = Run::new(&lab);
+        // a start stretched 20 % downwards from the pinned top edge, at rest, so the first
+        // step's pass has corrections to make
+        for p in run.cloth.pos.iter_mut() {
+            p.y = 1.0 - (1.0 - p.y) * 1.2;
+        }
+        run.cloth.prev.clone_from(&run.cloth.pos);
+        run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
+        run.cloth
+    };
+    let (keep, course, off) = (
+        step("keep", true),
+        step("course", true),
+        step("keep", false),
+    );
+    assert_eq!(keep.pos, course.pos);
+    assert_ne!(course.pos, off.pos, "the pass corrected something");
+    let velocity = |c: &clothlab::sim::Cloth, k: usize| c.pos[k] - c.prev[k];
+    let mut corrected = 0;
+    for k in 0..keep.pos.len() {
+        let (v_keep, v_off) = (velocity(&keep, k), velocity(&off, k));
+        assert!(
+            (v_keep - v_off).length() < 1e-12,
+            "point {k}: {v_keep} vs {v_off}"
+        );
+        corrected += ((velocity(&course, k) - v_off).length() > 1e-9) as usize;
+    }
+    assert!(
+        corrected > 10,
+        "{corrected} points' course velocity took a correction"
+    );
+}
+
+#[test]
+fn the_provot_fields_are_validated_with_their_limits_and_choices() {
+    let mut lab = Lab::default();
+    lab.set("sim.provot_sweeps", "3").unwrap();
+    lab.set("sim.provot_velocity", "\"keep\"").unwrap();
+    assert_eq!(lab.sim.provot_sweeps, 3);
+    assert_eq!(lab.sim.provot_velocity, clothlab::lab::ProvotVelocity::Keep);
+    let err = lab
+        .set("sim.provot_sweeps", "2001")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        "--set sim.provot_sweeps: must be in [0, 2000], got 2001"
+    );
+    assert_eq!(lab.sim.provot_sweeps, 3, "a rejected --set changed the lab");
+    let err = clothlab::lab::parse_toml("[sim]\nprovot_velocity = \"fast\"\n", "x.toml")
+        .unwrap_err()
+        .to_string();
+    assert_eq!(
+        err,
+        "x.toml:2:19: sim.provot_velocity: unknown value \"fast\"; one of course, keep"
+    );
+    let defaults = Lab::default();
+    assert_eq!(defaults.sim.provot_sweeps, 0);
+    assert_eq!(
+        defaults.sim.provot_velocity,
+        clothlab::lab::ProvotVelocity::Course
+    );
 }

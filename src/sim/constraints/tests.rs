@@ -349,3 +349,34 @@ fn springs_off_the_grid_pattern_are_checked_one_by_one_and_meet_the_bound() {
     assert!(r.converged && r.fallback.is_none(), "{r:?}");
     assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
 }
+
+#[test]
+fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops() {
+    let mut c = cloth(15, 11, vec![[0, 10], [14, 10], [7, 0]]);
+    c.prev = c.pos.clone();
+    shake(&mut c, 0.012, 5);
+    let mut p = Provot::new(ProvotParams {
+        sweeps: 1,
+        ..ProvotParams::default()
+    });
+    p.refresh(&c, LIMIT);
+    // one forward Gauss–Seidel sweep over the whole order, spring by spring
+    let mut reference = c.pos.clone();
+    for k in 0..p.a.len() {
+        let (a, b) = (p.a[k] as usize, p.b[k] as usize);
+        let d = reference[b] - reference[a];
+        let l2 = d.length_squared();
+        if l2 > p.tol2[k] {
+            let l = l2.sqrt();
+            let corr = d * (p.params.over_relax * (l - p.target[k]) / l);
+            reference[a] += corr * p.wa[k];
+            reference[b] += corr * -p.wb[k];
+        }
+    }
+    let r = p.run(&mut c, LIMIT);
+    assert_eq!(c.pos, reference);
+    assert_eq!((r.sweeps, r.fallback), (1, None));
+    // one sweep does not reach the bound here, and says so
+    assert!(!r.converged && r.max_excess > GUARANTEED_TOLERANCE, "{r:?}");
+    assert_eq!(r.max_excess, max_excess_strain(&c, LIMIT));
+}
