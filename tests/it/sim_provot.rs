@@ -154,7 +154,7 @@ fn hanging(sweeps: u32, velocity: &str, seconds: f64) -> Run {
         .unwrap();
     let mut run = Run::new(&lab);
     let steps = (seconds / run.scene.dt).round() as u64;
-    while run.stats.steps < steps {
+    while run.stats.steps < steps && run.stats.diverged.is_none() {
         run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
     }
     run
@@ -162,8 +162,10 @@ fn hanging(sweeps: u32, velocity: &str, seconds: f64) -> Run {
 
 #[test]
 fn a_single_sweep_runs_one_sweep_a_step_and_reports_the_strain_it_reached() {
-    let run = hanging(1, "course", 0.5);
+    // 0.1 s: a sheet this heavy under one sweep a step diverges at 0.18 s
+    let run = hanging(1, "course", 0.1);
     let s = &run.stats;
+    assert!(s.diverged.is_none(), "{:?}", s.diverged);
     assert_eq!(s.provot_sweeps_total, s.steps, "one sweep every step");
     assert_eq!(s.provot_sweeps_max, 1);
     assert_eq!((s.provot_fallbacks, s.provot_fallback_t_min), (0, None));
@@ -171,7 +173,7 @@ fn a_single_sweep_runs_one_sweep_a_step_and_reports_the_strain_it_reached() {
     let excess = max_excess_strain(&run.cloth, PROVOT_LIMIT);
     assert!(excess > GUARANTEED_TOLERANCE, "{excess:e}");
     assert!((s.max_strain - (PROVOT_LIMIT + excess)).abs() < 1e-9);
-    let exact = hanging(0, "course", 0.5);
+    let exact = hanging(0, "course", 0.1);
     assert!(max_excess_strain(&exact.cloth, PROVOT_LIMIT) <= GUARANTEED_TOLERANCE);
     assert!(exact.stats.provot_sweeps_max > 1);
 }
@@ -249,7 +251,7 @@ fn the_provot_fields_are_validated_with_their_limits_and_choices() {
         .to_string();
     assert_eq!(
         err,
-        "x.toml:2:19: sim.provot_velocity: unknown value \"fast\"; one of course, keep"
+        "x.toml:2:19: sim.provot_velocity: unknown provot_velocity \"fast\"; valid: course, keep"
     );
     let defaults = Lab::default();
     assert_eq!(defaults.sim.provot_sweeps, 0);
