@@ -259,8 +259,14 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
             ),
         ),
         kv("UI", format!("{:.1} fps", app.ui_fps)),
-        kv("kinetic E", format!("{:.4e} J", s.kinetic_energy)),
-        kv("frame KE", format!("{:.4e} J", s.kinetic_energy_frame)),
+        // per step, and from the motion over the latest frame (jitter shows in the first only)
+        kv(
+            "kinetic E",
+            format!(
+                "{:.3e} J, frame {:.2e}",
+                s.kinetic_energy, s.kinetic_energy_frame
+            ),
+        ),
         kv("max strain", format!("{:.2} %", s.max_strain * 100.0)),
         kv("integrator", app.scene.integrator.name().to_string()),
         kv("dt", fmt_dt(app.scene.dt)),
