@@ -20,7 +20,7 @@ fn main() {
         prev.clone_from(&run.cloth.pos);
         run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
     }
-    let limit = run.scene.provot.expect("a lab with the Provot pass");
+    let limit = run.scene.provot.expect("a lab with the Provot pass").limit;
     let mut input = run.cloth.clone();
     input.prev.clone_from(&input.pos);
     let fall = run.scene.gravity * run.scene.dt * run.scene.dt;

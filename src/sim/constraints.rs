@@ -205,7 +205,9 @@ impl Provot {
         for v in [&mut self.a, &mut self.b, &mut self.spring] {
             v.clear();
         }
-        (self.wa.clear(), self.wb.clear(), self.rest.clear());
+        self.wa.clear();
+        self.wb.clear();
+        self.rest.clear();
         self.flags.clear();
         // the ends of each slot of a run (slots between regions keep (0, 0))
         let mut ends = vec![(0u32, 0u32); slots.len()];
@@ -226,8 +228,12 @@ impl Provot {
             if !constrained {
                 // an empty slot: kept so the runs stay contiguous
                 let (a, b) = ends[slot];
-                (self.a.push(a), self.b.push(b), self.spring.push(u32::MAX));
-                (self.wa.push(0.0), self.wb.push(0.0), self.rest.push(0.0));
+                self.a.push(a);
+                self.b.push(b);
+                self.spring.push(u32::MAX);
+                self.wa.push(0.0);
+                self.wb.push(0.0);
+                self.rest.push(0.0);
                 continue;
             }
             let k = k as usize;
@@ -238,12 +244,12 @@ impl Provot {
                 (true, _) => (0.0, 1.0),
                 (_, true) => (1.0, 0.0),
             };
-            (self.a.push(a), self.b.push(b), self.spring.push(k as u32));
-            (
-                self.wa.push(wa),
-                self.wb.push(wb),
-                self.rest.push(s.rest()[k]),
-            );
+            self.a.push(a);
+            self.b.push(b);
+            self.spring.push(k as u32);
+            self.wa.push(wa);
+            self.wb.push(wb);
+            self.rest.push(s.rest()[k]);
         }
         self.constrained = self.spring.iter().filter(|&&k| k != u32::MAX).count();
         let order: Vec<Slot> = (0..self.a.len())

@@ -37,15 +37,17 @@ fn reference_lists_every_field_with_its_unit() {
 #[test]
 fn reference_is_the_default_lab_plus_one_of_each_object() {
     let lab = lab::parse_toml(&schema::reference_toml(), "reference.toml").unwrap();
-    let mut want = Lab::default();
-    want.colliders = lab.colliders.clone();
+    let want = Lab {
+        colliders: lab.colliders.clone(),
+        ..Lab::default()
+    };
     assert_eq!(lab, want);
     // one of each collider the registry lists, each with the defaults of an empty table
     assert_eq!(lab.colliders.len(), Collider::TABLES.len());
     for (c, &table) in lab.colliders.iter().zip(Collider::TABLES) {
         assert_eq!(c.shape().table(), table);
         let alone = lab::parse_toml(&format!("[[{table}]]"), "t").unwrap();
-        assert_eq!(alone.colliders, [c.clone()]);
+        assert_eq!(alone.colliders, std::slice::from_ref(c));
     }
     assert_eq!(
         lab.shapes::<Sphere>()[0],

@@ -108,7 +108,7 @@ fn a_slit_across_the_middle_keeps_the_bound_and_the_same_bits_on_one_and_two_thr
     let mut lab = shipped("pinned2.toml");
     (lab.cloth.nx, lab.cloth.ny) = (64, 64);
     lab.cloth.pinned = vec![[0, 63], [63, 63]];
-    assert!(64 * 64 >= clothlab::sim::constraints::SPLIT_MIN_POINTS);
+    const { assert!(64 * 64 >= clothlab::sim::constraints::SPLIT_MIN_POINTS) };
     let run_on = |threads: usize| {
         on_threads(threads, || {
             let mut run = Run::new(&lab);

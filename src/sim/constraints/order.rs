@@ -135,8 +135,8 @@ pub(super) fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3]
     let n = nx * ny;
     let mut family = vec![0u8; s.len()];
     let mut present = [false; 6];
-    for k in 0..s.len() {
-        let (a, b) = (s.a()[k] as usize, s.b()[k] as usize);
+    for (k, (&a, &b)) in s.a().iter().zip(s.b()).enumerate() {
+        let (a, b) = (a as usize, b as usize);
         let (da, db) = ((a % nx, a / nx), (b % nx, b / nx));
         let d = (da.0 as i64 - db.0 as i64, da.1 as i64 - db.1 as i64);
         let f = FAMILY_STEPS.iter().position(|&f| f == d)?;

@@ -162,7 +162,7 @@ fn the_worklist_moves_every_point_exactly_as_full_sweeps_do() {
 #[test]
 fn a_split_grid_moves_every_point_exactly_as_full_sweeps_of_halves_then_band_do() {
     // 80 × 60 points: swept as two halves and the band between them
-    assert!(80 * 60 >= SPLIT_MIN_POINTS);
+    const { assert!(80 * 60 >= SPLIT_MIN_POINTS) };
     let mut c = cloth(80, 60, vec![[0, 59], [79, 59], [40, 0]]);
     c.prev = c.pos.clone();
     shake(&mut c, 0.01, 8);
@@ -276,8 +276,10 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
             with_elsewhere += !elsewhere.is_empty() as usize;
             got.extend([after, before, elsewhere].concat());
         }
-        (want.sort_unstable(), got.sort_unstable());
-        (want.dedup(), got.dedup());
+        want.sort_unstable();
+        got.sort_unstable();
+        want.dedup();
+        got.dedup();
         assert_eq!(got, want, "slot {k}");
         pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
     }
@@ -306,7 +308,8 @@ fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_movi
                 want.extend(at[point as usize].iter().filter(|&&s| s != k));
             }
         }
-        (want.sort_unstable(), want.dedup());
+        want.sort_unstable();
+        want.dedup();
         let (list, own) = p.order.slot_list(k).expect("merged lists");
         // one entry a word, ascending, so the words before and after k's own entry are the
         // springs behind and ahead of k in a forward round

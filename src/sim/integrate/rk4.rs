@@ -29,6 +29,8 @@ pub fn advance(cloth: &mut Cloth, scene: &Scene, force: &[DVec3], t: f64, s: &mu
         let w = weights[stage];
         {
             let f: &[DVec3] = if stage == 0 { force } else { &s.stage_force };
+            // one point across the state, the stage's force and the accumulators
+            #[allow(clippy::needless_range_loop)]
             for k in 0..n {
                 if cloth.pinned[k] {
                     continue;

@@ -138,7 +138,9 @@ impl SweepOrder {
             [0..words, words..words, words..words]
         } else {
             assert!(
-                starts[0] % 64 == 0 && starts[1] % 64 == 0 && starts[0] <= starts[1],
+                starts[0].is_multiple_of(64)
+                    && starts[1].is_multiple_of(64)
+                    && starts[0] <= starts[1],
                 "the regions start on words, in order"
             );
             assert!(starts[1] <= n, "the band starts inside the order");
