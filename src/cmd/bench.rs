@@ -34,6 +34,9 @@ pub struct Args {
     /// Print a JSON array, one object per (lab, size, threads)
     #[arg(long)]
     pub json: bool,
+    /// Override a field of every lab timed, e.g. --set sim.provot_sweeps=1 (repeatable)
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
+    pub set: Vec<String>,
 }
 
 /// Microseconds per step spent in each stage.
@@ -268,7 +271,8 @@ pub fn main(args: Args) -> CmdResult {
     let cases = labs.len() * sizes.len() * args.threads.len();
     let progress = Progress::new("bench", cases as u64);
     for path in &labs {
-        let lab = crate::lab::load(path).map_err(|e| CmdError(e.to_string()))?;
+        let mut lab = crate::lab::load(path).map_err(|e| CmdError(e.to_string()))?;
+        super::render::apply_sets(&mut lab, &args.set)?;
         for &size in &sizes {
             let sized = match size {
                 Some(n) => rescaled(&lab, n),

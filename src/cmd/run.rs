@@ -26,7 +26,7 @@ pub struct Args {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Override a lab field, e.g. --set cloth.ks=20000 (repeatable)
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "FIELD=VALUE")]
     pub set: Vec<String>,
     /// Print one JSON object instead of the summary
     #[arg(long)]
@@ -38,13 +38,7 @@ pub struct Args {
 
 pub fn main(args: Args) -> CmdResult {
     let mut lab = crate::lab::load(&args.lab).map_err(|e| CmdError(e.to_string()))?;
-    for s in &args.set {
-        let (key, value) = s
-            .split_once('=')
-            .ok_or_else(|| CmdError(format!("--set {s}: expected KEY=VALUE")))?;
-        lab.set(key.trim(), value.trim())
-            .map_err(|e| CmdError(format!("--set {s}: {e}")))?;
-    }
+    super::render::apply_sets(&mut lab, &args.set)?;
     if let Some(s) = args.seconds {
         if !(s.is_finite() && s >= 0.0) {
             return Err(CmdError(format!("--seconds {s}: must be a number ≥ 0")));

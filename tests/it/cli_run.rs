@@ -112,7 +112,7 @@ fn set_overrides_apply_and_a_bad_set_exits_2_naming_the_field() {
     assert_eq!(out.status.code(), Some(2));
     assert_eq!(
         String::from_utf8_lossy(&out.stderr).trim_end(),
-        "clothlab: --set cloth.nx: expected KEY=VALUE"
+        "clothlab: --set cloth.nx: expected FIELD=VALUE"
     );
 }
 
@@ -225,6 +225,21 @@ fn bench_json_has_one_row_per_size_and_thread_count() {
         "{table}"
     );
     assert_eq!(String::from_utf8_lossy(&out.stderr), "");
+    // --set reaches every lab timed: one Provot sweep a step instead of sweeps to the bound
+    // (by 200 steps the hanging cloth stretches past the limit, so the exact pass sweeps more)
+    let sweeps = |sets: &[&str]| {
+        let mut args = vec!["bench", "labs/pinned2.toml", "--threads", "1"];
+        args.extend(["--steps", "200", "--repeats", "1", "--json"]);
+        args.extend(sets);
+        let out = clothlab(&args);
+        assert_eq!(out.status.code(), Some(0), "{out:?}");
+        json_of(&out)[0]["provot_sweeps_mean"].as_f64().unwrap()
+    };
+    let (exact, one) = (sweeps(&[]), sweeps(&["--set", "sim.provot_sweeps=1"]));
+    assert!(
+        exact > 1.0 && one <= 1.0,
+        "exact bound {exact}, one sweep {one}"
+    );
     let out = clothlab(&["bench", "--threads", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--threads 0: must be at least 1"));
