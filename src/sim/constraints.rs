@@ -265,6 +265,26 @@ impl Provot {
         self.order = SweepOrder::new(cloth.point_count(), &order, starts, MERGED_MAX_SLOTS);
     }
 
+    /// `sim.provot_sweeps`: 0, the exact pass (over-relaxed fixes aimed `SLACK` below the limit,
+    /// swept until the bound holds); N ≥ 1, the course's pass: plain projections onto the limit
+    /// itself, N sweeps at most (over-relaxed or aimed below it, a few sweeps overshoot and
+    /// feed the cloth energy: pinned2 under one such sweep flailed at 1.2e3 J).
+    pub fn set_sweeps(&mut self, sweeps: u32) {
+        let exact = ProvotParams::default();
+        self.params = if sweeps == 0 {
+            exact
+        } else {
+            ProvotParams {
+                over_relax: 1.0,
+                slack: 0.0,
+                sweeps,
+                ..exact
+            }
+        };
+        // the targets follow the slack
+        self.limit = f64::NAN;
+    }
+
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
     pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
         self.refresh(cloth, limit);

@@ -129,7 +129,9 @@ impl Stepper {
             if keep {
                 self.before_provot.clone_from(&cloth.pos);
             }
-            self.provot.params.sweeps = provot.sweeps;
+            if self.provot.params.sweeps != provot.sweeps {
+                self.provot.set_sweeps(provot.sweeps);
+            }
             let r = self.provot.run(cloth, provot.limit);
             if keep {
                 // the correction moves the state the next step's velocity comes from with it

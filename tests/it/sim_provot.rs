@@ -162,10 +162,13 @@ fn hanging(sweeps: u32, velocity: &str, seconds: f64) -> Run {
 
 #[test]
 fn a_single_sweep_runs_one_sweep_a_step_and_reports_the_strain_it_reached() {
-    // 0.1 s: a sheet this heavy under one sweep a step diverges at 0.18 s
+    // the course's plain projections, one sweep a step: stable, but not within the bound
     let run = hanging(1, "course", 0.1);
     let s = &run.stats;
     assert!(s.diverged.is_none(), "{:?}", s.diverged);
+    // a plain projection adds no energy (over-relaxed, one sweep a step diverged at 0.18 s)
+    let later = hanging(1, "course", 0.5);
+    assert!(later.stats.diverged.is_none(), "{:?}", later.stats.diverged);
     assert_eq!(s.provot_sweeps_total, s.steps, "one sweep every step");
     assert_eq!(s.provot_sweeps_max, 1);
     assert_eq!((s.provot_fallbacks, s.provot_fallback_t_min), (0, None));
