@@ -7,15 +7,14 @@
 mod access;
 pub mod cs184;
 pub mod edit;
-mod error;
-mod raw;
+pub(crate) mod error;
+pub(crate) mod raw;
 pub mod schema;
+pub(crate) mod section;
 mod validate;
 pub use access::FieldPath;
 pub use error::LabError;
-pub(crate) use raw::Source;
 pub use validate::max_points;
-pub(crate) use validate::Section;
 
 use crate::sim::collide::Member;
 pub use crate::sim::collide::{Collider, OrientedBox, Plane, Sphere};

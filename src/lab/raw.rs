@@ -7,8 +7,8 @@ use std::ops::Range;
 
 use toml_edit::{Item, TableLike, Value};
 
+use super::error::LabError;
 use super::schema::{self, array_tables, Field, Kind, Limits, TABLES};
-use super::LabError;
 
 /// Byte range in the lab text; None for values that did not come from it (defaults).
 pub(crate) type Span = Option<Range<usize>>;

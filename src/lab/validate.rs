@@ -4,72 +4,10 @@
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
-use super::raw::{default_val, RawLab, RawTable, Source, Span, Val};
-use super::schema::{self, DEFAULT_MAX_POINTS};
+use super::raw::{RawLab, Source, Val};
+use super::schema::DEFAULT_MAX_POINTS;
+use super::section::Section;
 use super::*;
-
-/// One table being read: its values as written, falling back to the schema's defaults.
-pub(crate) struct Section<'a> {
-    table: &'static str,
-    /// `sphere[1]` for array tables
-    shown: String,
-    raw: Option<&'a RawTable>,
-}
-
-impl Section<'_> {
-    pub(crate) fn val(&self, key: &str) -> Option<Val> {
-        if let Some((v, _)) = self.raw.and_then(|r| r.values.get(key)) {
-            return Some(v.clone());
-        }
-        let path = format!("{}.{key}", self.table);
-        default_val(schema::field(&path).unwrap_or_else(|| panic!("no schema field {path}")))
-    }
-    pub(crate) fn span(&self, key: &str) -> Span {
-        self.raw
-            .and_then(|r| r.values.get(key))
-            .and_then(|(_, s)| s.clone())
-    }
-    pub(crate) fn given(&self, key: &str) -> bool {
-        self.raw.is_some_and(|r| r.values.contains_key(key))
-    }
-    pub(crate) fn path(&self, key: &str) -> String {
-        format!("{}.{key}", self.shown)
-    }
-    pub(crate) fn f64(&self, key: &str) -> f64 {
-        self.opt_f64(key)
-            .unwrap_or_else(|| panic!("{}.{key} has no default", self.table))
-    }
-    pub(crate) fn opt_f64(&self, key: &str) -> Option<f64> {
-        match self.val(key)? {
-            Val::Float(x) => Some(x),
-            other => panic!("{}.{key}: schema says number, got {other:?}", self.table),
-        }
-    }
-    pub(crate) fn int(&self, key: &str) -> i64 {
-        match self.val(key) {
-            Some(Val::Int(i)) => i,
-            other => panic!("{}.{key}: schema says integer, got {other:?}", self.table),
-        }
-    }
-    pub(crate) fn bool(&self, key: &str) -> bool {
-        match self.val(key) {
-            Some(Val::Bool(b)) => b,
-            other => panic!("{}.{key}: schema says bool, got {other:?}", self.table),
-        }
-    }
-    pub(crate) fn str(&self, key: &str) -> Option<String> {
-        match self.val(key)? {
-            Val::Str(s) => Some(s),
-            other => panic!("{}.{key}: schema says string, got {other:?}", self.table),
-        }
-    }
-    pub(crate) fn vec3(&self, key: &str) -> [f64; 3] {
-        match self.val(key) {
-            Some(Val::Vec3(v)) => v,
-            other => panic!("{}.{key}: schema says vec3, got {other:?}", self.table),
-        }
-    }
-}
 
 /// The largest grid allowed, in points: `CLOTHLAB_MAX_POINTS` or 4,194,304.
 pub fn max_points() -> usize {
@@ -81,13 +19,63 @@ pub fn max_points() -> usize {
 
 /// Builds the validated lab. `base` is the folder relative paths are resolved against.
 pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<Lab, LabError> {
-    let single = |table: &'static str| Section {
-        table,
-        shown: table.to_string(),
-        raw: raw.tables.get(table),
+    let tables = Tables { raw };
+    let cloth = cloth(&tables.single("cloth"), src)?;
+    let sim = sim(&tables.single("sim"), src)?;
+    let mut colliders = Vec::new();
+    for &table in Collider::TABLES {
+        for t in tables.many(table) {
+            colliders.push(Collider::read(table, &t, src).expect("a collider's table")?);
+        }
+    }
+    let sc = tables.single("self_collision");
+    let self_collision = SelfCollisionSpec {
+        enabled: sc.bool("enabled"),
+        thickness: sc.opt_f64("thickness").unwrap_or(cloth.thickness),
     };
-    let many = |table: &'static str| -> Vec<Section> {
-        raw.arrays
+    let w = tables.single("wind");
+    let wind = WindSpec {
+        enabled: w.bool("enabled"),
+        strength: w.f64("strength"),
+    };
+    let t = tables.single("tear");
+    let tear = TearSpec {
+        enabled: t.bool("enabled"),
+        threshold: t.f64("threshold"),
+    };
+    let view = view(&tables.single("view"), base);
+    let checks = checks(&tables.many("check"), src)?;
+    Ok(Lab {
+        source: None,
+        cloth,
+        sim,
+        colliders,
+        self_collision,
+        wind,
+        tear,
+        view,
+        checks,
+    })
+}
+
+/// The raw lab's tables as [`Section`]s.
+struct Tables<'a> {
+    raw: &'a RawLab,
+}
+
+impl<'a> Tables<'a> {
+    fn single(&self, table: &'static str) -> Section<'a> {
+        Section {
+            table,
+            shown: table.to_string(),
+            raw: self.raw.tables.get(table),
+        }
+    }
+
+    /// An array of tables (`[[sphere]]`), each shown with its index.
+    fn many(&self, table: &'static str) -> Vec<Section<'a>> {
+        self.raw
+            .arrays
             .get(table)
             .map(|list| {
                 list.iter()
@@ -100,15 +88,11 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
                     .collect()
             })
             .unwrap_or_default()
-    };
-    let resolve = |p: String| -> PathBuf {
-        match base {
-            Some(dir) => dir.join(p),
-            None => PathBuf::from(p),
-        }
-    };
+    }
+}
 
-    let c = single("cloth");
+/// `[cloth]`: the grid within the point limit, the pins inside it and listed once.
+fn cloth(c: &Section, src: &Source) -> Result<ClothSpec, LabError> {
     let (nx, ny) = (c.int("nx") as usize, c.int("ny") as usize);
     let limit = max_points();
     if nx.checked_mul(ny).is_none_or(|n| n > limit) {
@@ -123,46 +107,17 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
             ),
         ));
     }
-    let pinned = match c.val("pinned") {
-        Some(Val::Pins(pins)) => {
-            let mut seen = HashSet::new();
-            for ([i, j], span) in &pins {
-                if *i >= nx || *j >= ny {
-                    return Err(src.error(
-                        span,
-                        c.path("pinned"),
-                        format!(
-                            "pin [{i}, {j}] is outside the {nx} × {ny} grid \
-                             (i in 0..={}, j in 0..={})",
-                            nx - 1,
-                            ny - 1
-                        ),
-                    ));
-                }
-                if !seen.insert([*i, *j]) {
-                    return Err(src.error(
-                        span,
-                        c.path("pinned"),
-                        format!("pin [{i}, {j}] is listed twice"),
-                    ));
-                }
-            }
-            pins.into_iter().map(|(p, _)| p).collect()
-        }
-        // the schema's documented default: the top row's two corners
-        _ => vec![[0, ny - 1], [nx - 1, ny - 1]],
-    };
     let orientation = match c.str("orientation").as_deref() {
         Some("horizontal") => Orientation::Horizontal,
         _ => Orientation::Vertical,
     };
-    let cloth = ClothSpec {
+    Ok(ClothSpec {
         width: c.f64("width"),
         height: c.f64("height"),
         nx,
         ny,
         orientation,
-        pinned,
+        pinned: pins(c, src, nx, ny)?,
         thickness: c.f64("thickness"),
         ks: c.f64("ks"),
         bending_scale: c.f64("bending_scale"),
@@ -174,10 +129,43 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         shearing: c.bool("shearing"),
         bending: c.bool("bending"),
         offset: c.vec3("offset"),
-    };
+    })
+}
 
-    let s = single("sim");
-    let sim = SimSpec {
+/// `cloth.pinned` on an `nx` × `ny` grid.
+fn pins(c: &Section, src: &Source, nx: usize, ny: usize) -> Result<Vec<[usize; 2]>, LabError> {
+    let Some(Val::Pins(pins)) = c.val("pinned") else {
+        // the schema's documented default: the top row's two corners
+        return Ok(vec![[0, ny - 1], [nx - 1, ny - 1]]);
+    };
+    let mut seen = HashSet::new();
+    for ([i, j], span) in &pins {
+        if *i >= nx || *j >= ny {
+            return Err(src.error(
+                span,
+                c.path("pinned"),
+                format!(
+                    "pin [{i}, {j}] is outside the {nx} × {ny} grid \
+                     (i in 0..={}, j in 0..={})",
+                    nx - 1,
+                    ny - 1
+                ),
+            ));
+        }
+        if !seen.insert([*i, *j]) {
+            return Err(src.error(
+                span,
+                c.path("pinned"),
+                format!("pin [{i}, {j}] is listed twice"),
+            ));
+        }
+    }
+    Ok(pins.into_iter().map(|(p, _)| p).collect())
+}
+
+/// `[sim]`.
+fn sim(s: &Section, src: &Source) -> Result<SimSpec, LabError> {
+    Ok(SimSpec {
         fps: s.f64("fps"),
         steps_per_frame: u32::try_from(s.int("steps_per_frame")).map_err(|_| {
             src.error(
@@ -199,33 +187,19 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         provot_velocity: ProvotVelocity::from_name(&s.str("provot_velocity").unwrap_or_default())
             .expect("schema lists the Provot velocity choices"),
         seed: s.int("seed") as u64,
-    };
+    })
+}
 
-    let mut colliders = Vec::new();
-    for &table in Collider::TABLES {
-        for t in many(table) {
-            colliders.push(Collider::read(table, &t, src).expect("a collider's table")?);
+/// `[view]`, its file names resolved against `base`; `fit` defaults to on unless a distance is
+/// given.
+fn view(v: &Section, base: Option<&Path>) -> ViewSpec {
+    let resolve = |p: String| -> PathBuf {
+        match base {
+            Some(dir) => dir.join(p),
+            None => PathBuf::from(p),
         }
-    }
-
-    let sc = single("self_collision");
-    let self_collision = SelfCollisionSpec {
-        enabled: sc.bool("enabled"),
-        thickness: sc.opt_f64("thickness").unwrap_or(cloth.thickness),
     };
-    let w = single("wind");
-    let wind = WindSpec {
-        enabled: w.bool("enabled"),
-        strength: w.f64("strength"),
-    };
-    let t = single("tear");
-    let tear = TearSpec {
-        enabled: t.bool("enabled"),
-        threshold: t.f64("threshold"),
-    };
-
-    let v = single("view");
-    let view = ViewSpec {
+    ViewSpec {
         shader: Shader::from_name(&v.str("shader").unwrap_or_default())
             .expect("schema lists the shaders"),
         yaw: v.f64("yaw"),
@@ -261,10 +235,13 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
             Some(Val::Cubemap(names)) => Some(names.map(resolve)),
             _ => None,
         },
-    };
+    }
+}
 
+/// `[[check]]`s, each with its `expect`.
+fn checks(tables: &[Section], src: &Source) -> Result<Vec<CheckSpec>, LabError> {
     let mut checks = Vec::new();
-    for t in many("check") {
+    for t in tables {
         let Some(expect) = t.str("expect") else {
             return Err(src.error(
                 &t.raw.and_then(|r| r.span.clone()),
@@ -278,16 +255,5 @@ pub(crate) fn build(raw: &RawLab, src: &Source, base: Option<&Path>) -> Result<L
         };
         checks.push(CheckSpec { at, expect });
     }
-
-    Ok(Lab {
-        source: None,
-        cloth,
-        sim,
-        colliders,
-        self_collision,
-        wind,
-        tear,
-        view,
-        checks,
-    })
+    Ok(checks)
 }

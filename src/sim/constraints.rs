@@ -238,7 +238,10 @@ impl Provot {
             }
             let k = k as usize;
             let (a, b) = (s.a()[k], s.b()[k]);
-            debug_assert!(self.runs.is_empty() || ends[slot] == (a, b));
+            assert!(
+                self.runs.is_empty() || ends[slot] == (a, b),
+                "a run slot holds its spring"
+            );
             let (wa, wb) = match (cloth.pinned[a as usize], cloth.pinned[b as usize]) {
                 (false, false) => (0.5, 0.5),
                 (true, _) => (0.0, 1.0),

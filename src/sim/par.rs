@@ -51,7 +51,7 @@ pub fn fill<T: Send>(out: &mut [T], start: usize, f: impl Fn(usize) -> T + Sync)
 
 /// Calls `f(k, &mut a[k], &mut b[k])` for every k (a and b have equal length).
 pub fn zip2<A: Send, B: Send>(a: &mut [A], b: &mut [B], f: impl Fn(usize, &mut A, &mut B) + Sync) {
-    debug_assert_eq!(a.len(), b.len());
+    assert_eq!(a.len(), b.len(), "zip2 over slices of one length");
     if worth_it(a.len()) {
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))

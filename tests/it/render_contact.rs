@@ -6,26 +6,37 @@
 
 use std::path::Path;
 
-use clothlab::lab::{self, Shader};
+use clothlab::lab::{self, Shader, ViewSpec};
 use clothlab::render::{FrameInput, Renderer};
-use clothlab::sim::run::{simulate, Duration};
+use clothlab::sim::run::{simulate, Duration, Run};
 
 const W: u32 = 240;
 const H: u32 = 180;
 
-fn colliders_show_through_the_cloth(lab_name: &str, shader: Shader) -> (usize, usize) {
+/// For each shader: the pixels inside the cloth's silhouette, and how many of them show a
+/// collider (the lab is run to its end once and drawn with each shader).
+fn colliders_show_through_the_cloth(lab_name: &str, shaders: &[Shader]) -> Vec<(usize, usize)> {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("labs")
         .join(lab_name);
     let mut lab = lab::load(&path).unwrap();
-    lab.view.shader = shader;
     lab.view.pitch = 89.0;
     let run = simulate(&lab, Duration::Seconds(lab.sim.duration));
     let mut r = Renderer::new().unwrap_or_else(|e| panic!("{e}"));
+    shaders
+        .iter()
+        .map(|&shader| {
+            lab.view.shader = shader;
+            shown_through(&mut r, &run, &lab.view)
+        })
+        .collect()
+}
+
+fn shown_through(r: &mut Renderer, run: &Run, view: &ViewSpec) -> (usize, usize) {
     let scene = FrameInput {
         cloth: &run.cloth,
         colliders: &run.scene.colliders,
-        view: &lab.view,
+        view,
         width: W,
         height: H,
     };
@@ -70,8 +81,9 @@ fn colliders_show_through_the_cloth(lab_name: &str, shader: Shader) -> (usize, u
 
 #[test]
 fn the_sphere_does_not_show_through_its_drape() {
-    for shader in [Shader::Normal, Shader::BlinnPhong] {
-        let (inside, shown) = colliders_show_through_the_cloth("sphere.toml", shader);
+    let shaders = [Shader::Normal, Shader::BlinnPhong];
+    let counts = colliders_show_through_the_cloth("sphere.toml", &shaders);
+    for (shader, (inside, shown)) in shaders.iter().zip(counts) {
         assert!(inside > 5_000, "the drape covers {inside} px");
         assert_eq!(
             shown, 0,
@@ -82,15 +94,16 @@ fn the_sphere_does_not_show_through_its_drape() {
 
 #[test]
 fn the_box_and_floor_do_not_show_through_the_cloth_on_them() {
-    let (inside, shown) = colliders_show_through_the_cloth("box.toml", Shader::Normal);
+    let (inside, shown) = colliders_show_through_the_cloth("box.toml", &[Shader::Normal])[0];
     assert!(inside > 5_000, "the cloth covers {inside} px");
     assert_eq!(shown, 0, "the box shows at {shown} of {inside} px");
 }
 
 #[test]
 fn the_capsule_does_not_show_through_its_drape() {
-    for shader in [Shader::Normal, Shader::BlinnPhong] {
-        let (inside, shown) = colliders_show_through_the_cloth("capsule.toml", shader);
+    let shaders = [Shader::Normal, Shader::BlinnPhong];
+    let counts = colliders_show_through_the_cloth("capsule.toml", &shaders);
+    for (shader, (inside, shown)) in shaders.iter().zip(counts) {
         assert!(inside > 5_000, "the drape covers {inside} px");
         assert_eq!(
             shown, 0,

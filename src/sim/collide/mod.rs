@@ -26,7 +26,7 @@ pub use sphere::Sphere;
 use glam::DVec3;
 
 use crate::lab::schema::Field;
-use crate::lab::{LabError, Section, Source};
+use crate::lab::{error::LabError, raw::Source, section::Section};
 use crate::sim::{par, Cloth};
 
 /// Defines [`Collider`], one variant per shape, in the order the lab lists their tables (and the

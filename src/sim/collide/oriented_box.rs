@@ -13,7 +13,7 @@ use glam::{DMat3, DVec3};
 use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
-use crate::lab::{LabError, Section, Source};
+use crate::lab::{error::LabError, raw::Source, section::Section};
 use crate::render::mesh::{box_mesh, Mesh};
 use crate::sim::scene::SURFACE_OFFSET;
 use crate::sim::Cloth;

@@ -6,7 +6,7 @@ use glam::DVec3;
 
 use super::Collider;
 use crate::lab::schema::Field;
-use crate::lab::{LabError, Section, Source};
+use crate::lab::{error::LabError, raw::Source, section::Section};
 use crate::render::mesh::Mesh;
 use crate::sim::Cloth;
 

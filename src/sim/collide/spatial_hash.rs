@@ -682,7 +682,11 @@ impl SpatialHash {
     /// Every unordered pair closer than `radius`, as (lower, higher) index, sorted; for tests and
     /// diagnostics (allocates). `pos` must be the positions the hash was built over.
     pub fn pairs(&self, pos: &[DVec3], radius: f64) -> Vec<(u32, u32)> {
-        debug_assert_eq!(pos.len(), self.sorted.len());
+        assert_eq!(
+            pos.len(),
+            self.sorted.len(),
+            "the positions the hash was built over"
+        );
         let mut out = Vec::new();
         self.for_each_pair(radius, usize::MAX, |p| {
             out.push((p.a.min(p.b), p.a.max(p.b)));

@@ -6,7 +6,7 @@ use glam::DVec3;
 use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
-use crate::lab::{LabError, Section, Source};
+use crate::lab::{error::LabError, raw::Source, section::Section};
 use crate::render::mesh::{sphere_mesh, Mesh};
 use crate::sim::Cloth;
 
