@@ -89,8 +89,8 @@ impl Default for ProvotParams {
 pub struct ProvotReport {
     /// Gauss–Seidel sweeps, the last one being the one that found nothing to fix when converged
     pub sweeps: u32,
-    /// largest strain over the limit left after a fallback or a limited pass (0 when the sweeps
-    /// met the bound)
+    /// largest strain over the limit left after a fallback, or of the springs a limited pass
+    /// left over the bound (0 when the sweeps met it)
     pub max_excess: f64,
     /// the bound holds at the end (false when the start-of-step positions were outside it, or a
     /// limited pass stopped with springs over it)
@@ -317,10 +317,12 @@ impl Provot {
         }
         // the cap: blend back towards the start of the step, which is inside the bound (a
         // limited pass reports what it reached instead)
-        if !limited {
+        report.max_excess = if limited {
+            self.pending_excess(&cloth.pos)
+        } else {
             report.fallback = self.fallback(cloth);
-        }
-        report.max_excess = self.excess(&cloth.pos);
+            self.excess(&cloth.pos)
+        };
         report.converged = report.max_excess <= GUARANTEED_TOLERANCE;
         self.last = report;
         report

@@ -19,6 +19,18 @@ impl Provot {
             .fold(0.0, f64::max)
     }
 
+    /// Largest strain over the limit among the springs over the bound after a limited pass (0
+    /// when none is).
+    pub(super) fn pending_excess(&self, pos: &[DVec3]) -> f64 {
+        let lim = 1.0 + self.limit;
+        let mut most = 0.0f64;
+        self.order.for_each_left_over(pos, &self.this_round, |k| {
+            let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
+            most = most.max((l / self.rest[k] - lim).max(0.0));
+        });
+        most
+    }
+
     /// Moves `cloth.pos` to prev + t (pos − prev) with the largest t that meets the bound, or
     /// leaves it when the start-of-step positions `prev` break the bound themselves. Returns t.
     pub(super) fn fallback(&mut self, cloth: &mut Cloth) -> Option<f64> {

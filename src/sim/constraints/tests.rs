@@ -383,3 +383,39 @@ fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops(
     assert!(!r.converged && r.max_excess > GUARANTEED_TOLERANCE, "{r:?}");
     assert_eq!(r.max_excess, max_excess_strain(&c, LIMIT));
 }
+
+#[test]
+fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_largest() {
+    // a split order (halves and band) and one of one region, one to three sweeps each
+    for (nx, ny) in [(64, 40), (15, 11)] {
+        for sweeps in 1..=3 {
+            let mut c = cloth(nx, ny, vec![[0, ny - 1], [nx - 1, ny - 1]]);
+            c.prev = c.pos.clone();
+            shake(&mut c, 0.02, sweeps as u64);
+            let mut p = Provot::default();
+            p.set_sweeps(sweeps);
+            let r = p.run(&mut c, LIMIT);
+            assert_eq!(
+                p.order.regions()[1].is_empty(),
+                nx * ny < SPLIT_MIN_POINTS,
+                "{nx}×{ny}"
+            );
+            let all = p.excess(&c.pos);
+            assert!(
+                !r.converged && all > GUARANTEED_TOLERANCE,
+                "{nx}×{ny} {r:?}"
+            );
+            assert_eq!(r.max_excess, all, "{nx}×{ny}, {sweeps} sweeps");
+            let mut found = Vec::new();
+            p.order
+                .for_each_left_over(&c.pos, &p.this_round, |k| found.push(k));
+            let over: Vec<usize> = (0..p.a.len())
+                .filter(|&k| {
+                    let (a, b) = (p.a[k] as usize, p.b[k] as usize);
+                    c.pos[b].distance_squared(c.pos[a]) > p.tol2[k]
+                })
+                .collect();
+            assert_eq!(found, over, "{nx}×{ny}, {sweeps} sweeps");
+        }
+    }
+}

@@ -336,6 +336,32 @@ impl SweepOrder {
         })
     }
 
+    /// Calls `f(k)` for each constrained slot k over its bound after a [`SweepOrder::sweep`]
+    /// that `queue` was given to, ascending. Only the slots still queued can be (every other
+    /// slot was checked within its bound after its ends last moved), so only those are checked.
+    ///
+    /// Panics when `pos` is not the order's cloth or `queue` is not [`SweepOrder::words`] long.
+    pub fn for_each_left_over(&self, pos: &[DVec3], queue: &[u64], mut f: impl FnMut(usize)) {
+        assert_eq!(pos.len(), self.points, "the positions of the order's cloth");
+        assert_eq!(queue.len(), self.words(), "a queue of the order's words");
+        let band = self.regions[2].start;
+        for (w, (&q, &next)) in queue.iter().zip(&self.next_round).enumerate() {
+            let from_band = match w.checked_sub(band) {
+                Some(i) => self.band_from_left[i] | self.band_from_right[i],
+                None => 0,
+            };
+            let mut bits = (q | next | from_band) & self.live[w];
+            while bits != 0 {
+                let k = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                let c = self.checks[k];
+                if pos[c.b as usize].distance_squared(pos[c.a as usize]) > c.tol2 {
+                    f(k);
+                }
+            }
+        }
+    }
+
     /// Words of the order (the length of a queue).
     pub fn words(&self) -> usize {
         self.slots.div_ceil(64)
