@@ -171,6 +171,16 @@ pub fn row_line(r: &Row, by_stats: bool) -> String {
     )
 }
 
+/// An edit's value as the closing line shows it: a computed float (the damping that keeps the
+/// drag rate at a new step) at four significant digits, as `tune` shows it; `--write` writes it
+/// whole.
+fn shown_value(v: &str) -> String {
+    match v.parse::<f64>() {
+        Ok(x) if v.len() > 8 && x.is_finite() => fmt_num(x),
+        _ => v.to_string(),
+    }
+}
+
 /// The closing line: what the chosen lab changes and what it saves.
 pub fn summary(t: &trim::Trim) -> String {
     let c = t.chosen();
@@ -181,7 +191,11 @@ pub fn summary(t: &trim::Trim) -> String {
             t.tolerance
         );
     }
-    let fields: Vec<String> = c.edits.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    let fields: Vec<String> = c
+        .edits
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", shown_value(v)))
+        .collect();
     match c.error {
         Some(e) if c.verdict == "within" => format!(
             "chosen: error {e:.2e} <= {:.1e}, {} the lab as written's speed; {}",
@@ -198,5 +212,18 @@ pub fn summary(t: &trim::Trim) -> String {
             "the lab as written is not within {:.1e} of the reference at its own method and step; run `clothlab tune` first",
             t.tolerance
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown_value;
+
+    #[test]
+    fn a_computed_damping_shows_four_digits_and_short_values_stay_as_written() {
+        assert_eq!(shown_value("0.7479399053475722"), "0.7479");
+        assert_eq!(shown_value("0.0"), "0.0");
+        assert_eq!(shown_value("\"symplectic_euler\""), "\"symplectic_euler\"");
+        assert_eq!(shown_value("25"), "25");
     }
 }
