@@ -79,35 +79,38 @@ fn shown_through(r: &mut Renderer, run: &Run, view: &ViewSpec) -> (usize, usize)
     (inside, shown)
 }
 
-#[test]
-fn the_sphere_does_not_show_through_its_drape() {
-    let shaders = [Shader::Normal, Shader::BlinnPhong];
-    let counts = colliders_show_through_the_cloth("sphere.toml", &shaders);
+/// Asserts that in `lab_name` at rest, drawn with each of `shaders`, the cloth covers more than
+/// 5,000 px and no pixel inside it shows the `collider`.
+fn assert_hidden(lab_name: &str, shaders: &[Shader], collider: &str) {
+    let counts = colliders_show_through_the_cloth(lab_name, shaders);
     for (shader, (inside, shown)) in shaders.iter().zip(counts) {
-        assert!(inside > 5_000, "the drape covers {inside} px");
+        assert!(inside > 5_000, "{lab_name}: the cloth covers {inside} px");
         assert_eq!(
             shown, 0,
-            "{shader:?}: the sphere shows at {shown} of {inside} px"
+            "{shader:?}: the {collider} shows at {shown} of {inside} px"
         );
     }
+}
+
+#[test]
+fn the_sphere_does_not_show_through_its_drape() {
+    assert_hidden(
+        "sphere.toml",
+        &[Shader::Normal, Shader::BlinnPhong],
+        "sphere",
+    );
 }
 
 #[test]
 fn the_box_and_floor_do_not_show_through_the_cloth_on_them() {
-    let (inside, shown) = colliders_show_through_the_cloth("box.toml", &[Shader::Normal])[0];
-    assert!(inside > 5_000, "the cloth covers {inside} px");
-    assert_eq!(shown, 0, "the box shows at {shown} of {inside} px");
+    assert_hidden("box.toml", &[Shader::Normal], "box");
 }
 
 #[test]
 fn the_capsule_does_not_show_through_its_drape() {
-    let shaders = [Shader::Normal, Shader::BlinnPhong];
-    let counts = colliders_show_through_the_cloth("capsule.toml", &shaders);
-    for (shader, (inside, shown)) in shaders.iter().zip(counts) {
-        assert!(inside > 5_000, "the drape covers {inside} px");
-        assert_eq!(
-            shown, 0,
-            "{shader:?}: the capsule shows at {shown} of {inside} px"
-        );
-    }
+    assert_hidden(
+        "capsule.toml",
+        &[Shader::Normal, Shader::BlinnPhong],
+        "capsule",
+    );
 }
