@@ -9,26 +9,26 @@ use crate::sim::Cloth;
 impl Provot {
     /// Largest strain over the limit among the constrained springs (0 when none).
     pub(super) fn excess(&self, pos: &[DVec3]) -> f64 {
-        let lim = 1.0 + self.limit;
         (0..self.a.len())
             .filter(|&k| self.spring[k] != u32::MAX)
-            .map(|k| {
-                let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
-                (l / self.rest[k] - lim).max(0.0)
-            })
+            .map(|k| self.slot_excess(pos, k))
             .fold(0.0, f64::max)
     }
 
     /// Largest strain over the limit among the springs over the bound after a limited pass (0
     /// when none is).
     pub(super) fn pending_excess(&self, pos: &[DVec3]) -> f64 {
-        let lim = 1.0 + self.limit;
         let mut most = 0.0f64;
         self.order.for_each_left_over(pos, &self.this_round, |k| {
-            let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
-            most = most.max((l / self.rest[k] - lim).max(0.0));
+            most = most.max(self.slot_excess(pos, k));
         });
         most
+    }
+
+    /// Slot k's strain over the limit (0 within it).
+    fn slot_excess(&self, pos: &[DVec3], k: usize) -> f64 {
+        let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
+        (l / self.rest[k] - (1.0 + self.limit)).max(0.0)
     }
 
     /// Moves `cloth.pos` to prev + t (pos − prev) with the largest t that meets the bound, or
