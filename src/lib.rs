@@ -7,11 +7,12 @@
 
 pub mod check;
 pub mod cmd;
-pub mod lab;
 pub mod out;
 pub mod outcome;
 pub mod render;
-pub mod sim;
 pub mod study;
 pub mod sweep;
 pub mod tui;
+
+// The engine is its own crate (engine/); its modules keep their paths here.
+pub use clothlab_engine::{lab, sim};

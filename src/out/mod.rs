@@ -2,7 +2,7 @@
 //! number formatting, text drawn into images and the progress line; every file is written
 //! atomically.
 
-pub mod atomic;
+pub use clothlab_engine::atomic;
 pub mod halfblock;
 pub mod image_out;
 pub mod mesh_export;

@@ -9,7 +9,7 @@
 pub mod camera;
 mod error;
 mod framing;
-pub mod mesh;
+pub use clothlab_engine::mesh;
 mod pipelines;
 pub mod shaders;
 pub mod standard;

@@ -7,7 +7,7 @@ use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
 use crate::lab::{error::LabError, raw::Source, section::Section};
-use crate::render::mesh::{sphere_mesh, Mesh};
+use crate::mesh::{sphere_mesh, Mesh};
 use crate::sim::Cloth;
 
 /// `[[sphere]]`

@@ -7,7 +7,7 @@ use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
 use crate::lab::{error::LabError, raw::Source, section::Section};
-use crate::render::mesh::{plane_mesh, Mesh};
+use crate::mesh::{plane_mesh, Mesh};
 use crate::sim::scene::SURFACE_OFFSET;
 use crate::sim::{par, Cloth};
 

@@ -385,7 +385,7 @@ fn edit_distance(a: &str, b: &str) -> usize {
 pub fn reference_toml() -> String {
     let mut out = String::from(
         "# Every lab field with its default value, unit and meaning.\n\
-         # GENERATED from src/lab/schema.rs by `CLOTHLAB_BLESS=1 cargo test --test it lab_reference`;\n\
+         # GENERATED from engine/src/lab/schema.rs by `CLOTHLAB_BLESS=1 cargo test --test it lab_reference`;\n\
          # do not edit by hand. A commented-out key has no fixed default: its comment says what\n\
          # leaving it out means.\n",
     );

@@ -7,7 +7,7 @@ use glam::DVec3;
 use super::Collider;
 use crate::lab::schema::Field;
 use crate::lab::{error::LabError, raw::Source, section::Section};
-use crate::render::mesh::Mesh;
+use crate::mesh::Mesh;
 use crate::sim::Cloth;
 
 /// One collider's behaviour, called once per collider (never per point: `collide` runs its own

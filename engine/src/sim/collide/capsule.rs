@@ -9,7 +9,7 @@ use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
 use crate::lab::{error::LabError, raw::Source, section::Section};
-use crate::render::mesh::{Mesh, Vertex};
+use crate::mesh::{Mesh, Vertex};
 use crate::sim::Cloth;
 
 /// `[[capsule]]`

@@ -14,7 +14,7 @@ use super::shape::{float, vec3, Shape, ShapeTable};
 use super::{each_free_point, Collider};
 use crate::lab::schema::{Effect::Live, Field, Kind::*, Limits};
 use crate::lab::{error::LabError, raw::Source, section::Section};
-use crate::render::mesh::{box_mesh, Mesh};
+use crate::mesh::{box_mesh, Mesh};
 use crate::sim::scene::SURFACE_OFFSET;
 use crate::sim::Cloth;
 

@@ -353,8 +353,11 @@ pub fn parse_toml(text: &str, file: &str) -> Result<Lab, LabError> {
 
 /// The lab `clothlab` opens with no argument: `labs/pinned4.toml`, built in.
 pub fn builtin() -> Lab {
-    parse_toml(include_str!("../../labs/pinned4.toml"), "labs/pinned4.toml")
-        .expect("the built-in lab is valid (tested)")
+    parse_toml(
+        include_str!("../../../labs/pinned4.toml"),
+        "labs/pinned4.toml",
+    )
+    .expect("the built-in lab is valid (tested)")
 }
 
 impl Default for Lab {

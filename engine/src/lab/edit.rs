@@ -70,7 +70,7 @@ pub fn apply_edits(text: &str, file: &str, edits: &[(String, String)]) -> Result
 
 /// Saves edited lab text atomically: readers see the old file or the new one, never half.
 pub fn save(path: &Path, text: &str) -> io::Result<()> {
-    crate::out::atomic::write_atomic(path, text.as_bytes())
+    crate::atomic::write_atomic(path, text.as_bytes())
 }
 
 #[cfg(test)]

@@ -114,7 +114,7 @@ pub fn build_cloth(lab: &Lab) -> Cloth {
 }
 
 /// A tiny seeded generator (SplitMix64) so jitter is reproducible from `sim.seed` on every platform.
-pub(crate) struct SplitMix64(pub u64);
+pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
     pub fn next_u64(&mut self) -> u64 {
