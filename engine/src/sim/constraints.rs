@@ -11,7 +11,7 @@
 //!    the springs over the bound, and later checks visit only the springs at points that moved,
 //!    in sweep order, so they do exactly what full sweeps would at the cost of what they fix
 //!    (the rounds live in [`crate::sim::kernels::sweep`]). On `build_cloth`'s grid (from
-//!    [`SPLIT_MIN_POINTS`]) the order is the left half of the columns, the right half, then the
+//!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the left half of the columns, the right half, then the
 //!    band of springs that cross between them; the halves share no point, so on two threads they
 //!    run at once, on one in turn, with the same bits. Within a region the order is row by row,
 //!    family by family, so the first check runs over contiguous slots. Only springs beyond the
@@ -43,7 +43,7 @@ mod order;
 
 pub use fallback::blend_root;
 use order::{grid_slots, CacheKey};
-pub use order::{MERGED_MAX_SLOTS, SPLIT_MIN_POINTS};
+pub use order::{split_min_points, LIMITED_SPLIT_MIN_POINTS, MERGED_MAX_SLOTS, SPLIT_MIN_POINTS};
 
 /// After every step no spring's strain exceeds the limit by more than this (unless a cap hit is
 /// reported, or the sweeps are limited). Springs within it are left alone by the sweeps.
@@ -89,8 +89,9 @@ impl Default for ProvotParams {
 pub struct ProvotReport {
     /// Gauss–Seidel sweeps, the last one being the one that found nothing to fix when converged
     pub sweeps: u32,
-    /// largest strain over the limit left after a fallback, or of the springs a limited pass
-    /// left over the bound (0 when the sweeps met it)
+    /// largest strain over the limit left after a fallback; after a limited pass, that of the
+    /// first spring in sweep order it left over the bound, a lower bound on the largest (0 when
+    /// the sweeps met it)
     pub max_excess: f64,
     /// the bound holds at the end (false when the start-of-step positions were outside it, or a
     /// limited pass stopped with springs over it)
@@ -190,7 +191,7 @@ impl Provot {
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let (runs, starts, slots) = match grid_slots(cloth) {
+        let (runs, starts, slots) = match grid_slots(cloth, split_min_points(self.params.sweeps)) {
             Some(grid) => grid,
             None => {
                 let order = if s.grid_order().len() == s.len() {
@@ -284,8 +285,9 @@ impl Provot {
                 ..exact
             }
         };
-        // the targets follow the slack
+        // the targets follow the slack, the order where the pass splits
         self.limit = f64::NAN;
+        self.key = None;
     }
 
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
@@ -318,7 +320,7 @@ impl Provot {
         // the cap: blend back towards the start of the step, which is inside the bound (a
         // limited pass reports what it reached instead)
         report.max_excess = if limited {
-            self.pending_excess(&cloth.pos)
+            self.left_over_excess(&cloth.pos)
         } else {
             report.fallback = self.fallback(cloth);
             self.excess(&cloth.pos)

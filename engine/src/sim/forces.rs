@@ -10,6 +10,7 @@
 use glam::DVec3;
 
 use crate::lab::Integrator;
+use crate::sim::constraints::split_min_points;
 use crate::sim::grid::{triangle_points, wind_at_point};
 use crate::sim::integrate::{symplectic_euler, verlet};
 use crate::sim::stencil::{self, Finish, ForceModel, Io};
@@ -30,19 +31,20 @@ impl ForceKernel {
     }
 }
 
-/// The kernel's constants. A step whose rest is a serial Provot pass splits its force pass
-/// across threads only from [`stencil::PAR_MIN_POINTS_SERIAL_STEP`] points; with self-collision
-/// the rest of the step is parallel too and the split pays from [`stencil::PAR_MIN_POINTS`]
-/// (docs/decisions.md: on pinned2 the split lost, on self_collision it won).
+/// The kernel's constants. A step whose rest is a Provot pass splits its force pass across
+/// threads from the size the pass splits at ([`split_min_points`]), so the second thread is still
+/// awake for the pass's halves (below it the pass is serial, the worker sleeps through it, and
+/// waking it each step cost more than the split saved: pinned2 at 32², 17,800–18,700 steps/s
+/// split against 22,000 not, docs/speed.md); with self-collision the rest of the step is parallel
+/// too and the split pays from [`stencil::PAR_MIN_POINTS`] (docs/decisions.md).
 fn model(scene: &Scene) -> ForceModel {
     ForceModel {
         k: stiffness(scene),
         kd: scene.spring_damping,
         weight: scene.gravity * scene.point_mass,
-        parallel_from: if scene.provot.is_some() && scene.self_collision.is_none() {
-            stencil::PAR_MIN_POINTS_SERIAL_STEP
-        } else {
-            stencil::PAR_MIN_POINTS
+        parallel_from: match scene.provot {
+            Some(p) if scene.self_collision.is_none() => split_min_points(p.sweeps),
+            _ => stencil::PAR_MIN_POINTS,
         },
     }
 }

@@ -47,13 +47,6 @@ const PAD: usize = 8;
 /// and two threads pay from 32² (quiet machine, 32²: 55,000 against 45,000 steps/s).
 pub const PAR_MIN_POINTS: usize = 800;
 
-/// [`PAR_MIN_POINTS`] when the rest of the step is mostly serial (the Provot pass): the worker
-/// has gone to sleep by the next step, and waking it costs more than it saves below this (pinned2
-/// at 32², quiet machine: 17,800–18,700 steps/s on two threads from 800 points, 22,000 from 3,000;
-/// docs/speed.md). Self-collision's parallel stages keep the worker awake: such steps split from
-/// [`PAR_MIN_POINTS`] (`forces::model`).
-pub const PAR_MIN_POINTS_SERIAL_STEP: usize = 3000;
-
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
 
 /// The springs of a cloth laid out by family and slot; `None` from [`Stencil::of`] when the
@@ -191,7 +184,7 @@ pub struct ForceModel {
     pub k: [f64; 3],
     pub kd: f64,
     pub weight: DVec3,
-    /// [`PAR_MIN_POINTS`] or [`PAR_MIN_POINTS_SERIAL_STEP`]
+    /// [`PAR_MIN_POINTS`], or larger when the rest of the step is mostly serial (`forces::model`)
     pub parallel_from: usize,
 }
 

@@ -1,6 +1,8 @@
 //! The Provot pass's exact finish: the blend back towards the start of the step when the sweeps
 //! stop at their cap, and the strain left over.
 
+use std::ops::ControlFlow;
+
 use glam::DVec3;
 
 use super::{Provot, GUARANTEED_TOLERANCE};
@@ -15,18 +17,21 @@ impl Provot {
             .fold(0.0, f64::max)
     }
 
-    /// Largest strain over the limit among the springs over the bound after a limited pass (0
-    /// when none is).
-    pub(super) fn pending_excess(&self, pos: &[DVec3]) -> f64 {
-        let mut most = 0.0f64;
+    /// After a limited pass, the strain over the limit of the first spring in sweep order left
+    /// over the bound (0 when none is): a lower bound on the largest. Each step needs only
+    /// whether the bound holds (the frame statistics' `max_strain` says how far it fails), and
+    /// stopping at the first spring saves checking all that are left queued.
+    pub(super) fn left_over_excess(&self, pos: &[DVec3]) -> f64 {
+        let mut first = 0.0;
         self.order.for_each_left_over(pos, &self.this_round, |k| {
-            most = most.max(self.slot_excess(pos, k));
+            first = self.slot_excess(pos, k);
+            ControlFlow::Break(())
         });
-        most
+        first
     }
 
     /// Slot k's strain over the limit (0 within it).
-    fn slot_excess(&self, pos: &[DVec3], k: usize) -> f64 {
+    pub(super) fn slot_excess(&self, pos: &[DVec3], k: usize) -> f64 {
         let l = pos[self.a[k] as usize].distance(pos[self.b[k] as usize]);
         (l / self.rest[k] - (1.0 + self.limit)).max(0.0)
     }

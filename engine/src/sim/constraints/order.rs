@@ -3,15 +3,29 @@
 use crate::sim::kernels::provot as kernels;
 use crate::sim::Cloth;
 
-/// Orders of one region with at most this many slots get per-slot word lists
-/// (`SweepOrder`): 6 × [`SPLIT_MIN_POINTS`], so every grid that is not split (about
-/// 230 bytes a slot: 2.7 MB more peak memory on pinned2's 50², 5.6 MB at 63 × 64).
-pub const MERGED_MAX_SLOTS: usize = 6 * SPLIT_MIN_POINTS;
+/// Orders with at most this many slots get per-slot word lists (`SweepOrder`): grids up to
+/// 64 × 64 (about 230 bytes a slot: 2.7 MB more peak memory on pinned2's 50², 5.6 MB at 64²).
+pub const MERGED_MAX_SLOTS: usize = 24_576;
 
 /// From this many points on, a grid is swept as two halves and the band between them, the halves
 /// on two threads when there are two (below it, one region: the band's extra rounds would cost
 /// more than the halves save).
 pub const SPLIT_MIN_POINTS: usize = 4096;
+
+/// [`SPLIT_MIN_POINTS`] for a limited pass (`sim.provot_sweeps` ≥ 1), whose band is N more sweeps
+/// over a few columns rather than rounds to convergence: pinned2 (50²) with one sweep ran 1.30 ×
+/// as fast split on two threads, 1.01 × on one (docs/decisions.md). The exact pass splitting there
+/// lost on self_collision (0.95 × on one thread, 0.975 × on two), so it keeps the larger size.
+pub const LIMITED_SPLIT_MIN_POINTS: usize = 2048;
+
+/// From how many points a grid's Provot pass of `sweeps` sweeps (0: the exact pass) is split.
+pub fn split_min_points(sweeps: u32) -> usize {
+    if sweeps == 0 {
+        SPLIT_MIN_POINTS
+    } else {
+        LIMITED_SPLIT_MIN_POINTS
+    }
+}
 
 /// The grid's family offsets ([`crate::sim::grid::FAMILY_STEP`]) as signed pairs.
 const FAMILY_STEPS: [(i64, i64); crate::sim::grid::FAMILIES] = {
@@ -83,8 +97,13 @@ enum Part {
 /// 64-slot word, the slots between them empty), and within each, row by row and family by family
 /// over the points whose spring lies in it. Returns the runs with their families, and the
 /// regions' first slots (right, band) and the total.
-fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
-    let split = nx * ny >= SPLIT_MIN_POINTS && nx >= 8;
+fn grid_runs(
+    nx: usize,
+    ny: usize,
+    present: [bool; 6],
+    split_from: usize,
+) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
+    let split = nx * ny >= split_from && nx >= 8;
     let c = if split { nx / 2 } else { nx } as i64;
     let mut runs = Vec::new();
     let mut first = 0usize;
@@ -127,10 +146,13 @@ fn grid_runs(nx: usize, ny: usize, present: [bool; 6]) -> (Vec<(kernels::Run, u8
     (runs, starts)
 }
 
-/// The grid sweep order (`grid_runs`) and for each of its slots the spring there (u32::MAX for
-/// none), when every spring is a grid spring with its `a` end the later point and no two share a
-/// slot.
-pub(super) fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
+/// The grid sweep order (`grid_runs`, split from `split_from` points) and for each of its slots
+/// the spring there (u32::MAX for none), when every spring is a grid spring with its `a` end the
+/// later point and no two share a slot.
+pub(super) fn grid_slots(
+    cloth: &Cloth,
+    split_from: usize,
+) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
     let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
     let n = nx * ny;
     let mut family = vec![0u8; s.len()];
@@ -143,7 +165,7 @@ pub(super) fn grid_slots(cloth: &Cloth) -> Option<(Vec<kernels::Run>, [usize; 3]
         family[k] = f as u8;
         present[f] = true;
     }
-    let (runs, starts) = grid_runs(nx, ny, present);
+    let (runs, starts) = grid_runs(nx, ny, present, split_from);
     // the slot of (family, a end)
     let mut slot_of = vec![u32::MAX; 6 * n];
     for &(run, f) in &runs {

@@ -1,5 +1,7 @@
 //! Tests of `constraints`.
 
+use std::ops::ControlFlow;
+
 use super::*;
 use crate::lab::Lab;
 use crate::sim::build::{build_cloth, SplitMix64};
@@ -287,47 +289,69 @@ fn a_fix_queues_exactly_the_springs_at_the_ends_it_moves_split_by_order_and_regi
 }
 
 #[test]
-fn a_fix_on_an_unsplit_grid_queues_from_one_list_exactly_the_springs_at_its_moving_ends() {
-    // pins on the top edge and one inside, so some slots have an end a fix does not move
-    let mut c = cloth(20, 15, vec![[0, 14], [19, 14], [9, 7]]);
-    c.springs.kill(5);
-    let mut p = Provot::default();
-    p.refresh(&c, LIMIT);
-    assert!(p.order.regions()[1].is_empty() && p.order.slot_list(0).is_some());
-    let live = |k: usize| p.spring[k] != u32::MAX;
-    let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
-    for s in (0..p.a.len()).filter(|&s| live(s)) {
-        at[p.a[s] as usize].push(s);
-        at[p.b[s] as usize].push(s);
-    }
-    let mut pinned_ends = 0;
-    for k in (0..p.a.len()).filter(|&k| live(k)) {
-        let mut want: Vec<usize> = Vec::new();
-        for (point, w) in [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])] {
-            if w != 0.0 {
-                want.extend(at[point as usize].iter().filter(|&&s| s != k));
-            }
+fn a_fix_queues_from_one_list_exactly_the_springs_at_its_moving_ends_cut_at_its_region() {
+    // pins on the top edge and one inside, so some slots have an end a fix does not move; a grid
+    // swept as one region and one split into halves and band (a limited pass splits from fewer
+    // points, so the split grid is small enough for merged lists)
+    for (nx, ny) in [(20, 15), (64, 40)] {
+        let mut c = cloth(
+            nx,
+            ny,
+            vec![[0, ny - 1], [nx - 1, ny - 1], [nx / 2 - 1, ny / 2]],
+        );
+        c.springs.kill(5);
+        let mut p = Provot::default();
+        p.set_sweeps(1);
+        p.refresh(&c, LIMIT);
+        let regions = p.order.regions().clone();
+        assert_eq!(
+            regions[1].is_empty(),
+            nx * ny < LIMITED_SPLIT_MIN_POINTS,
+            "{nx}×{ny}"
+        );
+        let region = |w: usize| regions.iter().position(|r| r.contains(&w));
+        let live = |k: usize| p.spring[k] != u32::MAX;
+        let mut at: Vec<Vec<usize>> = vec![Vec::new(); c.point_count()];
+        for s in (0..p.a.len()).filter(|&s| live(s)) {
+            at[p.a[s] as usize].push(s);
+            at[p.b[s] as usize].push(s);
         }
-        want.sort_unstable();
-        want.dedup();
-        let (list, own) = p.order.slot_list(k).expect("merged lists");
-        // one entry a word, ascending, so the words before and after k's own entry are the
-        // springs behind and ahead of k in a forward round
-        assert!(list.windows(2).all(|e| e[0].word < e[1].word), "slot {k}");
-        assert_eq!(list[own].word as usize, k / 64, "slot {k}");
-        let got: Vec<usize> = list
-            .iter()
-            .flat_map(|e| {
-                (0..64)
-                    .filter(move |b| e.bits >> b & 1 == 1)
-                    .map(move |b| e.word as usize * 64 + b)
-            })
-            .filter(|&s| s != k)
-            .collect();
-        assert_eq!(got, want, "slot {k}");
-        pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
+        let (mut pinned_ends, mut elsewhere) = (0, 0);
+        for k in (0..p.a.len()).filter(|&k| live(k)) {
+            let mut want: Vec<usize> = Vec::new();
+            for (point, w) in [(p.a[k], p.wa[k]), (p.b[k], p.wb[k])] {
+                if w != 0.0 {
+                    want.extend(at[point as usize].iter().filter(|&&s| s != k));
+                }
+            }
+            want.sort_unstable();
+            want.dedup();
+            let (list, cuts) = p.order.slot_list(k).expect("merged lists");
+            // one entry a word, ascending, so the words before and after k's own entry are the
+            // springs behind and ahead of k in a forward round
+            assert!(list.windows(2).all(|e| e[0].word < e[1].word), "slot {k}");
+            assert_eq!(list[cuts.own as usize].word as usize, k / 64, "slot {k}");
+            for (i, e) in list.iter().enumerate() {
+                let mine = (cuts.own_first as usize..cuts.own_end as usize).contains(&i);
+                let same = region(e.word as usize) == region(k / 64);
+                assert_eq!(mine, same, "{nx}×{ny} slot {k}, entry {i}");
+                elsewhere += !mine as usize;
+            }
+            let got: Vec<usize> = list
+                .iter()
+                .flat_map(|e| {
+                    (0..64)
+                        .filter(move |b| e.bits >> b & 1 == 1)
+                        .map(move |b| e.word as usize * 64 + b)
+                })
+                .filter(|&s| s != k)
+                .collect();
+            assert_eq!(got, want, "{nx}×{ny} slot {k}");
+            pinned_ends += (p.wa[k] == 0.0 || p.wb[k] == 0.0) as usize;
+        }
+        assert!(pinned_ends > 0, "{nx}×{ny}");
+        assert_eq!(elsewhere > 0, !regions[1].is_empty(), "{nx}×{ny}");
     }
-    assert!(pinned_ends > 0);
 }
 
 #[test]
@@ -381,41 +405,54 @@ fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops(
     assert_eq!((r.sweeps, r.fallback), (1, None));
     // one sweep does not reach the bound here, and says so
     assert!(!r.converged && r.max_excess > GUARANTEED_TOLERANCE, "{r:?}");
-    assert_eq!(r.max_excess, max_excess_strain(&c, LIMIT));
+    assert!(r.max_excess <= max_excess_strain(&c, LIMIT), "{r:?}");
 }
 
 #[test]
-fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_largest() {
-    // a split order (halves and band) and one of one region, one to three sweeps each
+fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_first() {
+    // a split order (halves and band) and one of one region, one to three sweeps each; a shake
+    // the sweeps leave over the bound, and one so small that a sweep meets it
     for (nx, ny) in [(64, 40), (15, 11)] {
-        for sweeps in 1..=3 {
+        for (sweeps, shaken) in [1, 2, 3].into_iter().flat_map(|n| [(n, 0.02), (n, 1e-4)]) {
             let mut c = cloth(nx, ny, vec![[0, ny - 1], [nx - 1, ny - 1]]);
             c.prev = c.pos.clone();
-            shake(&mut c, 0.02, sweeps as u64);
+            shake(&mut c, shaken, sweeps as u64);
             let mut p = Provot::default();
             p.set_sweeps(sweeps);
             let r = p.run(&mut c, LIMIT);
             assert_eq!(
                 p.order.regions()[1].is_empty(),
-                nx * ny < SPLIT_MIN_POINTS,
+                nx * ny < LIMITED_SPLIT_MIN_POINTS,
                 "{nx}×{ny}"
             );
-            let all = p.excess(&c.pos);
-            assert!(
-                !r.converged && all > GUARANTEED_TOLERANCE,
-                "{nx}×{ny} {r:?}"
-            );
-            assert_eq!(r.max_excess, all, "{nx}×{ny}, {sweeps} sweeps");
             let mut found = Vec::new();
-            p.order
-                .for_each_left_over(&c.pos, &p.this_round, |k| found.push(k));
+            p.order.for_each_left_over(&c.pos, &p.this_round, |k| {
+                found.push(k);
+                ControlFlow::Continue(())
+            });
             let over: Vec<usize> = (0..p.a.len())
                 .filter(|&k| {
                     let (a, b) = (p.a[k] as usize, p.b[k] as usize);
                     c.pos[b].distance_squared(c.pos[a]) > p.tol2[k]
                 })
                 .collect();
-            assert_eq!(found, over, "{nx}×{ny}, {sweeps} sweeps");
+            let case = format!("{nx}×{ny}, {sweeps} sweeps, shaken {shaken}");
+            assert_eq!(found, over, "{case}");
+            assert_eq!(r.converged, over.is_empty(), "{case} {r:?}");
+            let first = over.first().map_or(0.0, |&k| p.slot_excess(&c.pos, k));
+            assert_eq!(r.max_excess, first, "{case}");
+            assert!(first <= p.excess(&c.pos), "{case}");
+            if shaken > 0.01 {
+                assert!(!r.converged && first > GUARANTEED_TOLERANCE, "{case} {r:?}");
+            }
+            // the exact pass on the same cloth splits only from the larger size
+            p.set_sweeps(0);
+            p.refresh(&c, LIMIT);
+            assert_eq!(
+                p.order.regions()[1].is_empty(),
+                nx * ny < SPLIT_MIN_POINTS,
+                "{case}, exact"
+            );
         }
     }
 }

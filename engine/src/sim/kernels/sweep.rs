@@ -7,7 +7,7 @@
 //! then read and write positions and queues without bounds checks (those checks were about 2 % of
 //! pinned2's instructions), and [`SweepOrder::sweep`] is sound for any positions and queue.
 
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
 
 use glam::DVec3;
 
@@ -113,11 +113,11 @@ pub struct SweepOrder {
     /// per point, the words of the order holding its constrained slots, ascending (CSR)
     point_words_offsets: Vec<u32>,
     point_words: Vec<WordBits>,
-    /// on one-region orders of at most `merged_max` slots, per slot the words of the springs at
-    /// the ends a fix of it moves, both ends merged, ascending (CSR), and where its own word sits
+    /// on orders of at most `merged_max` slots, per slot the words of the springs at the ends a
+    /// fix of it moves, both ends merged, ascending (CSR), and where its region and own word sit
     slot_words_offsets: Vec<u32>,
     slot_words: Vec<WordBits>,
-    slot_own: Vec<u16>,
+    slot_cuts: Vec<Cuts>,
     /// the next round's queue, and the band's springs each half queued (one bitset per half, so
     /// they never share a word)
     next_round: Vec<u64>,
@@ -231,8 +231,7 @@ impl SweepOrder {
                 },
             })
             .collect();
-        let one_region = order.regions[1].is_empty() && order.regions[2].is_empty();
-        if one_region && n <= merged_max {
+        if n <= merged_max {
             order.build_merged(slots);
         }
         order
@@ -274,11 +273,11 @@ impl SweepOrder {
 
     /// The per-slot word lists: for slot k the entries of the word lists of the ends a fix of k
     /// moves (a pinned end does not move), merged by word, so a word both ends have springs in
-    /// (most: their neighbours' springs lie in the same rows and families) is ORed once. Split
-    /// grids keep only the per-end lists: at 256² these would take ~90 MB (230 bytes a slot).
+    /// (most: their neighbours' springs lie in the same rows and families) is ORed once. Large
+    /// orders keep only the per-end lists: at 256² these would take ~90 MB (230 bytes a slot).
     fn build_merged(&mut self, slots: &[Slot]) {
         let mut offsets = vec![0u32];
-        let (mut words, mut own) = (Vec::new(), Vec::with_capacity(slots.len()));
+        let (mut words, mut cuts) = (Vec::new(), Vec::with_capacity(slots.len()));
         for (k, s) in slots.iter().enumerate() {
             let start = words.len();
             if s.constrained {
@@ -296,13 +295,24 @@ impl SweepOrder {
                 merge_words(a, b, &mut words);
             }
             let mine: &[WordBits] = &words[start..];
-            let at = mine.partition_point(|e| (e.word as usize) < k / 64);
-            let own_ok = mine.get(at).is_some_and(|e| e.word as usize == k / 64);
+            let index = |w: usize| {
+                let i = mine.partition_point(|e| (e.word as usize) < w);
+                u16::try_from(i).expect("under 65,536 words at a slot")
+            };
+            let own = index(k / 64);
+            let own_ok = mine
+                .get(own as usize)
+                .is_some_and(|e| e.word as usize == k / 64);
             assert!(!s.constrained || own_ok, "slot {k} lists its own word");
-            own.push(u16::try_from(at).expect("under 65,536 words at a slot"));
+            let region = self.region_of(k / 64);
+            cuts.push(Cuts {
+                own_first: index(region.start),
+                own,
+                own_end: index(region.end),
+            });
             offsets.push(words.len() as u32);
         }
-        (self.slot_words_offsets, self.slot_words, self.slot_own) = (offsets, words, own);
+        (self.slot_words_offsets, self.slot_words, self.slot_cuts) = (offsets, words, cuts);
     }
 
     /// Point `p`'s word list.
@@ -329,22 +339,29 @@ impl SweepOrder {
         self.aims[k].cuts
     }
 
-    /// Slot k's merged word list and where its own word sits in it (None: not merged).
+    /// Slot k's merged word list and where its region and own word sit in it (None: not
+    /// merged).
     #[cfg(test)]
-    pub(crate) fn slot_list(&self, k: usize) -> Option<(&[WordBits], usize)> {
+    pub(crate) fn slot_list(&self, k: usize) -> Option<(&[WordBits], Cuts)> {
         let o = &self.slot_words_offsets;
-        (!self.slot_own.is_empty()).then(|| {
+        (!self.slot_cuts.is_empty()).then(|| {
             let list = &self.slot_words[o[k] as usize..o[k + 1] as usize];
-            (list, self.slot_own[k] as usize)
+            (list, self.slot_cuts[k])
         })
     }
 
     /// Calls `f(k)` for each constrained slot k over its bound after a [`SweepOrder::sweep`]
-    /// that `queue` was given to, ascending. Only the slots still queued can be (every other
-    /// slot was checked within its bound after its ends last moved), so only those are checked.
+    /// that `queue` was given to, ascending, until `f` breaks. Only the slots still queued can be
+    /// (every other slot was checked within its bound after its ends last moved), so only those
+    /// are checked.
     ///
     /// Panics when `pos` is not the order's cloth or `queue` is not [`SweepOrder::words`] long.
-    pub fn for_each_left_over(&self, pos: &[DVec3], queue: &[u64], mut f: impl FnMut(usize)) {
+    pub fn for_each_left_over(
+        &self,
+        pos: &[DVec3],
+        queue: &[u64],
+        mut f: impl FnMut(usize) -> ControlFlow<()>,
+    ) {
         assert_eq!(pos.len(), self.points, "the positions of the order's cloth");
         assert_eq!(queue.len(), self.words(), "a queue of the order's words");
         let band = self.regions[2].start;
@@ -358,8 +375,9 @@ impl SweepOrder {
                 let k = w * 64 + bits.trailing_zeros() as usize;
                 bits &= bits - 1;
                 let c = self.checks[k];
-                if pos[c.b as usize].distance_squared(pos[c.a as usize]) > c.tol2 {
-                    f(k);
+                if pos[c.b as usize].distance_squared(pos[c.a as usize]) > c.tol2 && f(k).is_break()
+                {
+                    return;
                 }
             }
         }
@@ -414,10 +432,11 @@ impl SweepOrder {
             over_relax: p.over_relax,
             offsets: &self.point_words_offsets,
             words: &self.point_words,
-            merged: (!self.slot_own.is_empty()).then_some(Merged {
+            merged: (!self.slot_cuts.is_empty()).then_some(Merged {
                 offsets: &self.slot_words_offsets,
                 words: &self.slot_words,
-                own: &self.slot_own,
+                cuts: &self.slot_cuts,
+                split: !(right.is_empty() && band.is_empty()),
             }),
         };
         let parallel = !right.is_empty() && rayon::current_num_threads() > 1;

@@ -3,7 +3,7 @@
 
 use glam::DVec3;
 
-use super::{SlotAim, SlotCheck, WordBits, SCAN_GROUP};
+use super::{Cuts, SlotAim, SlotCheck, WordBits, SCAN_GROUP};
 
 /// The positions the rounds move, shared by the two halves' rounds on two threads.
 ///
@@ -58,7 +58,9 @@ pub(super) struct Slots<'a> {
 pub(super) struct Merged<'a> {
     pub(super) offsets: &'a [u32],
     pub(super) words: &'a [WordBits],
-    pub(super) own: &'a [u16],
+    pub(super) cuts: &'a [Cuts],
+    /// the order has more than one region (else every entry of a list is in k's region)
+    pub(super) split: bool,
 }
 
 /// The rounds of one region of the sweep order: its queues (`this` and `next`, its words from
@@ -225,8 +227,10 @@ impl<'a, 's> Sweep<'a, 's> {
                 pos.add(b, c * -aim.wb as f64);
             }
             let list = &m.words[m.offsets[k] as usize..m.offsets[k + 1] as usize];
-            // one region, so the list holds only its words, k's own at `own`
-            return self.queue_region::<FORWARD>(k, list, m.own[k] as usize);
+            if !m.split {
+                return self.queue_region::<FORWARD>(k, list, m.cuts[k].own as usize);
+            }
+            return self.queue_split::<FORWARD>(k, list, m.cuts[k]);
         }
         let mut queued = 0;
         for (p, w, cuts) in [(a, aim.wa, aim.cuts[0]), (b, -aim.wb, aim.cuts[1])] {
@@ -236,16 +240,24 @@ impl<'a, 's> Sweep<'a, 's> {
             }
             pos.add(p, c * w);
             let list = &sl.words[sl.offsets[p] as usize..sl.offsets[p + 1] as usize];
-            let (first, own, end) = (
-                cuts.own_first as usize,
-                cuts.own as usize,
-                cuts.own_end as usize,
-            );
-            // entries `first..end` of p's list are the words of k's region, k's own at `own`
-            queued |= self.queue_region::<FORWARD>(k, &list[first..end], own - first);
-            for e in list[..first].iter().chain(&list[end..]) {
-                self.out[e.word as usize - self.out_base] |= e.bits;
-            }
+            queued |= self.queue_split::<FORWARD>(k, list, cuts);
+        }
+        queued
+    }
+
+    /// Queues the springs of `list` (ascending words, cut by `cuts` into those before k's
+    /// region, k's region with k's own word, and those after) for a fix of slot `k`: k's
+    /// region's by [`Sweep::queue_region`], other regions' into `out`.
+    #[inline(always)]
+    fn queue_split<const FORWARD: bool>(&mut self, k: usize, list: &[WordBits], cuts: Cuts) -> u64 {
+        let (first, own, end) = (
+            cuts.own_first as usize,
+            cuts.own as usize,
+            cuts.own_end as usize,
+        );
+        let queued = self.queue_region::<FORWARD>(k, &list[first..end], own - first);
+        for e in list[..first].iter().chain(&list[end..]) {
+            self.out[e.word as usize - self.out_base] |= e.bits;
         }
         queued
     }
