@@ -13,9 +13,8 @@ pub const MERGED_MAX_SLOTS: usize = 24_576;
 pub const SPLIT_MIN_POINTS: usize = 4096;
 
 /// [`SPLIT_MIN_POINTS`] for a limited pass (`sim.provot_sweeps` ≥ 1), whose band is N more sweeps
-/// over a few columns rather than rounds to convergence: pinned2 (50²) with one sweep ran 1.30 ×
-/// as fast split on two threads, 1.01 × on one (docs/decisions.md). The exact pass splitting there
-/// lost on self_collision (0.95 × on one thread, 0.975 × on two), so it keeps the larger size.
+/// over a few columns, not rounds to convergence, so the split pays from fewer points (the exact
+/// pass split there lost on one thread; docs/decisions.md).
 pub const LIMITED_SPLIT_MIN_POINTS: usize = 2048;
 
 /// From how many points a grid's Provot pass of `sweeps` sweeps (0: the exact pass) is split.
