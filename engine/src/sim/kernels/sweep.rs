@@ -77,10 +77,11 @@ struct SlotAim {
 
 const _: () = assert!(std::mem::size_of::<SlotAim>() == 32);
 
-/// Where slot k's word sits in the word list of one of its ends (`point_words`, from that
-/// point's first entry): entries `own_first..own` are the words of k's region before k's word,
-/// `own` is k's word itself (every end lists its own springs), `own + 1..own_end` the region's
-/// words after it; entries before `own_first` and from `own_end` on are other regions' words.
+/// Where slot k's word sits in a word list of k (one of its ends' `point_words`, from that
+/// point's first entry, or k's merged list): entries `own_first..own` are the words of k's region
+/// before k's word, `own` is k's word itself (every end lists its own springs), `own + 1..own_end`
+/// the region's words after it; entries before `own_first` and from `own_end` on are other
+/// regions' words.
 /// What a fix queues from each entry thus depends only on its slot, and costs one OR.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Cuts {
