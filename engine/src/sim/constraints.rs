@@ -11,10 +11,11 @@
 //!    the springs over the bound, and later checks visit only the springs at points that moved,
 //!    in sweep order, so they do exactly what full sweeps would at the cost of what they fix
 //!    (the rounds live in [`crate::sim::kernels::sweep`]). On `build_cloth`'s grid (from
-//!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the left half of the columns, the right half, then the
-//!    band of springs that cross between them; the halves share no point, so on two threads they
-//!    run at once, on one in turn, with the same bits. Within a region the order is row by row,
-//!    family by family, so the first check runs over contiguous slots. Only springs beyond the
+//!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the
+//!    left half of the columns, the right half, then the band of springs that cross between them;
+//!    the halves share no point, so on two threads they run at once, on one in turn, with the
+//!    same bits. Within a region the order is row by row, family by family, so the first check
+//!    runs over contiguous slots. Only springs beyond the
 //!    tolerance are touched, so the bound holds exactly when every queue runs dry. Corrections aim
 //!    [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`], unlike PHYSICS.md's
 //!    projection to the limit exactly: a spring left on its limit is stretched over it again by
@@ -274,6 +275,10 @@ impl Provot {
     /// itself, N sweeps at most (over-relaxed or aimed below it, a few sweeps overshoot and
     /// feed the cloth energy: pinned2 under one such sweep flailed at 1.2e3 J).
     pub fn set_sweeps(&mut self, sweeps: u32) {
+        if split_min_points(sweeps) != split_min_points(self.params.sweeps) {
+            // the order splits from another size
+            self.key = None;
+        }
         let exact = ProvotParams::default();
         self.params = if sweeps == 0 {
             exact
@@ -285,9 +290,8 @@ impl Provot {
                 ..exact
             }
         };
-        // the targets follow the slack, the order where the pass splits
+        // the targets follow the slack
         self.limit = f64::NAN;
-        self.key = None;
     }
 
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.

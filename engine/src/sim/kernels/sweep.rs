@@ -243,27 +243,28 @@ impl SweepOrder {
         if !slots[k].constrained {
             return [Cuts::default(); 2];
         }
-        let word = k / 64;
-        let region = self.region_of(word);
         let mut cuts = [Cuts::default(); 2];
         for (end, p) in [slots[k].a, slots[k].b].into_iter().enumerate() {
             let list = self.point_list(p as usize);
-            let index = |w: usize| {
-                let i = list.partition_point(|e| (e.word as usize) < w);
-                u16::try_from(i).expect("under 65,536 words at a point")
-            };
-            let own = index(word);
-            assert_eq!(
-                list[own as usize].word as usize, word,
-                "slot {k}'s own word"
-            );
-            cuts[end] = Cuts {
-                own_first: index(region.start),
-                own,
-                own_end: index(region.end),
-            };
+            cuts[end] = self.cut(list, k);
+            let own = list.get(cuts[end].own as usize).map(|e| e.word as usize);
+            assert_eq!(own, Some(k / 64), "slot {k}'s own word");
         }
         cuts
+    }
+
+    /// Where slot k's region and own word sit in `list` (ascending by word), one of k's lists.
+    fn cut(&self, list: &[WordBits], k: usize) -> Cuts {
+        let index = |w: usize| {
+            let i = list.partition_point(|e| (e.word as usize) < w);
+            u16::try_from(i).expect("under 65,536 words in a list")
+        };
+        let region = self.region_of(k / 64);
+        Cuts {
+            own_first: index(region.start),
+            own: index(k / 64),
+            own_end: index(region.end),
+        }
     }
 
     /// The region holding word `w` (every word of the order is in one).
@@ -296,21 +297,12 @@ impl SweepOrder {
                 merge_words(a, b, &mut words);
             }
             let mine: &[WordBits] = &words[start..];
-            let index = |w: usize| {
-                let i = mine.partition_point(|e| (e.word as usize) < w);
-                u16::try_from(i).expect("under 65,536 words at a slot")
-            };
-            let own = index(k / 64);
+            let cut = self.cut(mine, k);
             let own_ok = mine
-                .get(own as usize)
+                .get(cut.own as usize)
                 .is_some_and(|e| e.word as usize == k / 64);
             assert!(!s.constrained || own_ok, "slot {k} lists its own word");
-            let region = self.region_of(k / 64);
-            cuts.push(Cuts {
-                own_first: index(region.start),
-                own,
-                own_end: index(region.end),
-            });
+            cuts.push(cut);
             offsets.push(words.len() as u32);
         }
         (self.slot_words_offsets, self.slot_words, self.slot_cuts) = (offsets, words, cuts);
