@@ -11,7 +11,7 @@ use glam::DVec3;
 
 use crate::lab::Integrator;
 use crate::sim::constraints::split_min_points;
-use crate::sim::grid::{triangle_points, wind_at_point};
+use crate::sim::grid::wind_at_point;
 use crate::sim::integrate::{symplectic_euler, verlet};
 use crate::sim::stencil::{self, Finish, ForceModel, Io};
 use crate::sim::{model, par, Cloth, Scene, Springs};
@@ -217,29 +217,6 @@ pub fn spring_forces(cloth: &Cloth, scene: &Scene, out: &mut [DVec3]) {
     par::fill(out, 0, |k| spring_force(s, pos, vel, &k_of, kd, k));
 }
 
-/// The wind vector at time `t` (PHYSICS.md): unit(sin 1.3t, cos 0.7t, sin 0.9t) · strength.
-pub fn wind_at(t: f64, strength: f64) -> DVec3 {
-    DVec3::new((1.3 * t).sin(), (0.7 * t).cos(), (0.9 * t).sin()).normalize_or_zero() * strength
-}
-
-/// Wind force per grid triangle, already divided among its three vertices: (unit(n)·w)·n / 3 with
-/// n = (p1 − p0) × (p2 − p0); zero for triangles gone by tearing.
-pub fn wind_triangle_forces(cloth: &Cloth, alive: &[bool], wind: DVec3, out: &mut [DVec3]) {
-    let (nx, pos) = (cloth.nx, &cloth.pos);
-    par::fill(out, 0, |t| {
-        if !alive[t] {
-            return DVec3::ZERO;
-        }
-        let [p0, p1, p2] = triangle_points(nx, t).map(|p| pos[p]);
-        let n = (p1 - p0).cross(p2 - p0);
-        let len = n.length();
-        if len == 0.0 {
-            return DVec3::ZERO;
-        }
-        n * ((n / len).dot(wind) / 3.0)
-    });
-}
-
 /// Total force on every point: gravity · m + its springs (+ its up to six triangles' wind shares),
 /// from per-spring forces computed by [`spring_forces`] (the stepper uses the fused
 /// [`total_forces`], which gives the same bits).
@@ -275,7 +252,7 @@ mod tests {
     use super::*;
     use crate::lab::{Lab, Orientation};
     use crate::sim::build::build_cloth;
-    use crate::sim::grid::triangle_count;
+    use crate::sim::wind::WindShares;
 
     /// A crumpled, partly torn, moving cloth, so every term of the force is non-trivial.
     fn busy_cloth(n: usize) -> (Cloth, Scene) {
@@ -301,10 +278,10 @@ mod tests {
 
     fn fused_equals_buffered(n: usize, threads: usize) {
         let (cloth, scene) = busy_cloth(n);
-        let mut alive = Vec::new();
-        cloth.mark_alive_triangles(&mut alive);
-        let mut wind = vec![DVec3::ZERO; triangle_count(n, n)];
-        wind_triangle_forces(&cloth, &alive, wind_at(0.3, 500.0), &mut wind);
+        let wind = WindShares::default()
+            .at(&cloth, 0.3, 500.0)
+            .unwrap()
+            .to_vec();
         let mut per_spring = vec![DVec3::ZERO; cloth.springs.len()];
         let (mut buffered, mut fused) = (vec![DVec3::ZERO; n * n], vec![DVec3::ZERO; n * n]);
         crate::sim::par::with_threads(threads, || {

@@ -113,19 +113,47 @@ pub fn mark_alive_triangles(
 #[inline]
 pub fn wind_at_point(nx: usize, ny: usize, w: &[DVec3], p: usize) -> DVec3 {
     let (i, j) = (p % nx, p / nx);
+    wind_at_cell_corner(nx, (j >= 1, j + 1 < ny), w, i, j)
+}
+
+/// [`wind_at_point`] for every point (i, j) of row j, in order: `add(i, force)`.
+#[inline]
+pub fn wind_along_row(
+    nx: usize,
+    ny: usize,
+    w: &[DVec3],
+    j: usize,
+    mut add: impl FnMut(usize, DVec3),
+) {
+    let below_above = (j >= 1, j + 1 < ny);
+    for i in 0..nx {
+        add(i, wind_at_cell_corner(nx, below_above, w, i, j));
+    }
+}
+
+/// The shares of the up to six triangles around (i, j), in a fixed order; `(below, above)`:
+/// whether the grid has rows j − 1 and j + 1.
+#[inline(always)]
+fn wind_at_cell_corner(
+    nx: usize,
+    (below, above): (bool, bool),
+    w: &[DVec3],
+    i: usize,
+    j: usize,
+) -> DVec3 {
     let cell = |ci: usize, cj: usize| 2 * (cj * (nx - 1) + ci);
+    let (left, right) = (i >= 1, i + 1 < nx);
     let mut f = DVec3::ZERO;
-    // the six triangles around (i, j), in a fixed order
-    if i + 1 < nx && j + 1 < ny {
+    if right && above {
         f += w[cell(i, j)];
     }
-    if i >= 1 && j + 1 < ny {
+    if left && above {
         f += w[cell(i - 1, j)] + w[cell(i - 1, j) + 1];
     }
-    if i + 1 < nx && j >= 1 {
+    if right && below {
         f += w[cell(i, j - 1)] + w[cell(i, j - 1) + 1];
     }
-    if i >= 1 && j >= 1 {
+    if left && below {
         f += w[cell(i - 1, j - 1) + 1];
     }
     f

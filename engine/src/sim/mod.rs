@@ -17,6 +17,7 @@ pub mod stats;
 pub mod stencil;
 pub mod stepper;
 pub mod tear;
+pub mod wind;
 
 pub use cloth::{Cloth, SpringKind, Springs};
 pub use kernels::vector_unit;

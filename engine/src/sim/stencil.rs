@@ -720,11 +720,13 @@ fn finish_rows(
     let Parts { sum, state, .. } = buf.parts();
     let [sx, sy, sz] = sum.map(|c| &mut c[at.clone()]);
     if let Some(w) = k.wind_share {
-        for (i, p) in points.clone().enumerate() {
-            let f = crate::sim::grid::wind_at_point(nx, ny, w, p);
-            sx[i] += f.x;
-            sy[i] += f.y;
-            sz[i] += f.z;
+        for q in qs.clone() {
+            let row = (q - qs.start) * nx;
+            crate::sim::grid::wind_along_row(nx, ny, w, q, |i, f| {
+                sx[row + i] += f.x;
+                sy[row + i] += f.y;
+                sz[row + i] += f.z;
+            });
         }
     }
     let line = Line {

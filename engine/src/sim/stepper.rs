@@ -10,9 +10,9 @@ use glam::DVec3;
 
 use crate::lab::ProvotVelocity;
 use crate::sim::collide::{self, self_collision, NearList};
-use crate::sim::grid::triangle_count;
 use crate::sim::kernels::vector::{coords, coords_mut, scaled_difference};
 use crate::sim::stats::{self, EnergyBudget};
+use crate::sim::wind::WindShares;
 use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};
 
 /// Owns only scratch buffers; all state comes in as arguments, so one stepper can run many cloths.
@@ -20,8 +20,7 @@ use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene,
 pub struct Stepper {
     force: Vec<DVec3>,
     kernel: forces::ForceKernel,
-    wind_share: Vec<DVec3>,
-    triangle_alive: Vec<bool>,
+    wind: WindShares,
     /// positions right after integration (symplectic Euler turns later corrections into velocity)
     integrated: Vec<DVec3>,
     /// the Provot pass: its tunables and cached springs
@@ -62,17 +61,9 @@ impl Stepper {
         // one clock read a stage: the step's start is the first stage's, its end the last's
         let mut t = started;
         self.force.resize(n, DVec3::ZERO);
-        let wind = match scene.wind {
-            Some(strength) if cloth.nx > 1 && cloth.ny > 1 => {
-                cloth.mark_alive_triangles(&mut self.triangle_alive);
-                self.wind_share
-                    .resize(triangle_count(cloth.nx, cloth.ny), DVec3::ZERO);
-                let w = forces::wind_at(stats.sim_time_s, strength);
-                forces::wind_triangle_forces(cloth, &self.triangle_alive, w, &mut self.wind_share);
-                Some(&self.wind_share[..])
-            }
-            _ => None,
-        };
+        let wind = scene
+            .wind
+            .and_then(|strength| self.wind.at(cloth, stats.sim_time_s, strength));
         // symplectic Euler and Verlet integrate each point right after its force sum (their time
         // counts as forces); the other methods take the force buffer
         let fused = forces::forces_and_integrate(cloth, scene, wind, &mut self.kernel);

@@ -26,7 +26,7 @@ pub use critical::{
 use glam::DVec3;
 
 use crate::lab::Integrator;
-use crate::sim::grid::triangle_count;
+use crate::sim::wind::WindShares;
 use crate::sim::{forces, Cloth, Scene};
 
 /// Buffers the methods reuse from step to step (kept by the `Stepper`), and the tunables of
@@ -49,8 +49,7 @@ pub struct Scratch {
 #[derive(Default)]
 pub struct ForceScratch {
     spring_force: Vec<DVec3>,
-    wind_share: Vec<DVec3>,
-    triangle_alive: Vec<bool>,
+    wind: WindShares,
 }
 
 /// Total force on every point at the cloth's current `pos` and `vel` and time `t` (gravity,
@@ -71,17 +70,9 @@ pub fn forces_at(
     } else {
         s.spring_force.fill(DVec3::ZERO);
     }
-    let wind = match scene.wind {
-        Some(strength) if cloth.nx > 1 && cloth.ny > 1 => {
-            cloth.mark_alive_triangles(&mut s.triangle_alive);
-            s.wind_share
-                .resize(triangle_count(cloth.nx, cloth.ny), DVec3::ZERO);
-            let w = forces::wind_at(t, strength);
-            forces::wind_triangle_forces(cloth, &s.triangle_alive, w, &mut s.wind_share);
-            Some(&s.wind_share[..])
-        }
-        _ => None,
-    };
+    let wind = scene
+        .wind
+        .and_then(|strength| s.wind.at(cloth, t, strength));
     forces::gather(cloth, scene, &s.spring_force, wind, out);
 }
 

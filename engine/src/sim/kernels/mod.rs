@@ -15,6 +15,7 @@ pub mod spring_rows;
 pub mod sums;
 pub mod sweep;
 pub mod vector;
+pub mod wind_rows;
 
 pub use level::{level, vector_unit, Level};
 

@@ -3,7 +3,7 @@
 use super::*;
 use crate::lab::{Integrator, Lab, Orientation};
 use crate::sim::build::build_cloth;
-use crate::sim::grid::triangle_count;
+use crate::sim::wind::WindShares;
 use crate::sim::{forces, integrate, Cloth, Scene};
 
 /// A crumpled, moving, partly torn n × m cloth with damping and wind, so every term counts.
@@ -24,10 +24,10 @@ fn busy(n: usize, m: usize, edit: impl Fn(&mut Lab)) -> (Cloth, Scene, Vec<DVec3
     for k in (3..cloth.springs.len()).step_by(13) {
         cloth.springs.kill(k);
     }
-    let mut alive = Vec::new();
-    cloth.mark_alive_triangles(&mut alive);
-    let mut wind = vec![DVec3::ZERO; triangle_count(n, m)];
-    forces::wind_triangle_forces(&cloth, &alive, forces::wind_at(0.7, 300.0), &mut wind);
+    let wind = WindShares::default()
+        .at(&cloth, 0.7, 300.0)
+        .unwrap()
+        .to_vec();
     (cloth, scene, wind)
 }
 
