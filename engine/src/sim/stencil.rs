@@ -20,6 +20,7 @@
 //! last bits.) Measured against a three-row ring in L1 (docs/speed.md): blocks win on small grids
 //! (a loop call per family and block instead of per row), the ring by ~10 % at 256².
 
+use crate::sim::kernels::upto;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -102,7 +103,7 @@ impl Stencil {
             return None;
         }
         let mut spring_of: [Vec<u32>; FAMILIES] = std::array::from_fn(|_| vec![u32::MAX; n]);
-        for k in 0..s.len() {
+        for k in upto(s.len()) {
             let (a, b) = (s.a()[k] as usize, s.b()[k] as usize);
             if a >= n || b >= n {
                 return None;
@@ -358,7 +359,7 @@ impl LiveRest {
             return;
         }
         let alive = springs.alive();
-        for f in 0..FAMILIES {
+        for f in upto(FAMILIES) {
             let live = &mut self.rest_live[f];
             live.resize(st.rest[f].len());
             for ((l, &k), &r) in live.iter_mut().zip(&st.spring_of[f]).zip(&st.rest[f]) {

@@ -1,6 +1,7 @@
 //! Tearing: a spring longer than threshold × rest breaks for good. Run after integration and
 //! collisions, before the Provot pass (PHYSICS.md, step 6).
 
+use crate::sim::kernels::upto;
 use crate::sim::{Cloth, Stats};
 
 /// Breaks every overstretched spring, recording each break in `stats`; returns how many broke.
@@ -8,7 +9,7 @@ pub fn tear(cloth: &mut Cloth, threshold: f64, step: u64, stats: &mut Stats) -> 
     let s = &mut cloth.springs;
     let pos = &cloth.pos;
     let mut broke = 0;
-    for k in 0..s.a().len() {
+    for k in upto(s.a().len()) {
         if !s.alive()[k] {
             continue;
         }

@@ -1,6 +1,7 @@
 //! The grid kernel's last pass over finished rows: each point's total force stored, or its
 //! Verlet or symplectic Euler step taken, at each vector level with the same bits.
 
+use super::{span, upto};
 use glam::DVec3;
 
 use super::widest_simd;
@@ -80,7 +81,7 @@ pub(crate) unsafe fn verlet_row_avx2(line: &Line, c: verlet::Coefficients, out: 
             let pinned = pinned4(line.pinned, p);
             let prev = load_xyz4_avx2(out.as_ptr().add(p));
             let mut x1 = [_mm256_setzero_pd(); 3];
-            for a in 0..3 {
+            for a in upto(3) {
                 let x = ld(line.x[a]);
                 let moved = _mm256_add_pd(x, _mm256_mul_pd(keep, _mm256_sub_pd(x, prev[a])));
                 let next = _mm256_add_pd(moved, _mm256_mul_pd(ld(line.force[a]), scale));
@@ -170,7 +171,7 @@ pub(crate) unsafe fn symplectic_row_avx2(
             let pinned = pinned4(line.pinned, p);
             let mut x1 = [_mm256_setzero_pd(); 3];
             let mut v1 = [_mm256_setzero_pd(); 3];
-            for a in 0..3 {
+            for a in upto(3) {
                 let (x, v) = (ld(line.x[a]), ld(line.v[a]));
                 let mut u = _mm256_add_pd(v, _mm256_mul_pd(ld(line.force[a]), dt_over_m));
                 if with_drag {
@@ -185,7 +186,7 @@ pub(crate) unsafe fn symplectic_row_avx2(
         }
         p += 4;
     }
-    for i in p..m {
+    for i in span(p, m) {
         (out[i], out_vel[i]) =
             symplectic_euler::next(&c, line.pinned[i], line.force(i), line.x(i), line.v(i));
     }

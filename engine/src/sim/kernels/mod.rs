@@ -19,6 +19,49 @@ pub mod wind_rows;
 
 pub use level::{level, vector_unit, Level};
 
+/// The loop counter of the engine's hot loops, `start..end` by one: the dev profile builds the
+/// engine at opt-level 1, where rustc links core's `Range<usize>::next` from a dependency's
+/// unoptimized copy (generics are shared below opt-level 2) and calls it out of line on every
+/// trip, 17 % of the tests' time; this type is the engine's own, so it is inlined. Release
+/// builds compile both to the same loop.
+#[derive(Clone, Debug)]
+pub struct Counter {
+    next: usize,
+    end: usize,
+}
+
+impl Iterator for Counter {
+    type Item = usize;
+    #[inline(always)]
+    fn next(&mut self) -> Option<usize> {
+        if self.next < self.end {
+            let i = self.next;
+            // below `end`, so no overflow
+            self.next = i + 1;
+            Some(i)
+        } else {
+            None
+        }
+    }
+    #[inline(always)]
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let n = self.end.saturating_sub(self.next);
+        (n, Some(n))
+    }
+}
+
+/// `0..end` as a [`Counter`].
+#[inline(always)]
+pub fn upto(end: usize) -> Counter {
+    Counter { next: 0, end }
+}
+
+/// `start..end` as a [`Counter`].
+#[inline(always)]
+pub fn span(start: usize, end: usize) -> Counter {
+    Counter { next: start, end }
+}
+
 /// Defines `fn $name` that runs its body compiled for the process's vector [`level`] (AVX-512,
 /// AVX2, or baseline): the same IEEE operations in the same order, no FMA, so every level gives
 /// the same bits. Slices come in as arguments so the compiler knows they do not alias.

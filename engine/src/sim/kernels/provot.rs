@@ -4,6 +4,7 @@
 //! operations in the same order (no FMA: Rust never contracts), so the results do not depend on
 //! the CPU or on how many lanes ran.
 
+use super::upto;
 use glam::DVec3;
 
 use super::widest_simd;
@@ -48,7 +49,7 @@ widest_simd! {
             let (xb, yb, zb) = (&x[b..b + n], &y[b..b + n], &z[b..b + n]);
             let tol2 = &tol2[first..first + n];
             let flags = &mut flags[first - base..first - base + n];
-            for i in 0..n {
+            for i in upto(n) {
                 let (dx, dy, dz) = (xb[i] - xa[i], yb[i] - ya[i], zb[i] - za[i]);
                 flags[i] = (dx * dx + dy * dy + dz * dz > tol2[i]) as u8;
             }

@@ -1,6 +1,7 @@
 //! The grid kernel's spring loops: one family's Hooke (+ damping) forces over a block of a
 //! window, added to both ends' sums, at each vector level.
 
+use super::upto;
 use glam::DVec3;
 
 use super::{level, widest_simd, Level};
@@ -91,11 +92,11 @@ pub fn spring_row(e: &Ends, damped: bool, t: Targets, force: [&mut [f64]; 3]) {
     // indexed, not an iterator chain: this runs for every family of every block, and a chain
     // measured slower on small grids (docs/decisions.md)
     #[allow(clippy::needless_range_loop)]
-    for c in 0..6 {
+    for c in upto(6) {
         ok &= (e.a[c].len() == m) & (e.b[c].len() == m);
     }
     #[allow(clippy::needless_range_loop)]
-    for c in 0..3 {
+    for c in upto(3) {
         ok &= force[c].len() == m;
     }
     assert!(ok, "spring block slices out of range");
@@ -368,7 +369,7 @@ unsafe fn spring_loop_avx2<
                 None => _mm256_storeu_pd(p, v),
                 Some(mask) => _mm256_maskstore_pd(p, mask, v),
             };
-            for c in 0..3 {
+            for c in upto(3) {
                 let p = sa[c].add(t);
                 let sum_a = if START { start[c] } else { load(p) };
                 if DX == 0 {
@@ -405,7 +406,7 @@ unsafe fn spring_loop_avx2<
         let before = (m - 1) / 4 * 4;
         // the last slots: no slot beyond m pulls back on them (the masked lanes' forces are 0)
         let mask = tail(m - before);
-        for c in 0..3 {
+        for c in upto(3) {
             let done = finish(held[c], held_force[c], zero);
             // SAFETY: lanes before .. m of the a range
             unsafe { _mm256_maskstore_pd(sa[c].add(before), mask, done) };
@@ -431,7 +432,7 @@ pub(crate) fn spring_row_portable(
     // the vertical families' forces go into their sums fused (see `spring_loop_avx2`), so they
     // keep d · s unrounded: each slot's scale s in fx, d recomputed from the positions
     let fused_sums = matches!(targets.b, BEnds::Row(_));
-    for t in 0..m {
+    for t in upto(m) {
         let [dx, dy, dz] = d(t);
         let l2 = squared_length(dx, dy, dz);
         let s = if damped {
@@ -458,10 +459,10 @@ pub(crate) fn spring_row_portable(
     match targets.b {
         BEnds::Row(b) => {
             for (c, sum) in targets.sum.iter_mut().enumerate() {
-                for t in 0..m {
+                for t in upto(m) {
                     sum[a + t] = d(t)[c].mul_add(fx[t], sum[a + t]);
                 }
-                for t in 0..m {
+                for t in upto(m) {
                     sum[b + t] = (-d(t)[c]).mul_add(fx[t], sum[b + t]);
                 }
             }
@@ -566,7 +567,7 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
         );
         let h = _mm512_mul_pd(half, l2);
         let mut y = _mm512_rsqrt14_pd(l2);
-        for _ in 0..2 {
+        for _ in upto(2) {
             // y (3/2 − (h y) y)
             let step = _mm512_fnmadd_pd(_mm512_mul_pd(h, y), y, three_halves);
             y = _mm512_mul_pd(y, step);
@@ -592,7 +593,7 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
     let mut apply = |t: usize, mask: __mmask8, d: [__m512d; 3], s: __m512d| {
         // SAFETY: as the loads
         unsafe {
-            for c in 0..3 {
+            for c in upto(3) {
                 let p = sa[c].add(t);
                 let sum_a = if START {
                     start[c]
@@ -647,7 +648,7 @@ unsafe fn spring_loop<const DAMPED: bool, const DX: usize, const START: bool>(
         } else {
             (1u8 << (m - before)) - 1
         };
-        for c in 0..3 {
+        for c in upto(3) {
             let done = finish(held[c], held_force[c], zero);
             // SAFETY: lanes before .. m of the a range
             unsafe { _mm512_mask_storeu_pd(sa[c].add(before), mask, done) };

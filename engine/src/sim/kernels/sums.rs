@@ -1,6 +1,7 @@
 //! The statistics' sums over points and springs, in interleaved lanes combined in one fixed
 //! order, so they are the same bits at every level and on any thread count.
 
+use super::upto;
 use glam::DVec3;
 
 use super::widest_simd;
@@ -27,7 +28,7 @@ widest_simd! {
         let mut coordinates = [0.0; LANES];
         let n = pos.len().min(vel.len());
         for (x, v) in pos[..n].chunks(LANES).zip(vel[..n].chunks(LANES)) {
-            for l in 0..x.len().min(v.len()) {
+            for l in upto(x.len().min(v.len())) {
                 let v2 = v[l].length_squared();
                 v2s[l] += v2;
                 gx[l] += g.dot(x[l]);
@@ -162,12 +163,12 @@ impl Lanes {
         let mut d = [[0.0f64; BLOCK]; 3];
         let mut rest = [f64::NAN; BLOCK];
         let (a, b, r) = (&s.a[c..c + len], &s.b[c..c + len], &s.rest_live[c..c + len]);
-        for t in 0..len {
+        for t in upto(len) {
             (d[0][t], d[1][t], d[2][t]) = (b[t].x - a[t].x, b[t].y - a[t].y, b[t].z - a[t].z);
             rest[t] = r[t];
         }
         for base in (0..BLOCK).step_by(LANES) {
-            for l in 0..LANES {
+            for l in upto(LANES) {
                 let t = base + l;
                 let (dx, dy, dz, r) = (d[0][t], d[1][t], d[2][t], rest[t]);
                 let stretch = (dx * dx + dy * dy + dz * dz).sqrt() - r;
@@ -225,7 +226,7 @@ unsafe fn family_sums_avx2(a: &[DVec3], b: &[DVec3], rest_live: &[f64], k: f64) 
     let full = m - m % LANES;
     let mut t = 0;
     while t < full {
-        for h in 0..2 {
+        for h in upto(2) {
             let s = t + 4 * h;
             // SAFETY: slots s .. s + 4 lie in the slices (s + 4 <= full <= m)
             let (pa, pb, r) = unsafe {
@@ -315,7 +316,7 @@ widest_simd! {
         let n = a.len();
         assert!(b.len() == n && rest.len() == n && kind.len() == n && alive.len() == n);
         for c in (0..n).step_by(LANES) {
-            for l in 0..LANES.min(n - c) {
+            for l in upto(LANES.min(n - c)) {
                 let k = c + l;
                 let stretch = pos[b[k] as usize].distance(pos[a[k] as usize]) - rest[k];
                 lanes.push(l, k_of[kind[k] as usize], stretch, rest[k], alive[k]);

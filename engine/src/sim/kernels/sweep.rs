@@ -7,6 +7,7 @@
 //! then read and write positions and queues without bounds checks (those checks were about 2 % of
 //! pinned2's instructions), and [`SweepOrder::sweep`] is sound for any positions and queue.
 
+use super::upto;
 use std::ops::{ControlFlow, Range};
 
 use glam::DVec3;
@@ -318,7 +319,7 @@ impl SweepOrder {
     /// rest; an empty slot's bound stays infinite.
     pub fn set_bounds(&mut self, tol2: &[f64], target: &[f64]) {
         assert!(tol2.len() == self.slots && target.len() == self.slots);
-        for k in 0..self.slots {
+        for k in upto(self.slots) {
             if self.live[k / 64] >> (k % 64) & 1 == 1 {
                 self.checks[k].tol2 = tol2[k];
             }

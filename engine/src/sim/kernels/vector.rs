@@ -1,6 +1,7 @@
 //! Vector loops over point coordinates shared by several stages, with the same results at every
 //! level.
 
+use super::upto;
 use super::{level, widest_simd, Level};
 
 /// Whether the level is AVX2 exactly: where the hand-written AVX2 loops run instead of the
@@ -17,7 +18,7 @@ widest_simd! {
     pub(crate) fn split_xyz(src: &[glam::DVec3], x: &mut [f64], y: &mut [f64], z: &mut [f64]) {
         let n = src.len();
         let (x, y, z) = (&mut x[..n], &mut y[..n], &mut z[..n]);
-        for p in 0..n {
+        for p in upto(n) {
             (x[p], y[p], z[p]) = (src[p].x, src[p].y, src[p].z);
         }
     }
@@ -44,7 +45,7 @@ widest_simd! {
     pub(crate) fn scaled_difference(a: &[f64], b: &[f64], s: f64, out: &mut [f64]) {
         let n = out.len();
         let (a, b) = (&a[..n], &b[..n]);
-        for k in 0..n {
+        for k in upto(n) {
             out[k] = (a[k] - b[k]) * s;
         }
     }
@@ -87,7 +88,7 @@ unsafe fn displacement_box_avx2(a: &[f64], b: &[f64]) -> (glam::DVec3, glam::DVe
     let (zero, mut finite) = (_mm256_setzero_pd(), [_mm256_setzero_pd(); 3]);
     let mut k = 0;
     while k < body {
-        for v in 0..3 {
+        for v in upto(3) {
             // SAFETY: k + 4v + 4 ≤ body ≤ the length of both
             let d = unsafe {
                 _mm256_sub_pd(
@@ -103,7 +104,7 @@ unsafe fn displacement_box_avx2(a: &[f64], b: &[f64]) -> (glam::DVec3, glam::DVe
         k += 12;
     }
     let mut lanes = Lanes::new();
-    for v in 0..3 {
+    for v in upto(3) {
         // SAFETY: four doubles each
         unsafe {
             _mm256_storeu_pd(lanes.lo[v].as_mut_ptr(), lo[v]);
@@ -154,8 +155,8 @@ impl Lanes {
     #[inline(always)]
     fn finish(self) -> (glam::DVec3, glam::DVec3, bool) {
         let (mut blo, mut bhi) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
-        for v in 0..3 {
-            for l in 0..4 {
+        for v in upto(3) {
+            for l in upto(4) {
                 let c = (4 * v + l) % 3;
                 blo[c] = blo[c].min(self.lo[v][l]);
                 bhi[c] = bhi[c].max(self.hi[v][l]);
@@ -173,8 +174,8 @@ widest_simd! {
         let mut lanes = Lanes::new();
         let body = a.len() / 12 * 12;
         for (ca, cb) in a[..body].chunks_exact(12).zip(b[..body].chunks_exact(12)) {
-            for v in 0..3 {
-                for l in 0..4 {
+            for v in upto(3) {
+                for l in upto(4) {
                     lanes.take(v, l, ca[4 * v + l] - cb[4 * v + l]);
                 }
             }

@@ -2,6 +2,7 @@
 //! two rows of points, so the compiler runs several triangles' square roots and divisions at
 //! once.
 
+use super::upto;
 use super::widest_simd;
 
 /// A row of `m` cells: the x/y/z copies of its lower and upper rows of points (`m + 1` each).
@@ -24,7 +25,7 @@ widest_simd! {
         let (bx, by, bz) = (&bx[..m + 1], &by[..m + 1], &bz[..m + 1]);
         let (ax, ay, az) = (&ax[..m + 1], &ay[..m + 1], &az[..m + 1]);
         let out = &mut out[..6 * m];
-        for i in 0..m {
+        for i in upto(m) {
             let p00 = [bx[i], by[i], bz[i]];
             let p10 = [bx[i + 1], by[i + 1], bz[i + 1]];
             let p01 = [ax[i], ay[i], az[i]];

@@ -1,6 +1,7 @@
 //! The Gauss–Seidel rounds of one region of a [`super::SweepOrder`]: checks and fixes in
 //! order, in place on positions shared by the two halves' threads.
 
+use crate::sim::kernels::upto;
 use glam::DVec3;
 
 use super::{Cuts, SlotAim, SlotCheck, WordBits, SCAN_GROUP};
@@ -146,7 +147,7 @@ impl<'a, 's> Sweep<'a, 's> {
                 Err(_) => 1,
             };
             if any != 0 {
-                for i in 0..n {
+                for i in upto(n) {
                     let w = if FORWARD { g + i } else { g + n - 1 - i };
                     self.word::<FORWARD>(pos, w, &mut queued, &mut checks);
                 }
