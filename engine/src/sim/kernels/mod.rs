@@ -22,8 +22,8 @@ pub use level::{level, vector_unit, Level};
 /// The loop counter of the engine's hot loops, `start..end` by one: the dev profile builds the
 /// engine at opt-level 1, where rustc links core's `Range<usize>::next` from a dependency's
 /// unoptimized copy (generics are shared below opt-level 2) and calls it out of line on every
-/// trip, 17 % of the tests' time; this type is the engine's own, so it is inlined. Release
-/// builds compile both to the same loop.
+/// trip (docs/decisions.md); this type is the engine's own, so it is inlined. Release builds
+/// compile both to the same loop.
 #[derive(Clone, Debug)]
 pub struct Counter {
     next: usize,
