@@ -4,6 +4,8 @@
 
 use glam::DVec3;
 
+use crate::sim::kernels::upto;
+
 /// Which of the three spring families a spring belongs to (PHYSICS.md, "Springs").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u8)]
@@ -126,7 +128,7 @@ pub fn wind_along_row(
     mut add: impl FnMut(usize, DVec3),
 ) {
     let below_above = (j >= 1, j + 1 < ny);
-    for i in 0..nx {
+    for i in upto(nx) {
         add(i, wind_at_cell_corner(nx, below_above, w, i, j));
     }
 }

@@ -20,7 +20,6 @@
 //! last bits.) Measured against a three-row ring in L1 (docs/speed.md): blocks win on small grids
 //! (a loop call per family and block instead of per row), the ring by ~10 % at 256².
 
-use crate::sim::kernels::upto;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
@@ -31,7 +30,7 @@ use crate::sim::kernels::integrate_rows::{store_row, symplectic_row, verlet_row,
 use crate::sim::kernels::spring_rows::{
     spring_block, spring_row, BEnds, Ends, FixedRun, Targets, STRIDE,
 };
-use crate::sim::kernels::{vector::split_xyz, widest_simd};
+use crate::sim::kernels::{upto, vector::split_xyz, widest_simd};
 use crate::sim::{par, SpringKind, Springs};
 
 pub use crate::sim::grid::FAMILIES;

@@ -1,10 +1,9 @@
 //! The grid kernel's last pass over finished rows: each point's total force stored, or its
 //! Verlet or symplectic Euler step taken, at each vector level with the same bits.
 
-use super::{span, upto};
 use glam::DVec3;
 
-use super::widest_simd;
+use super::{span, upto, widest_simd};
 use crate::sim::integrate::{symplectic_euler, verlet};
 
 /// Finished rows: their points' total forces and start-of-step positions and velocities, as

@@ -4,10 +4,9 @@
 //! operations in the same order (no FMA: Rust never contracts), so the results do not depend on
 //! the CPU or on how many lanes ran.
 
-use super::upto;
 use glam::DVec3;
 
-use super::widest_simd;
+use super::{upto, widest_simd};
 
 /// A stretch of the sweep order whose springs join consecutive points to the points `offset`
 /// before them: spring `first + i` joins point `a + i` (its `a` end) to `a + i − offset`.

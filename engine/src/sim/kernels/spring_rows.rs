@@ -1,10 +1,9 @@
 //! The grid kernel's spring loops: one family's Hooke (+ damping) forces over a block of a
 //! window, added to both ends' sums, at each vector level.
 
-use super::upto;
 use glam::DVec3;
 
-use super::{level, widest_simd, Level};
+use super::{level, upto, widest_simd, Level};
 use crate::sim::model;
 
 /// Values from one of a task window's arrays to the next where a window fits (up to 4,776 values:

@@ -1,10 +1,9 @@
 //! The statistics' sums over points and springs, in interleaved lanes combined in one fixed
 //! order, so they are the same bits at every level and on any thread count.
 
-use super::upto;
 use glam::DVec3;
 
-use super::widest_simd;
+use super::{upto, widest_simd};
 use crate::sim::model;
 
 /// Sums and extremes are taken in this many interleaved lanes (point or spring k in lane k % 8),

@@ -7,11 +7,11 @@
 //! then read and write positions and queues without bounds checks (those checks were about 2 % of
 //! pinned2's instructions), and [`SweepOrder::sweep`] is sound for any positions and queue.
 
-use super::upto;
 use std::ops::{ControlFlow, Range};
 
 use glam::DVec3;
 
+use super::upto;
 use crate::sim::par;
 
 mod rounds;

@@ -1,8 +1,7 @@
 //! Vector loops over point coordinates shared by several stages, with the same results at every
 //! level.
 
-use super::upto;
-use super::{level, widest_simd, Level};
+use super::{level, upto, widest_simd, Level};
 
 /// Whether the level is AVX2 exactly: where the hand-written AVX2 loops run instead of the
 /// compiler's (at AVX-512 the compiler's builds of the same loops need no hand-written

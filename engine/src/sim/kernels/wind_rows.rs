@@ -2,8 +2,7 @@
 //! two rows of points, so the compiler runs several triangles' square roots and divisions at
 //! once.
 
-use super::upto;
-use super::widest_simd;
+use super::{upto, widest_simd};
 
 /// A row of `m` cells: the x/y/z copies of its lower and upper rows of points (`m + 1` each).
 pub struct CellRow<'a> {

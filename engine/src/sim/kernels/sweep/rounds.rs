@@ -1,10 +1,10 @@
 //! The Gauss–Seidel rounds of one region of a [`super::SweepOrder`]: checks and fixes in
 //! order, in place on positions shared by the two halves' threads.
 
-use crate::sim::kernels::upto;
 use glam::DVec3;
 
 use super::{Cuts, SlotAim, SlotCheck, WordBits, SCAN_GROUP};
+use crate::sim::kernels::upto;
 
 /// The positions the rounds move, shared by the two halves' rounds on two threads.
 ///
