@@ -35,6 +35,11 @@ pub struct Areas {
 
 /// The layout of a screen of `area`, or None when it is too small for one.
 pub fn areas(area: Rect) -> Option<Areas> {
+    areas_with(area, STATS_HEIGHT)
+}
+
+/// [`areas`] with `stats_height` rows wanted for the numbers (more while a divergence is told).
+fn areas_with(area: Rect, stats_height: u16) -> Option<Areas> {
     if area.width < MIN_WIDTH || area.height < MIN_HEIGHT {
         return None;
     }
@@ -42,7 +47,7 @@ pub fn areas(area: Rect) -> Option<Areas> {
     let [preview, side] =
         Layout::horizontal([Constraint::Min(1), Constraint::Length(PANEL_WIDTH)]).areas(main);
     // The numbers get the room they need; the charts take whatever is left, at least their minimum.
-    let stats_h = STATS_HEIGHT.min(side.height.saturating_sub(CHART_HEIGHT));
+    let stats_h = stats_height.min(side.height.saturating_sub(CHART_HEIGHT));
     let [stats, chart] =
         Layout::vertical([Constraint::Length(stats_h), Constraint::Min(1)]).areas(side);
     Some(Areas {
@@ -56,12 +61,14 @@ pub fn areas(area: Rect) -> Option<Areas> {
 
 pub fn draw(f: &mut Frame, app: &App) {
     let area = f.area();
-    let Some(a) = areas(area) else {
+    // the panel's inside is PANEL_WIDTH − 2 wide
+    let lines = stat_lines(app, PANEL_WIDTH - 2);
+    let Some(a) = areas_with(area, STATS_HEIGHT.max(lines.len() as u16 + 2)) else {
         draw_too_small(f, area);
         return;
     };
     draw_preview(f, app, &a);
-    draw_stats(f, app, a.stats);
+    draw_stats(f, app, lines, a.stats);
     draw_chart(f, app, a.chart);
     draw_status(f, app, a.status);
     // Overlays cover the preview only, so the numbers stay in sight while editing; the error
@@ -236,7 +243,9 @@ fn kv(k: &str, v: String) -> Line<'static> {
     ])
 }
 
-fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
+/// The panel's numbers, in rows of `width` columns: a divergence first (word-wrapped, so its
+/// rows can be counted), then the statistics.
+fn stat_lines(app: &App, width: u16) -> Vec<Line<'static>> {
     let s = &app.stats;
     let [st, sh, be] = s.spring_breaks_by_kind;
     let margin_style = if app.margin > crate::tui::app::WARN_MARGIN {
@@ -324,17 +333,76 @@ fn draw_stats(f: &mut Frame, app: &App, area: Rect) {
         ),
         kv("edits", format!("{} unsaved", app.edits.len())),
     ];
+    // first, so no window is too short for it
     if let Some(d) = &s.diverged {
-        lines.push(Line::from(
-            format!(" diverged at {:.3} s: {}", d.time_s, d.reason).red(),
-        ));
+        let text = format!("diverged at {:.3} s: {}", d.time_s, d.reason);
+        let rows = word_rows(&text, width.saturating_sub(1) as usize);
+        let rows = rows.into_iter().map(|r| Line::from(format!(" {r}").red()));
+        lines.splice(0..0, rows);
     }
+    lines
+}
+
+fn draw_stats(f: &mut Frame, app: &App, mut lines: Vec<Line<'static>>, area: Rect) {
+    let block = Block::bordered().title(format!(" {} ", app.file_label()));
+    let inner = block.inner(area);
+    fit_rows(&mut lines, inner.width, inner.height);
     f.render_widget(
         Paragraph::new(lines)
             .wrap(Wrap { trim: false })
-            .block(Block::bordered().title(format!(" {} ", app.file_label()))),
+            .block(block),
         area,
     );
+}
+
+/// `text` in rows of at most `width` characters, broken at spaces (a longer word is cut).
+fn word_rows(text: &str, width: usize) -> Vec<String> {
+    let width = width.max(1);
+    let mut rows = vec![String::new()];
+    for word in text.split(' ') {
+        let mut word: Vec<char> = word.chars().collect();
+        loop {
+            let row = rows.last_mut().expect("rows start with one");
+            let (len, gap) = (row.chars().count(), usize::from(!row.is_empty()));
+            if len + gap + word.len() <= width {
+                if gap == 1 {
+                    row.push(' ');
+                }
+                row.extend(word.iter());
+                break;
+            }
+            if row.is_empty() {
+                // a word wider than the row: as much as fits, the rest on the next
+                let rest = word.split_off(width);
+                row.extend(word.iter());
+                word = rest;
+            }
+            rows.push(String::new());
+        }
+    }
+    rows
+}
+
+/// Keeps the lines that fit in `height` rows of `width` columns (wrapped), and where some do not
+/// fit, gives the last row to how many are left out, so a short window says it hides some.
+fn fit_rows(lines: &mut Vec<Line<'static>>, width: u16, height: u16) {
+    let rows = |l: &Line| l.width().div_ceil(width.max(1) as usize).max(1);
+    if lines.iter().map(rows).sum::<usize>() <= height as usize {
+        return;
+    }
+    let (mut kept, mut used) = (0, 0);
+    // one row stays for the note
+    while kept < lines.len() && used + rows(&lines[kept]) < height as usize {
+        used += rows(&lines[kept]);
+        kept += 1;
+    }
+    let hidden = lines.len() - kept;
+    lines.truncate(kept);
+    if height > 0 {
+        lines.push(Line::from(
+            format!(" … {hidden} more in a taller window").fg(Color::Gray),
+        ));
+    }
 }
 
 /// The protocol in use and, when it is not what was asked for, what was: fits the panel.

@@ -525,3 +525,45 @@ fn study_view_shows_its_progress_while_it_runs() {
     assert!(s.contains("closing this pane cancels the study"));
     insta::assert_snapshot!(s);
 }
+
+#[test]
+fn at_80_by_24_the_panel_puts_a_divergence_first_and_says_what_it_hides() {
+    let mut a = app();
+    a.stats.diverged = Some(clothlab::sim::Divergence {
+        step: 812,
+        time_s: 0.3,
+        reason: "kinetic energy grew 1e6 × in one frame (from 1.2e-3 J to 4.5e3 J)".into(),
+    });
+    let s = text(&draw(&a, 80, 24));
+    // the reason, word-wrapped in the panel's 38 columns, above the numbers
+    assert!(
+        s.contains("│ diverged at 0.300 s: kinetic energy  │"),
+        "{s}"
+    );
+    assert!(
+        s.contains("│ grew 1e6 × in one frame (from 1.2e-3 │"),
+        "{s}"
+    );
+    assert!(
+        s.contains("│ J to 4.5e3 J)                        │"),
+        "{s}"
+    );
+    let (div, time) = (s.find("diverged at").unwrap(), s.find("sim time").unwrap());
+    assert!(div < time, "{s}");
+    // 3 rows of reason and 19 numbers in 13 rows: the reason and 9 numbers, then a row for
+    // the 10 left out
+    assert!(
+        s.contains("│ dt          370.4 µs                 │"),
+        "{s}"
+    );
+    assert!(
+        s.contains("│ … 10 more in a taller window         │"),
+        "{s}"
+    );
+    assert!(!s.contains("edits"), "{s}");
+    // 33 rows leave the charts their 8 and the numbers their 22: all shown, nothing said
+    let s = text(&draw(&a, 100, 33));
+    assert!(!s.contains("more in a taller window"), "{s}");
+    assert!(s.contains("│ edits       0 unsaved"), "{s}");
+    assert!(s.contains("┌ kinetic energy"), "{s}");
+}
