@@ -1,6 +1,7 @@
 //! Times the Provot pass alone on one and two threads, on the same input many times over, for a
 //! thread-count comparison that survives a loaded machine (the minimum and median of each):
-//! `cargo run --release --example provot_threads -- labs/pinned2.toml [steps before] [repeats]`.
+//! `cargo run --release --features probes --example provot_threads --
+//! labs/pinned2.toml [steps before] [repeats]`.
 //! The input: the lab's cloth after `steps before` steps, then one Verlet step under gravity
 //! alone (the stretch the pass takes out each step).
 

@@ -1,5 +1,6 @@
 //! Measures the Provot pass's knobs against each other on a lab (sweeps per step, fallbacks, µs):
-//! `cargo run --release --example provot_tune -- labs/pinned2.toml 2.0 [sor slack max_sweeps _ N]`
+//! `cargo run --release --features probes --example provot_tune --
+//! labs/pinned2.toml 2.0 [sor slack max_sweeps _ N]`
 //! (N: rescale the grid to N × N points as `clothlab bench --sizes` does).
 
 use clothlab::sim::constraints::ProvotParams;

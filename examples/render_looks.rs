@@ -1,7 +1,7 @@
 //! Renders the standard scene in every look to PNG files in a folder (default /tmp/clothlab-looks)
 //! and, with `--bench N`, times N frames (render + readback + PNG encode) per size.
 //!
-//! cargo run --release --example render_looks -- [DIR] [--bench N]
+//! cargo run --release --features probes --example render_looks -- [DIR] [--bench N]
 
 use clothlab::lab::Shader;
 use clothlab::out::halfblock::{self, ColorMode};

@@ -2,7 +2,7 @@
 //! every 50 frames: the probe for issue 23 (memory per frame on each wgpu backend). SHADER picks
 //! the look (e.g. `normal`), SHADER_DIR reads the WGSL from a folder instead of the built-in files.
 //!
-//! cargo run --release --example render_memory -- [FRAMES] [WxH]
+//! cargo run --release --features probes --example render_memory -- [FRAMES] [WxH]
 
 use clothlab::lab::Shader;
 use clothlab::render::{standard, FrameInput, Renderer};

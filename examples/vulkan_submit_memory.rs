@@ -3,7 +3,7 @@
 //! each variant's frames. None grows on lavapipe or GL: what leaked in issue 23 was the driver's
 //! handling of a fragment shader (see examples/render_memory.rs and docs/decisions.md).
 //!
-//! cargo run --release --example vulkan_submit_memory -- [FRAMES]   (WGPU_BACKEND=vulkan|gl)
+//! cargo run --release --features probes --example vulkan_submit_memory -- [FRAMES]   (WGPU_BACKEND=vulkan|gl)
 
 fn rss_mb() -> f64 {
     let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
