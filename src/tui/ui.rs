@@ -243,8 +243,8 @@ fn kv(k: &str, v: String) -> Line<'static> {
     ])
 }
 
-/// The panel's numbers, in rows of `width` columns: a divergence first (word-wrapped, so its
-/// rows can be counted), then the statistics.
+/// The panel's numbers, in rows of `width` columns: a divergence first (word-wrapped here, so
+/// `fit_rows` can count its rows), then the statistics.
 fn stat_lines(app: &App, width: u16) -> Vec<Line<'static>> {
     let s = &app.stats;
     let [st, sh, be] = s.spring_breaks_by_kind;
@@ -336,7 +336,7 @@ fn stat_lines(app: &App, width: u16) -> Vec<Line<'static>> {
     // first, so no window is too short for it
     if let Some(d) = &s.diverged {
         let text = format!("diverged at {:.3} s: {}", d.time_s, d.reason);
-        let rows = word_rows(&text, width.saturating_sub(1) as usize);
+        let rows = wrap_words(&text, width.saturating_sub(1) as usize);
         let rows = rows.into_iter().map(|r| Line::from(format!(" {r}").red()));
         lines.splice(0..0, rows);
     }
@@ -353,34 +353,6 @@ fn draw_stats(f: &mut Frame, app: &App, mut lines: Vec<Line<'static>>, area: Rec
             .block(block),
         area,
     );
-}
-
-/// `text` in rows of at most `width` characters, broken at spaces (a longer word is cut).
-fn word_rows(text: &str, width: usize) -> Vec<String> {
-    let width = width.max(1);
-    let mut rows = vec![String::new()];
-    for word in text.split(' ') {
-        let mut word: Vec<char> = word.chars().collect();
-        loop {
-            let row = rows.last_mut().expect("rows start with one");
-            let (len, gap) = (row.chars().count(), usize::from(!row.is_empty()));
-            if len + gap + word.len() <= width {
-                if gap == 1 {
-                    row.push(' ');
-                }
-                row.extend(word.iter());
-                break;
-            }
-            if row.is_empty() {
-                // a word wider than the row: as much as fits, the rest on the next
-                let rest = word.split_off(width);
-                row.extend(word.iter());
-                word = rest;
-            }
-            rows.push(String::new());
-        }
-    }
-    rows
 }
 
 /// Keeps the lines that fit in `height` rows of `width` columns (wrapped), and where some do not

@@ -154,20 +154,15 @@ mod tests {
         let expected = by_index(&cloth, &alive, wind);
         assert_eq!(expected[0], DVec3::ZERO);
         assert!(alive[0]);
-        let (n, mut xyz) = (cloth.point_count(), [vec![], vec![], vec![]]);
-        for c in &mut xyz {
-            c.resize(n, 0.0);
-        }
-        let [x, y, z] = &mut xyz;
-        split_xyz(&cloth.pos, x, y, z);
         for threads in [1, 2] {
-            let mut out = vec![DVec3::NAN; alive.len()];
-            let xyz = [&x[..], &y[..], &z[..]];
-            let grid = (cloth.nx, cloth.ny);
-            par::with_threads(threads, || {
-                wind_triangle_forces(grid, xyz, &alive, wind, &mut out)
+            let out = par::with_threads(threads, || {
+                WindShares::default()
+                    .at(&cloth, 0.4, 300.0)
+                    .unwrap()
+                    .to_vec()
             })
             .unwrap();
+            assert_eq!(out.len(), alive.len());
             for t in 0..out.len() {
                 assert_eq!(
                     out[t].to_array().map(f64::to_bits),
