@@ -12,14 +12,14 @@
 //!    in sweep order, so they do exactly what full sweeps would at the cost of what they fix
 //!    (the rounds live in [`crate::sim::kernels::sweep`]). On `build_cloth`'s grid (from
 //!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the
-//!    left half of the columns, the right half, then the band of springs that cross between them;
-//!    the halves share no point, so on two threads they run at once, on one in turn, with the
-//!    same bits. Within a region the order is row by row, family by family, so the first check
-//!    runs over contiguous slots. Only springs beyond the
-//!    tolerance are touched, so the bound holds exactly when every queue runs dry. Corrections aim
-//!    [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`], unlike PHYSICS.md's
-//!    projection to the limit exactly: a spring left on its limit is stretched over it again by
-//!    the next step's gravity (docs/decisions.md has the measurements).
+//!    left half of the columns (the lower half of the rows for a limited pass), the other half,
+//!    then the band of springs that cross between them; the halves share no point, so on two
+//!    threads they run at once, on one in turn, with the same bits. Within a region the order is
+//!    row by row, family by family, so the first check runs over contiguous slots. Only springs
+//!    beyond the tolerance are touched, so the bound holds exactly when every queue runs dry.
+//!    Corrections aim [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`], unlike
+//!    PHYSICS.md's projection to the limit exactly: a spring left on its limit is stretched over
+//!    it again by the next step's gravity (docs/decisions.md has the measurements).
 //! 2. **A guaranteed finish.** The feasible set F = ∩ {|pa − pb| ≤ (1 + limit + tol) · rest} is
 //!    convex, and the start-of-step positions x0 (`cloth.prev`, which every integrator sets) are
 //!    in it: the previous step ended in F, a cloth at rest is in F, and a tear only drops a
@@ -31,19 +31,24 @@
 //!
 //! With `sim.provot_sweeps` = N ≥ 1 the pass stops after N sweeps over the whole order (halves
 //! and band) without the finish: the course's single pass at N = 1, the bound then reported by
-//! `max_strain`, not promised.
+//! `max_strain`, not promised. A limited pass cuts a grid between rows instead of columns (each
+//! thread then sweeps the rows its force pass just wrote), and on a grid the single sweep is one
+//! straight pass over the order ([`crate::sim::kernels::one_sweep`]): a worklist saves nothing
+//! when every spring is checked once anyway.
 
 use glam::DVec3;
 
+use crate::sim::kernels::one_sweep::OneSweep;
 use crate::sim::kernels::provot as kernels;
 use crate::sim::kernels::sweep::{Slot, SweepOrder, SweepParams};
 use crate::sim::{par, Cloth};
 
 mod fallback;
+mod one_sweep;
 mod order;
 
 pub use fallback::blend_root;
-use order::{grid_slots, CacheKey};
+use order::{grid_slots, split_of, CacheKey};
 pub use order::{split_min_points, LIMITED_SPLIT_MIN_POINTS, MERGED_MAX_SLOTS, SPLIT_MIN_POINTS};
 
 /// After every step no spring's strain exceeds the limit by more than this (unless a cap hit is
@@ -149,6 +154,12 @@ pub struct Provot {
     x1: Vec<DVec3>,
     /// the first round's queue: one bit per slot over the bound
     this_round: Vec<u64>,
+    /// the runs for the single sweep's one pass (`sim.provot_sweeps = 1` on a grid, built
+    /// when first needed)
+    one: Option<OneSweep>,
+    /// the latest run was the single sweep's one pass (its left-over springs are queued in
+    /// `this_round` alone)
+    one_swept: bool,
 }
 
 impl Provot {
@@ -186,13 +197,25 @@ impl Provot {
                 .collect();
             self.target = self.rest.iter().map(|r| aim * r).collect();
             self.order.set_bounds(&self.tol2, &self.target);
+            if let Some(one) = &mut self.one {
+                one.set_bounds(&self.tol2, &self.target);
+            }
             self.limit = limit;
+        }
+        if self.params.sweeps == 1 && self.one.is_none() && !self.runs.is_empty() {
+            // the regions' first slots, as the order starts them on words
+            let r = self.order.regions();
+            let starts = [r[1].start * 64, r[2].start * 64];
+            let points = cloth.point_count();
+            let mut one = OneSweep::new(points, &self.runs, starts, &self.wa, &self.wb);
+            one.set_bounds(&self.tol2, &self.target);
+            self.one = Some(one);
         }
     }
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let (runs, starts, slots) = match grid_slots(cloth, split_min_points(self.params.sweeps)) {
+        let (runs, starts, slots) = match grid_slots(cloth, split_of(self.params.sweeps)) {
             Some(grid) => grid,
             None => {
                 let order = if s.grid_order().len() == s.len() {
@@ -268,6 +291,7 @@ impl Provot {
             .collect();
         let starts = [starts[0], starts[1]];
         self.order = SweepOrder::new(cloth.point_count(), &order, starts, MERGED_MAX_SLOTS);
+        self.one = None;
     }
 
     /// `sim.provot_sweeps`: 0, the exact pass (over-relaxed fixes aimed `SLACK` below the limit,
@@ -275,8 +299,8 @@ impl Provot {
     /// itself, N sweeps at most (over-relaxed or aimed below it, a few sweeps overshoot and
     /// feed the cloth energy: pinned2 under one such sweep flailed at 1.2e3 J).
     pub fn set_sweeps(&mut self, sweeps: u32) {
-        if split_min_points(sweeps) != split_min_points(self.params.sweeps) {
-            // the order splits from another size
+        if split_of(sweeps) != split_of(self.params.sweeps) {
+            // the order splits from another size, or the other way
             self.key = None;
         }
         let exact = ProvotParams::default();
@@ -297,6 +321,12 @@ impl Provot {
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
     pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
         self.refresh(cloth, limit);
+        if self.params.sweeps == 1 && self.one.is_some() {
+            let report = self.one_sweep(&mut cloth.pos);
+            self.last = report;
+            return report;
+        }
+        self.one_swept = false;
         let mut report = ProvotReport::default();
         self.first_check(&mut cloth.pos, &mut report);
         let limited = self.params.sweeps > 0;

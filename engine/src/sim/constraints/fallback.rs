@@ -23,11 +23,34 @@ impl Provot {
     /// stopping at the first spring saves checking all that are left queued.
     pub(super) fn left_over_excess(&self, pos: &[DVec3]) -> f64 {
         let mut first = 0.0;
-        self.order.for_each_left_over(pos, &self.this_round, |k| {
+        self.for_each_left_over(pos, |k| {
             first = self.slot_excess(pos, k);
             ControlFlow::Break(())
         });
         first
+    }
+
+    /// Calls `f(k)` for each constrained slot k over its bound after a limited pass, ascending,
+    /// until `f` breaks; only the slots the pass left queued are checked (every other was
+    /// checked within its bound after its ends last moved).
+    pub(super) fn for_each_left_over(
+        &self,
+        pos: &[DVec3],
+        mut f: impl FnMut(usize) -> ControlFlow<()>,
+    ) {
+        if !self.one_swept {
+            return self.order.for_each_left_over(pos, &self.this_round, f);
+        }
+        for (w, &queued) in self.one_left_over_queue().iter().enumerate() {
+            let mut bits = queued;
+            while bits != 0 {
+                let k = w * 64 + bits.trailing_zeros() as usize;
+                bits &= bits - 1;
+                if self.over(pos, k) && f(k).is_break() {
+                    return;
+                }
+            }
+        }
     }
 
     /// Slot k's strain over the limit (0 within it).

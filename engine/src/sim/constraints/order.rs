@@ -19,10 +19,41 @@ pub const LIMITED_SPLIT_MIN_POINTS: usize = 2048;
 
 /// From how many points a grid's Provot pass of `sweeps` sweeps (0: the exact pass) is split.
 pub fn split_min_points(sweeps: u32) -> usize {
+    split_of(sweeps).from
+}
+
+/// Which way a split grid is cut into halves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Cut {
+    /// left and right of the middle column, the band a few columns wide (the exact pass: a
+    /// hanging cloth's sag crosses a row band again and again, 0.58–0.71 × as fast on two
+    /// threads at 64²–100², docs/decisions.md)
+    Columns,
+    /// below and above the middle row, each half whole rows, as the force pass splits its
+    /// rows across threads (a limited pass: each thread sweeps the points its force pass just
+    /// wrote, and the runs are whole rows)
+    Rows,
+}
+
+/// How a grid's pass of `sweeps` sweeps is split: from how many points, and which way.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct Split {
+    pub(super) from: usize,
+    pub(super) cut: Cut,
+}
+
+/// The split of a pass of `sweeps` sweeps (0: the exact pass).
+pub(super) fn split_of(sweeps: u32) -> Split {
     if sweeps == 0 {
-        SPLIT_MIN_POINTS
+        Split {
+            from: SPLIT_MIN_POINTS,
+            cut: Cut::Columns,
+        }
     } else {
-        LIMITED_SPLIT_MIN_POINTS
+        Split {
+            from: LIMITED_SPLIT_MIN_POINTS,
+            cut: Cut::Rows,
+        }
     }
 }
 
@@ -84,26 +115,30 @@ impl CacheKey {
 /// Which part of a split grid a region of the sweep order is.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Part {
-    /// columns left of the split: both ends at i < c
+    /// before the cut: both ends at i < c (a column cut) or j < c (a row cut)
     Left,
-    /// both ends at i ≥ c
+    /// both ends at i ≥ c, or j ≥ c
     Right,
     /// one end on each side
     Band,
 }
 
-/// The sweep order of a grid: the left half, the right half, the band (each starting on a
+/// The sweep order of a grid: the first half, the second half, the band (each starting on a
 /// 64-slot word, the slots between them empty), and within each, row by row and family by family
 /// over the points whose spring lies in it. Returns the runs with their families, and the
-/// regions' first slots (right, band) and the total.
+/// regions' first slots (second half, band) and the total.
 fn grid_runs(
     nx: usize,
     ny: usize,
     present: [bool; 6],
-    split_from: usize,
+    split: Split,
 ) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
-    let split = nx * ny >= split_from && nx >= 8;
-    let c = if split { nx / 2 } else { nx } as i64;
+    let across = match split.cut {
+        Cut::Columns => nx,
+        Cut::Rows => ny,
+    };
+    let cut = nx * ny >= split.from && across >= 8;
+    let c = if cut { across / 2 } else { across } as i64;
     let mut runs = Vec::new();
     let mut first = 0usize;
     let mut starts = [0usize; 3];
@@ -115,17 +150,24 @@ fn grid_runs(
             first = first.next_multiple_of(64);
             starts[r - 1] = first;
         }
-        for j in 0..ny {
+        for j in 0..ny as i64 {
             for (f, &(di, dj)) in FAMILY_STEPS.iter().enumerate() {
-                if !present[f] || (j as i64) < dj {
+                if !present[f] || j < dj {
                     continue;
                 }
-                // a = (i, j), b = (i − di, j − dj) on the grid; the part cuts the range of i
+                // a = (i, j), b = (i − di, j − dj) on the grid; a column cut cuts the range of
+                // i, a row cut takes the row or not
                 let (mut lo, mut hi) = (di.max(0), nx as i64 + di.min(0));
-                match part {
-                    Part::Left => hi = hi.min(c + di.min(0)),
-                    Part::Right => lo = lo.max(c + di.max(0)),
-                    Part::Band => (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0))),
+                match (split.cut, part) {
+                    (Cut::Columns, Part::Left) => hi = hi.min(c + di.min(0)),
+                    (Cut::Columns, Part::Right) => lo = lo.max(c + di.max(0)),
+                    (Cut::Columns, Part::Band) => {
+                        (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0)))
+                    }
+                    (Cut::Rows, Part::Left) if j >= c => continue,
+                    (Cut::Rows, Part::Right) if j - dj < c => continue,
+                    (Cut::Rows, Part::Band) if j < c || j - dj >= c => continue,
+                    (Cut::Rows, _) => {}
                 }
                 if hi <= lo {
                     continue;
@@ -133,7 +175,7 @@ fn grid_runs(
                 let run = kernels::Run {
                     first: first as u32,
                     len: (hi - lo) as u32,
-                    a: (j as i64 * nx as i64 + lo) as u32,
+                    a: (j * nx as i64 + lo) as u32,
                     offset: (dj * nx as i64 + di) as u32,
                 };
                 runs.push((run, f as u8));
@@ -145,12 +187,12 @@ fn grid_runs(
     (runs, starts)
 }
 
-/// The grid sweep order (`grid_runs`, split from `split_from` points) and for each of its slots
+/// The grid sweep order (`grid_runs`, split as `split` says) and for each of its slots
 /// the spring there (u32::MAX for none), when every spring is a grid spring with its `a` end the
 /// later point and no two share a slot.
 pub(super) fn grid_slots(
     cloth: &Cloth,
-    split_from: usize,
+    split: Split,
 ) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
     let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
     let n = nx * ny;
@@ -164,7 +206,7 @@ pub(super) fn grid_slots(
         family[k] = f as u8;
         present[f] = true;
     }
-    let (runs, starts) = grid_runs(nx, ny, present, split_from);
+    let (runs, starts) = grid_runs(nx, ny, present, split);
     // the slot of (family, a end)
     let mut slot_of = vec![u32::MAX; 6 * n];
     for &(run, f) in &runs {

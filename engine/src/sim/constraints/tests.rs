@@ -379,37 +379,51 @@ fn springs_off_the_grid_pattern_are_checked_one_by_one_and_meet_the_bound() {
 
 #[test]
 fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops() {
-    let mut c = cloth(15, 11, vec![[0, 10], [14, 10], [7, 0]]);
-    c.prev = c.pos.clone();
-    shake(&mut c, 0.012, 5);
-    let mut p = Provot::new(ProvotParams {
-        sweeps: 1,
-        ..ProvotParams::default()
-    });
-    p.refresh(&c, LIMIT);
-    // one forward Gauss–Seidel sweep over the whole order, spring by spring
-    let mut reference = c.pos.clone();
-    for k in 0..p.a.len() {
-        let (a, b) = (p.a[k] as usize, p.b[k] as usize);
-        let d = reference[b] - reference[a];
-        let l2 = d.length_squared();
-        if l2 > p.tol2[k] {
-            let l = l2.sqrt();
-            let corr = d * (p.params.over_relax * (l - p.target[k]) / l);
-            reference[a] += corr * p.wa[k];
-            reference[b] += corr * -p.wb[k];
+    // one region, and halves and band (cut between rows), on one thread and on two
+    for (nx, ny) in [(15, 11), (64, 40)] {
+        for threads in [1, 2] {
+            let mut c = cloth(nx, ny, vec![[0, ny - 1], [nx - 1, ny - 1], [nx / 2, 0]]);
+            c.prev = c.pos.clone();
+            shake(&mut c, 0.012, 5);
+            let mut p = Provot::new(ProvotParams {
+                sweeps: 1,
+                ..ProvotParams::default()
+            });
+            p.refresh(&c, LIMIT);
+            let case = format!("{nx}×{ny} on {threads} threads");
+            let split = !p.order.regions()[1].is_empty();
+            assert_eq!(split, nx * ny >= LIMITED_SPLIT_MIN_POINTS, "{case}");
+            // one forward Gauss–Seidel sweep over the whole order, spring by spring
+            let mut reference = c.pos.clone();
+            let mut fixes = 0;
+            for k in 0..p.a.len() {
+                let (a, b) = (p.a[k] as usize, p.b[k] as usize);
+                let d = reference[b] - reference[a];
+                let l2 = d.length_squared();
+                if l2 > p.tol2[k] {
+                    let l = l2.sqrt();
+                    let corr = d * (p.params.over_relax * (l - p.target[k]) / l);
+                    reference[a] += corr * p.wa[k];
+                    reference[b] += corr * -p.wb[k];
+                    fixes += 1;
+                }
+            }
+            let r = crate::sim::par::with_threads(threads, || p.run(&mut c, LIMIT)).unwrap();
+            assert_eq!(c.pos, reference, "{case}");
+            assert_eq!((r.sweeps, r.fallback, r.fixes), (1, None, fixes), "{case}");
+            assert!(fixes > 20, "{case}: {fixes} fixes");
+            // one sweep does not reach the bound here, and says so
+            assert!(
+                !r.converged && r.max_excess > GUARANTEED_TOLERANCE,
+                "{case} {r:?}"
+            );
+            assert!(r.max_excess <= max_excess_strain(&c, LIMIT), "{case} {r:?}");
         }
     }
-    let r = p.run(&mut c, LIMIT);
-    assert_eq!(c.pos, reference);
-    assert_eq!((r.sweeps, r.fallback), (1, None));
-    // one sweep does not reach the bound here, and says so
-    assert!(!r.converged && r.max_excess > GUARANTEED_TOLERANCE, "{r:?}");
-    assert!(r.max_excess <= max_excess_strain(&c, LIMIT), "{r:?}");
 }
 
 #[test]
-fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_first() {
+fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_one() {
     // a split order (halves and band) and one of one region, one to three sweeps each; a shake
     // the sweeps leave over the bound, and one so small that a sweep meets it
     for (nx, ny) in [(64, 40), (15, 11)] {
@@ -426,7 +440,7 @@ fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_firs
                 "{nx}×{ny}"
             );
             let mut found = Vec::new();
-            p.order.for_each_left_over(&c.pos, &p.this_round, |k| {
+            p.for_each_left_over(&c.pos, |k| {
                 found.push(k);
                 ControlFlow::Continue(())
             });
@@ -439,11 +453,28 @@ fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_the_firs
             let case = format!("{nx}×{ny}, {sweeps} sweeps, shaken {shaken}");
             assert_eq!(found, over, "{case}");
             assert_eq!(r.converged, over.is_empty(), "{case} {r:?}");
-            let first = over.first().map_or(0.0, |&k| p.slot_excess(&c.pos, k));
-            assert_eq!(r.max_excess, first, "{case}");
-            assert!(first <= p.excess(&c.pos), "{case}");
+            let excess: Vec<f64> = over.iter().map(|&k| p.slot_excess(&c.pos, k)).collect();
+            if sweeps == 1 {
+                // the single sweep's one pass reports the first it finds from its last fix on
+                let reported = excess.contains(&r.max_excess);
+                assert!(
+                    reported || excess.is_empty() && r.max_excess == 0.0,
+                    "{case}"
+                );
+            } else {
+                // the worklist's, the first in sweep order
+                assert_eq!(
+                    r.max_excess,
+                    excess.first().copied().unwrap_or(0.0),
+                    "{case}"
+                );
+            }
+            assert!(r.max_excess <= p.excess(&c.pos), "{case}");
             if shaken > 0.01 {
-                assert!(!r.converged && first > GUARANTEED_TOLERANCE, "{case} {r:?}");
+                assert!(
+                    !r.converged && r.max_excess > GUARANTEED_TOLERANCE,
+                    "{case} {r:?}"
+                );
             }
             // the exact pass on the same cloth splits only from the larger size
             p.set_sweeps(0);

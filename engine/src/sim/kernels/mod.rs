@@ -9,6 +9,7 @@ pub mod hash;
 pub mod integrate_rows;
 pub mod level;
 pub mod near;
+pub mod one_sweep;
 pub mod plane;
 pub mod provot;
 pub mod spring_rows;

@@ -1,0 +1,611 @@
+//! The course's single Provot sweep (`sim.provot_sweeps = 1`) over a grid's sweep order in one
+//! pass: at AVX2 eight springs' squared lengths are checked at once on x/y/z copies of the
+//! positions, and each spring over its bound is shortened in order before the springs after it
+//! in its eight are checked again. Every spring is thus checked with the positions of its turn:
+//! one forward Gauss–Seidel sweep, with the bits of the scalar loop (the same IEEE operations
+//! in the same order, no FMA), without the worklist's first check, queues and rounds.
+
+use std::ops::Range;
+
+use glam::DVec3;
+
+use super::provot::Run;
+use super::upto;
+use crate::sim::par;
+
+/// Runs shorter than this are swept spring by spring (the vector loop reads whole eights,
+/// never past a run).
+const LANES: usize = 8;
+
+/// A grid's sweep order as runs, split into two halves and the band between them, with each
+/// slot's bound and shares, and everything [`OneSweep::run`]'s unchecked accesses rely on
+/// checked once in [`OneSweep::new`].
+#[derive(Clone, Debug, Default)]
+pub struct OneSweep {
+    points: usize,
+    regions: [Vec<Run>; 3],
+    /// the points each half's springs join, disjoint: each half's task copies them
+    halves: [Range<usize>; 2],
+    /// per slot, ((1 + limit + tolerance) · rest)² (∞ for an empty slot: never over), where a
+    /// fix aims, and the share of a correction each end takes
+    tol2: Vec<f64>,
+    target: Vec<f64>,
+    wa: Vec<f64>,
+    wb: Vec<f64>,
+    /// x/y/z copies of the positions for the vector checks
+    xyz: [Vec<f64>; 3],
+    /// the latest run's fixed slots, per region, in order, and (at AVX2) their ends
+    fixes: [Vec<u32>; 3],
+    ends: [Vec<u32>; 3],
+}
+
+/// Where one [`OneSweep::run`] works: the positions, their x/y/z copies and the bounds.
+///
+/// Invariant (what makes the loops' accesses sound): made only in `OneSweep::run` from the
+/// order's own slices, and indexed only with the ends and slots of the order's runs, which
+/// `OneSweep::new` checked lie inside them; the halves, the only regions swept at once, each
+/// read and write only the points of their own range (copied by their own task), which do not
+/// overlap; the borrows it came from outlive every copy.
+#[derive(Clone, Copy)]
+struct Shared {
+    pos: *mut DVec3,
+    x: *mut f64,
+    y: *mut f64,
+    z: *mut f64,
+    tol2: *const f64,
+    target: *const f64,
+    wa: *const f64,
+    wb: *const f64,
+}
+
+// SAFETY: the threads that use copies at once touch disjoint points (the invariant above)
+unsafe impl Send for Shared {}
+unsafe impl Sync for Shared {}
+
+impl OneSweep {
+    /// The runs of an order over `points` points: the first half's from slot 0, the second
+    /// half's from slot `starts[0]`, the band's from `starts[1]` (runs in ascending slots), and
+    /// each slot's shares of a correction (`wa`, `wb`: 0 for an end that does not move). The
+    /// bounds start infinite ([`OneSweep::set_bounds`] sets them).
+    ///
+    /// Panics when a run names a point outside the cloth or a slot without shares, the points
+    /// of the two halves' springs are not two separate ranges (a grid cut between rows), or a
+    /// band spring joins a point outside both.
+    pub fn new(points: usize, runs: &[Run], starts: [usize; 2], wa: &[f64], wb: &[f64]) -> Self {
+        assert_eq!(wa.len(), wb.len(), "shares for both ends of every slot");
+        let slots = wa.len();
+        let mut regions: [Vec<Run>; 3] = Default::default();
+        // the hull of each region's ends
+        let mut hull = [(usize::MAX, 0usize); 3];
+        for &r in runs {
+            let (first, len) = (r.first as usize, r.len as usize);
+            assert!(
+                r.offset <= r.a && (r.a as usize) + len <= points && first + len <= slots,
+                "run {r:?} names points outside the cloth's {points} or slots past {slots}"
+            );
+            let region = (first >= starts[0]) as usize + (first >= starts[1]) as usize;
+            assert!(
+                region == 2 || first + len <= starts[region],
+                "run {r:?} crosses into the next region"
+            );
+            if len > 0 {
+                let h = &mut hull[region];
+                *h = (
+                    h.0.min((r.a - r.offset) as usize),
+                    h.1.max(r.a as usize + len),
+                );
+            }
+            regions[region].push(r);
+        }
+        let range = |(lo, hi): (usize, usize)| if lo < hi { lo..hi } else { 0..0 };
+        let halves = [range(hull[0]), range(hull[1])];
+        assert!(
+            halves[0].end <= halves[1].start || halves[1].end <= halves[0].start,
+            "the halves' points {:?} and {:?} overlap",
+            halves[0],
+            halves[1]
+        );
+        let band = range(hull[2]);
+        let inside = |p: usize| halves.iter().any(|h| h.contains(&p));
+        for r in &regions[2] {
+            let (a, b) = (r.a as usize, (r.a - r.offset) as usize);
+            assert!(
+                (a..a + r.len as usize)
+                    .chain(b..b + r.len as usize)
+                    .all(inside),
+                "the band's points {band:?} lie outside the halves'"
+            );
+        }
+        OneSweep {
+            points,
+            regions,
+            halves,
+            tol2: vec![f64::INFINITY; slots],
+            target: vec![0.0; slots],
+            wa: wa.to_vec(),
+            wb: wb.to_vec(),
+            ..OneSweep::default()
+        }
+    }
+
+    /// Sets each slot's bound ((1 + limit + tolerance) · rest)² (∞: an empty slot) and the
+    /// length its fix aims at.
+    ///
+    /// Panics unless both cover exactly the order's slots.
+    pub fn set_bounds(&mut self, tol2: &[f64], target: &[f64]) {
+        let slots = self.tol2.len();
+        assert!(
+            tol2.len() == slots && target.len() == slots,
+            "a bound per slot"
+        );
+        self.tol2.copy_from_slice(tol2);
+        self.target.copy_from_slice(target);
+    }
+
+    /// The latest [`OneSweep::run`]'s fixed slots, in sweep order.
+    pub fn fixes(&self) -> impl DoubleEndedIterator<Item = usize> + '_ {
+        self.fixes.iter().flatten().map(|&k| k as usize)
+    }
+
+    /// How many slots the latest [`OneSweep::run`] fixed.
+    pub fn fix_count(&self) -> usize {
+        self.fixes.iter().map(Vec::len).sum()
+    }
+
+    /// One forward Gauss–Seidel sweep over the order on `pos`, over-relaxed by `over_relax`:
+    /// the two halves (at once when `parallel`, else in turn, with the same result: they share
+    /// no point), then the band.
+    ///
+    /// Panics when `pos` is not the order's cloth.
+    pub fn run(&mut self, pos: &mut [DVec3], over_relax: f64, parallel: bool) {
+        let n = self.points;
+        assert_eq!(pos.len(), n, "the positions of the order's cloth");
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = super::level() >= super::Level::Avx2;
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        let copy = |v: &mut Vec<f64>| {
+            if avx2 {
+                v.resize(n, 0.0);
+                v.as_mut_ptr()
+            } else {
+                std::ptr::null_mut()
+            }
+        };
+        let [x, y, z] = &mut self.xyz;
+        let shared = Shared {
+            pos: pos.as_mut_ptr(),
+            x: copy(x),
+            y: copy(y),
+            z: copy(z),
+            tol2: self.tol2.as_ptr(),
+            target: self.target.as_ptr(),
+            wa: self.wa.as_ptr(),
+            wb: self.wb.as_ptr(),
+        };
+        // a region's sweep: at AVX2 on the copies, its own points copied first by its own task
+        // (a half's; the band's were, by the halves) and the points it moved written back
+        let sweep =
+            |runs: &[Run], copied: Range<usize>, (out, ends): (&mut Vec<u32>, &mut Vec<u32>)| {
+                out.clear();
+                ends.clear();
+                #[cfg(target_arch = "x86_64")]
+                if avx2 {
+                    // SAFETY: the CPU has AVX2 (the level); `copied` is this task's own range of
+                    // points (or empty), inside the cloth and the copies; every run's points and
+                    // slots were checked (the invariant of `Shared`), and the ends a sweep records
+                    // are its runs' points
+                    return unsafe {
+                        copy_xyz(shared, copied);
+                        sweep_avx2(shared, runs, over_relax, out, ends);
+                        write_back(shared, ends);
+                    };
+                }
+                // SAFETY: as above, without the copies, which the scalar loop does not read
+                unsafe { sweep_scalar(shared, runs, over_relax, out, ends) }
+            };
+        let [f0, f1, fb] = &mut self.fixes;
+        let [e0, e1, eb] = &mut self.ends;
+        let [first, second, band] = &self.regions;
+        let [h0, h1] = self.halves.clone();
+        if parallel && !second.is_empty() {
+            par::join(
+                || sweep(first, h0, (f0, e0)),
+                || sweep(second, h1, (f1, e1)),
+            );
+        } else {
+            sweep(first, h0, (f0, e0));
+            sweep(second, h1, (f1, e1));
+        }
+        sweep(band, 0..0, (fb, eb));
+    }
+}
+
+/// The x/y/z copies of the points `range`.
+///
+/// # Safety
+/// `p` as `OneSweep::run` makes it, with copies; `range` inside the cloth and this task's.
+#[cfg(target_arch = "x86_64")]
+unsafe fn copy_xyz(p: Shared, range: Range<usize>) {
+    let (start, len) = (range.start, range.len());
+    // SAFETY: the caller's contract: no other task reads or writes these points meanwhile
+    unsafe {
+        let part = |q: *mut f64| std::slice::from_raw_parts_mut(q.add(start), len);
+        let pos = std::slice::from_raw_parts(p.pos.add(start), len);
+        super::vector::split_xyz(pos, part(p.x), part(p.y), part(p.z));
+    }
+}
+
+/// The positions of the points `ends` from the copies, where a sweep on the copies moved them.
+///
+/// # Safety
+/// `p` as `OneSweep::run` makes it, with copies; `ends` points of the cloth, this task's.
+#[cfg(target_arch = "x86_64")]
+unsafe fn write_back(p: Shared, ends: &[u32]) {
+    for &e in ends {
+        let e = e as usize;
+        // SAFETY: the caller's contract
+        unsafe { *p.pos.add(e) = DVec3::new(*p.x.add(e), *p.y.add(e), *p.z.add(e)) };
+    }
+}
+
+/// Point `i` where a sweep keeps it: the positions (`COPIES` false) or the copies.
+///
+/// # Safety
+/// `i` a point of the cloth `p` was made from, this task's; copies in `p` when `COPIES`.
+#[inline(always)]
+unsafe fn get<const COPIES: bool>(p: Shared, i: usize) -> DVec3 {
+    // SAFETY: the caller's contract
+    unsafe {
+        if COPIES {
+            DVec3::new(*p.x.add(i), *p.y.add(i), *p.z.add(i))
+        } else {
+            *p.pos.add(i)
+        }
+    }
+}
+
+/// Sets point `i` where a sweep keeps it (see [`get`]).
+///
+/// # Safety
+/// As [`get`].
+#[inline(always)]
+unsafe fn put<const COPIES: bool>(p: Shared, i: usize, q: DVec3) {
+    // SAFETY: the caller's contract
+    unsafe {
+        if COPIES {
+            (*p.x.add(i), *p.y.add(i), *p.z.add(i)) = (q.x, q.y, q.z);
+        } else {
+            *p.pos.add(i) = q;
+        }
+    }
+}
+
+/// Shortens slot `k` (ends `a`, `b`), which is over its bound, towards its target: the
+/// correction of the worklist's rounds (`sweep::rounds`), operation for operation.
+///
+/// # Safety
+/// As [`get`] for `a` and `b`; `k` a slot of the order.
+#[inline(always)]
+unsafe fn fix<const COPIES: bool>(p: Shared, over_relax: f64, k: usize, (a, b): (usize, usize)) {
+    // SAFETY: the caller's contract
+    unsafe {
+        let (pa, pb) = (get::<COPIES>(p, a), get::<COPIES>(p, b));
+        let d = pb - pa;
+        let l = d.length_squared().sqrt();
+        let c = d * (over_relax * (l - *p.target.add(k)) / l);
+        let (wa, wb) = (*p.wa.add(k), *p.wb.add(k));
+        if wa != 0.0 {
+            put::<COPIES>(p, a, pa + c * wa);
+        }
+        if wb != 0.0 {
+            put::<COPIES>(p, b, pb + c * -wb);
+        }
+    }
+}
+
+/// One run, spring by spring, where the sweep keeps the points (see [`get`]); the fixed slots
+/// into `out`, their ends into `ends`.
+///
+/// # Safety
+/// `p` as `OneSweep::run` makes it (with copies when `COPIES`), `run` a run of its order swept
+/// by this task.
+#[inline(always)]
+unsafe fn sweep_run_scalar<const COPIES: bool>(
+    p: Shared,
+    run: &Run,
+    over_relax: f64,
+    out: &mut Vec<u32>,
+    ends: &mut Vec<u32>,
+) {
+    let (n, first) = (run.len as usize, run.first as usize);
+    let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
+    for i in upto(n) {
+        // SAFETY: points and slots of a checked run
+        unsafe {
+            let d = get::<COPIES>(p, b + i) - get::<COPIES>(p, a + i);
+            if d.length_squared() > *p.tol2.add(first + i) {
+                fix::<COPIES>(p, over_relax, first + i, (a + i, b + i));
+                out.push((first + i) as u32);
+                ends.extend([(a + i) as u32, (b + i) as u32]);
+            }
+        }
+    }
+}
+
+/// The sweep over `runs`, spring by spring on the positions; the fixed slots into `out`, their
+/// ends into `ends`.
+///
+/// # Safety
+/// `p` as `OneSweep::run` makes it, `runs` one region of its order swept by this task.
+unsafe fn sweep_scalar(
+    p: Shared,
+    runs: &[Run],
+    over_relax: f64,
+    out: &mut Vec<u32>,
+    ends: &mut Vec<u32>,
+) {
+    for run in runs {
+        // SAFETY: the caller's contract
+        unsafe { sweep_run_scalar::<false>(p, run, over_relax, out, ends) }
+    }
+}
+
+/// The sweep over `runs` on the copies, eight springs' checks at a time (two vectors of four;
+/// a run's last eight end at its last spring, the ones already swept masked off; runs under
+/// eight spring by spring). Where a run's springs join points at least eight apart (every
+/// family but the two along x), no spring of an eight shares a point with another, so the
+/// springs of an eight over their bounds are all shortened at once, lane by lane the scalar
+/// fix; along x each is fixed in turn and the springs after it checked again. The fixed slots
+/// go into `out`, their ends into `ends`.
+///
+/// # Safety
+/// The CPU must have AVX2; `p` as `OneSweep::run` makes it, with copies of every point the
+/// runs join; `runs` one region of its order swept by this task.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sweep_avx2(
+    p: Shared,
+    runs: &[Run],
+    over_relax: f64,
+    out: &mut Vec<u32>,
+    ends: &mut Vec<u32>,
+) {
+    use std::arch::x86_64::*;
+    let relax = _mm256_set1_pd(over_relax);
+    let lane_bits = _mm256_setr_epi64x(1, 2, 4, 8);
+    for run in runs {
+        let (n, first) = (run.len as usize, run.first as usize);
+        if n < LANES {
+            // SAFETY: the caller's contract
+            unsafe { sweep_run_scalar::<true>(p, run, over_relax, out, ends) };
+            continue;
+        }
+        let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
+        // SAFETY (every load and store below): springs i .. i + 4 of the run (i + 4 ≤ n):
+        // their points and slots
+        let ld = |q: *const f64| unsafe { _mm256_loadu_pd(q) };
+        // the springs i .. i + 4: d = pos[b] − pos[a] by coordinate, l² (the scalar loop's sum
+        // in its order), and which are over their bounds, as a mask and as bits 0..4
+        let four = |i: usize| unsafe {
+            let dx = _mm256_sub_pd(ld(p.x.add(b + i)), ld(p.x.add(a + i)));
+            let dy = _mm256_sub_pd(ld(p.y.add(b + i)), ld(p.y.add(a + i)));
+            let dz = _mm256_sub_pd(ld(p.z.add(b + i)), ld(p.z.add(a + i)));
+            let l2 = _mm256_add_pd(
+                _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy)),
+                _mm256_mul_pd(dz, dz),
+            );
+            // ordered greater-than, as `>` is
+            let over = _mm256_cmp_pd::<_CMP_GT_OQ>(l2, ld(p.tol2.add(first + i)));
+            ([dx, dy, dz], l2, _mm256_movemask_pd(over) as u32)
+        };
+        let eight = |at: usize| four(at).2 | four(at + 4).2 << 4;
+        let mut i = 0;
+        while i < n {
+            // the eight from `at`, of which the springs from i are still to sweep
+            let at = i.min(n - LANES);
+            let mine = 0xFFu32 << (i - at) & 0xFF;
+            if (run.offset as usize) < LANES {
+                // a fix moves a point a later spring of its eight reads (lane j's ends are
+                // a + j and a + j − offset): one at a time, the lanes after it checked again
+                let mut over = eight(at) & mine;
+                while over != 0 {
+                    let j = at + over.trailing_zeros() as usize;
+                    // SAFETY: spring j of the run
+                    unsafe { fix::<true>(p, over_relax, first + j, (a + j, b + j)) };
+                    out.push((first + j) as u32);
+                    ends.extend([(a + j) as u32, (b + j) as u32]);
+                    let after = mine & !((2u32 << (j - at)) - 1);
+                    over = if after == 0 { 0 } else { eight(at) & after };
+                }
+            } else {
+                for q in [at, at + 4] {
+                    let (d, l2, bits) = four(q);
+                    let bits = bits & mine >> (q - at);
+                    if bits == 0 {
+                        continue;
+                    }
+                    // SAFETY: as for the loads
+                    unsafe { fix_four(p, relax, q, (a, b, first), d, l2, bits, lane_bits) };
+                    for lane in (0..4).filter(|l| bits >> l & 1 == 1) {
+                        out.push((first + q + lane) as u32);
+                        ends.extend([(a + q + lane) as u32, (b + q + lane) as u32]);
+                    }
+                }
+            }
+            i = at + LANES;
+        }
+    }
+}
+
+/// [`fix`] on the copies for the springs `q .. q + 4` of a run (ends from `a + q` and
+/// `b + q`, slots from `first + q`) whose lanes are set in `bits`, at once: `d` and `l2` as
+/// the check computed them, each lane the scalar fix's operations; the other lanes' points are
+/// stored back as they were. The eight points must be distinct (a run's ends eight or more
+/// apart).
+///
+/// # Safety
+/// The CPU must have AVX2; springs q .. q + 4 of a run of `p`'s order swept by this task.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn fix_four(
+    p: Shared,
+    relax: std::arch::x86_64::__m256d,
+    q: usize,
+    (a, b, first): (usize, usize, usize),
+    [dx, dy, dz]: [std::arch::x86_64::__m256d; 3],
+    l2: std::arch::x86_64::__m256d,
+    bits: u32,
+    lane_bits: std::arch::x86_64::__m256i,
+) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract
+    unsafe {
+        let ld = |r: *const f64| _mm256_loadu_pd(r);
+        let on = _mm256_cmpeq_epi64(
+            _mm256_and_si256(_mm256_set1_epi64x(bits as i64), lane_bits),
+            lane_bits,
+        );
+        let on = _mm256_castsi256_pd(on);
+        let l = _mm256_sqrt_pd(l2);
+        let t = ld(p.target.add(first + q));
+        // over_relax · (l − target) / l
+        let s = _mm256_div_pd(_mm256_mul_pd(relax, _mm256_sub_pd(l, t)), l);
+        let (wa, wb) = (ld(p.wa.add(first + q)), ld(p.wb.add(first + q)));
+        let zero = _mm256_setzero_pd();
+        let move_a = _mm256_and_pd(on, _mm256_cmp_pd::<_CMP_NEQ_UQ>(wa, zero));
+        let move_b = _mm256_and_pd(on, _mm256_cmp_pd::<_CMP_NEQ_UQ>(wb, zero));
+        // −wb exactly
+        let minus_wb = _mm256_xor_pd(wb, _mm256_set1_pd(-0.0));
+        for (copy, d) in [(p.x, dx), (p.y, dy), (p.z, dz)] {
+            let c = _mm256_mul_pd(d, s);
+            let (at_a, at_b) = (copy.add(a + q), copy.add(b + q));
+            let (va, vb) = (ld(at_a), ld(at_b));
+            let na = _mm256_add_pd(va, _mm256_mul_pd(c, wa));
+            let nb = _mm256_add_pd(vb, _mm256_mul_pd(c, minus_wb));
+            _mm256_storeu_pd(at_a, _mm256_blendv_pd(va, na, move_a));
+            _mm256_storeu_pd(at_b, _mm256_blendv_pd(vb, nb, move_b));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 9 × 6 grid's structural-x and bending-y springs as runs of one region, stretched at
+    /// random, against a plain forward sweep spring by spring.
+    #[test]
+    fn the_sweep_moves_every_point_as_the_plain_forward_sweep_does() {
+        let (nx, ny) = (9usize, 6usize);
+        let n = nx * ny;
+        let mut runs = Vec::new();
+        let mut first = 0u32;
+        for j in 0..ny as u32 {
+            // structural x: (i, j) to (i − 1, j), i ≥ 1
+            runs.push(Run {
+                first,
+                len: nx as u32 - 1,
+                a: j * nx as u32 + 1,
+                offset: 1,
+            });
+            first += nx as u32 - 1;
+            if j >= 2 {
+                // bending y: (i, j) to (i, j − 2)
+                runs.push(Run {
+                    first,
+                    len: nx as u32,
+                    a: j * nx as u32,
+                    offset: 2 * nx as u32,
+                });
+                first += nx as u32;
+            }
+        }
+        let slots = first as usize;
+        let mut seed = 7u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pos: Vec<DVec3> = (0..n)
+            .map(|p| {
+                let (i, j) = ((p % nx) as f64, (p / nx) as f64);
+                DVec3::new(i * 0.1, j * 0.1, 0.0) + DVec3::new(rand(), rand(), rand()) * 0.03
+            })
+            .collect();
+        let rest: Vec<f64> = (0..slots)
+            .map(|k| if k % 5 == 3 { 0.2 } else { 0.1 })
+            .collect();
+        // an empty slot, and ends that do not move (a pinned end takes no share)
+        let tol2: Vec<f64> = (0..slots)
+            .map(|k| {
+                if k == 11 {
+                    f64::INFINITY
+                } else {
+                    (1.1 * rest[k]).powi(2)
+                }
+            })
+            .collect();
+        let target: Vec<f64> = rest.iter().map(|r| 1.1 * r).collect();
+        let wa: Vec<f64> = (0..slots)
+            .map(|k| if k % 7 == 0 { 0.0 } else { 0.5 })
+            .collect();
+        let wb: Vec<f64> = (0..slots)
+            .map(|k| if k % 7 == 0 { 1.0 } else { 0.5 })
+            .collect();
+        let mut want = pos.clone();
+        let mut want_fixes = Vec::new();
+        for r in &runs {
+            for i in 0..r.len as usize {
+                let (k, a) = (r.first as usize + i, r.a as usize + i);
+                let b = a - r.offset as usize;
+                let d = want[b] - want[a];
+                let l2 = d.length_squared();
+                if l2 > tol2[k] {
+                    let l = l2.sqrt();
+                    let c = d * (1.0 * (l - target[k]) / l);
+                    if wa[k] != 0.0 {
+                        want[a] += c * wa[k];
+                    }
+                    if wb[k] != 0.0 {
+                        want[b] += c * -wb[k];
+                    }
+                    want_fixes.push(k as u32);
+                }
+            }
+        }
+        assert!(want_fixes.len() > 10, "{} fixes", want_fixes.len());
+        let mut order = OneSweep::new(n, &runs, [slots, slots], &wa, &wb);
+        order.set_bounds(&tol2, &target);
+        let mut got = pos.clone();
+        order.run(&mut got, 1.0, false);
+        assert_eq!(got, want);
+        let fixes: Vec<u32> = order.fixes().map(|k| k as u32).collect();
+        assert_eq!(fixes, want_fixes);
+        assert_eq!(order.fix_count(), fixes.len());
+    }
+
+    #[test]
+    #[should_panic(expected = "the halves' points 0..5 and 4..8 overlap")]
+    fn halves_that_share_a_point_are_refused() {
+        let runs = [
+            Run {
+                first: 0,
+                len: 4,
+                a: 1,
+                offset: 1,
+            },
+            Run {
+                first: 64,
+                len: 3,
+                a: 5,
+                offset: 1,
+            },
+        ];
+        let shares = vec![0.5; 128];
+        OneSweep::new(10, &runs, [64, 128], &shares, &shares);
+    }
+}
