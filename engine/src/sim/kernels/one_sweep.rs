@@ -34,9 +34,34 @@ pub struct OneSweep {
     wb: Vec<f64>,
     /// x/y/z copies of the positions for the vector checks
     xyz: [Vec<f64>; 3],
-    /// the latest run's fixed slots, per region, in order, and (at AVX2) their ends
-    fixes: [Vec<u32>; 3],
-    ends: [Vec<u32>; 3],
+    /// the latest run's fixes, per region, in order
+    fixes: [Vec<Fixed>; 3],
+}
+
+/// Springs a sweep shortened: lanes `lanes` (bits 0..4) of the four from slot `slot`, lane l
+/// joining points `a + l` and `b + l`.
+#[derive(Clone, Copy, Debug, Default)]
+struct Fixed {
+    slot: u32,
+    a: u32,
+    b: u32,
+    lanes: u32,
+}
+
+impl Fixed {
+    fn one(slot: usize, a: usize, b: usize) -> Fixed {
+        Fixed {
+            slot: slot as u32,
+            a: a as u32,
+            b: b as u32,
+            lanes: 1,
+        }
+    }
+
+    /// The lanes set, ascending.
+    fn lanes(self) -> impl DoubleEndedIterator<Item = usize> {
+        (0..4).filter(move |l| self.lanes >> l & 1 == 1)
+    }
 }
 
 /// Where one [`OneSweep::run`] works: the positions, their x/y/z copies and the bounds.
@@ -144,12 +169,18 @@ impl OneSweep {
 
     /// The latest [`OneSweep::run`]'s fixed slots, in sweep order.
     pub fn fixes(&self) -> impl DoubleEndedIterator<Item = usize> + '_ {
-        self.fixes.iter().flatten().map(|&k| k as usize)
+        let slots = |&f: &Fixed| f.lanes().map(move |l| f.slot as usize + l);
+        self.fixes.iter().flatten().flat_map(slots)
     }
 
     /// How many slots the latest [`OneSweep::run`] fixed.
     pub fn fix_count(&self) -> usize {
-        self.fixes.iter().map(Vec::len).sum()
+        let count = |f: &Vec<Fixed>| {
+            f.iter()
+                .map(|f| f.lanes.count_ones() as usize)
+                .sum::<usize>()
+        };
+        self.fixes.iter().map(count).sum()
     }
 
     /// One forward Gauss–Seidel sweep over the order on `pos`, over-relaxed by `over_relax`:
@@ -185,39 +216,33 @@ impl OneSweep {
         };
         // a region's sweep: at AVX2 on the copies, its own points copied first by its own task
         // (a half's; the band's were, by the halves) and the points it moved written back
-        let sweep =
-            |runs: &[Run], copied: Range<usize>, (out, ends): (&mut Vec<u32>, &mut Vec<u32>)| {
-                out.clear();
-                ends.clear();
-                #[cfg(target_arch = "x86_64")]
-                if avx2 {
-                    // SAFETY: the CPU has AVX2 (the level); `copied` is this task's own range of
-                    // points (or empty), inside the cloth and the copies; every run's points and
-                    // slots were checked (the invariant of `Shared`), and the ends a sweep records
-                    // are its runs' points
-                    return unsafe {
-                        copy_xyz(shared, copied);
-                        sweep_avx2(shared, runs, over_relax, out, ends);
-                        write_back(shared, ends);
-                    };
-                }
-                // SAFETY: as above, without the copies, which the scalar loop does not read
-                unsafe { sweep_scalar(shared, runs, over_relax, out, ends) }
-            };
+        let sweep = |runs: &[Run], copied: Range<usize>, out: &mut Vec<Fixed>| {
+            out.clear();
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: the CPU has AVX2 (the level); `copied` is this task's own range of
+                // points (or empty), inside the cloth and the copies; every run's points and
+                // slots were checked (the invariant of `Shared`), and the fixes a sweep records
+                // join its runs' points
+                return unsafe {
+                    copy_xyz(shared, copied);
+                    sweep_avx2(shared, runs, over_relax, out);
+                    write_back(shared, out);
+                };
+            }
+            // SAFETY: as above, without the copies, which the scalar loop does not read
+            unsafe { sweep_scalar(shared, runs, over_relax, out) }
+        };
         let [f0, f1, fb] = &mut self.fixes;
-        let [e0, e1, eb] = &mut self.ends;
         let [first, second, band] = &self.regions;
         let [h0, h1] = self.halves.clone();
         if parallel && !second.is_empty() {
-            par::join(
-                || sweep(first, h0, (f0, e0)),
-                || sweep(second, h1, (f1, e1)),
-            );
+            par::join(|| sweep(first, h0, f0), || sweep(second, h1, f1));
         } else {
-            sweep(first, h0, (f0, e0));
-            sweep(second, h1, (f1, e1));
+            sweep(first, h0, f0);
+            sweep(second, h1, f1);
         }
-        sweep(band, 0..0, (fb, eb));
+        sweep(band, 0..0, fb);
     }
 }
 
@@ -236,16 +261,20 @@ unsafe fn copy_xyz(p: Shared, range: Range<usize>) {
     }
 }
 
-/// The positions of the points `ends` from the copies, where a sweep on the copies moved them.
+/// The positions of the points `fixed` moved, from the copies a sweep moved them in.
 ///
 /// # Safety
-/// `p` as `OneSweep::run` makes it, with copies; `ends` points of the cloth, this task's.
+/// `p` as `OneSweep::run` makes it, with copies; `fixed` joining points of the cloth, this
+/// task's.
 #[cfg(target_arch = "x86_64")]
-unsafe fn write_back(p: Shared, ends: &[u32]) {
-    for &e in ends {
-        let e = e as usize;
-        // SAFETY: the caller's contract
-        unsafe { *p.pos.add(e) = DVec3::new(*p.x.add(e), *p.y.add(e), *p.z.add(e)) };
+unsafe fn write_back(p: Shared, fixed: &[Fixed]) {
+    for f in fixed {
+        for l in f.lanes() {
+            for e in [f.a as usize + l, f.b as usize + l] {
+                // SAFETY: the caller's contract
+                unsafe { *p.pos.add(e) = DVec3::new(*p.x.add(e), *p.y.add(e), *p.z.add(e)) };
+            }
+        }
     }
 }
 
@@ -304,8 +333,8 @@ unsafe fn fix<const COPIES: bool>(p: Shared, over_relax: f64, k: usize, (a, b): 
     }
 }
 
-/// One run, spring by spring, where the sweep keeps the points (see [`get`]); the fixed slots
-/// into `out`, their ends into `ends`.
+/// One run, spring by spring, where the sweep keeps the points (see [`get`]); its fixes into
+/// `out`.
 ///
 /// # Safety
 /// `p` as `OneSweep::run` makes it (with copies when `COPIES`), `run` a run of its order swept
@@ -315,8 +344,7 @@ unsafe fn sweep_run_scalar<const COPIES: bool>(
     p: Shared,
     run: &Run,
     over_relax: f64,
-    out: &mut Vec<u32>,
-    ends: &mut Vec<u32>,
+    out: &mut Vec<Fixed>,
 ) {
     let (n, first) = (run.len as usize, run.first as usize);
     let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
@@ -326,28 +354,20 @@ unsafe fn sweep_run_scalar<const COPIES: bool>(
             let d = get::<COPIES>(p, b + i) - get::<COPIES>(p, a + i);
             if d.length_squared() > *p.tol2.add(first + i) {
                 fix::<COPIES>(p, over_relax, first + i, (a + i, b + i));
-                out.push((first + i) as u32);
-                ends.extend([(a + i) as u32, (b + i) as u32]);
+                out.push(Fixed::one(first + i, a + i, b + i));
             }
         }
     }
 }
 
-/// The sweep over `runs`, spring by spring on the positions; the fixed slots into `out`, their
-/// ends into `ends`.
+/// The sweep over `runs`, spring by spring on the positions; the fixes into `out`.
 ///
 /// # Safety
 /// `p` as `OneSweep::run` makes it, `runs` one region of its order swept by this task.
-unsafe fn sweep_scalar(
-    p: Shared,
-    runs: &[Run],
-    over_relax: f64,
-    out: &mut Vec<u32>,
-    ends: &mut Vec<u32>,
-) {
+unsafe fn sweep_scalar(p: Shared, runs: &[Run], over_relax: f64, out: &mut Vec<Fixed>) {
     for run in runs {
         // SAFETY: the caller's contract
-        unsafe { sweep_run_scalar::<false>(p, run, over_relax, out, ends) }
+        unsafe { sweep_run_scalar::<false>(p, run, over_relax, out) }
     }
 }
 
@@ -356,21 +376,15 @@ unsafe fn sweep_scalar(
 /// eight spring by spring). Where a run's springs join points at least eight apart (every
 /// family but the two along x), no spring of an eight shares a point with another, so the
 /// springs of an eight over their bounds are all shortened at once, lane by lane the scalar
-/// fix; along x each is fixed in turn and the springs after it checked again. The fixed slots
-/// go into `out`, their ends into `ends`.
+/// fix; along x each is fixed in turn and the springs after it checked again. The fixes go into
+/// `out`.
 ///
 /// # Safety
 /// The CPU must have AVX2; `p` as `OneSweep::run` makes it, with copies of every point the
 /// runs join; `runs` one region of its order swept by this task.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
-unsafe fn sweep_avx2(
-    p: Shared,
-    runs: &[Run],
-    over_relax: f64,
-    out: &mut Vec<u32>,
-    ends: &mut Vec<u32>,
-) {
+unsafe fn sweep_avx2(p: Shared, runs: &[Run], over_relax: f64, out: &mut Vec<Fixed>) {
     use std::arch::x86_64::*;
     let relax = _mm256_set1_pd(over_relax);
     let lane_bits = _mm256_setr_epi64x(1, 2, 4, 8);
@@ -378,7 +392,7 @@ unsafe fn sweep_avx2(
         let (n, first) = (run.len as usize, run.first as usize);
         if n < LANES {
             // SAFETY: the caller's contract
-            unsafe { sweep_run_scalar::<true>(p, run, over_relax, out, ends) };
+            unsafe { sweep_run_scalar::<true>(p, run, over_relax, out) };
             continue;
         }
         let (a, b) = (run.a as usize, (run.a - run.offset) as usize);
@@ -413,8 +427,7 @@ unsafe fn sweep_avx2(
                     let j = at + over.trailing_zeros() as usize;
                     // SAFETY: spring j of the run
                     unsafe { fix::<true>(p, over_relax, first + j, (a + j, b + j)) };
-                    out.push((first + j) as u32);
-                    ends.extend([(a + j) as u32, (b + j) as u32]);
+                    out.push(Fixed::one(first + j, a + j, b + j));
                     let after = mine & !((2u32 << (j - at)) - 1);
                     over = if after == 0 { 0 } else { eight(at) & after };
                 }
@@ -427,10 +440,12 @@ unsafe fn sweep_avx2(
                     }
                     // SAFETY: as for the loads
                     unsafe { fix_four(p, relax, q, (a, b, first), d, l2, bits, lane_bits) };
-                    for lane in (0..4).filter(|l| bits >> l & 1 == 1) {
-                        out.push((first + q + lane) as u32);
-                        ends.extend([(a + q + lane) as u32, (b + q + lane) as u32]);
-                    }
+                    out.push(Fixed {
+                        slot: (first + q) as u32,
+                        a: (a + q) as u32,
+                        b: (b + q) as u32,
+                        lanes: bits,
+                    });
                 }
             }
             i = at + LANES;
