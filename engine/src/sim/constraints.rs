@@ -12,8 +12,8 @@
 //!    in sweep order, so they do exactly what full sweeps would at the cost of what they fix
 //!    (the rounds live in [`crate::sim::kernels::sweep`]). On `build_cloth`'s grid (from
 //!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the
-//!    left half of the columns (the lower half of the rows for a limited pass), the other half,
-//!    then the band of springs that cross between them; the halves share no point, so on two
+//!    left half of the columns (the lower half of the rows for a limited pass of two sweeps or
+//!    more), the other half, then the band of springs that cross between them; the halves share no point, so on two
 //!    threads they run at once, on one in turn, with the same bits. Within a region the order is
 //!    row by row, family by family, so the first check runs over contiguous slots. Only springs
 //!    beyond the tolerance are touched, so the bound holds exactly when every queue runs dry.
@@ -31,10 +31,12 @@
 //!
 //! With `sim.provot_sweeps` = N ≥ 1 the pass stops after N sweeps over the whole order (halves
 //! and band) without the finish: the course's single pass at N = 1, the bound then reported by
-//! `max_strain`, not promised. A limited pass cuts a grid between rows instead of columns (each
-//! thread then sweeps the rows its force pass just wrote), and on a grid the single sweep is one
-//! straight pass over the order ([`crate::sim::kernels::one_sweep`]): a worklist saves nothing
-//! when every spring is checked once anyway.
+//! `max_strain`, not promised. A limited pass cuts a grid between rows instead of columns (its
+//! runs are whole rows), and on a grid the single sweep is one straight pass over the order
+//! ([`crate::sim::kernels::one_sweep`]): a worklist saves nothing when every spring is checked
+//! once anyway. Its order is eight stripes of rows, then the bands between them; two threads
+//! take alternate stripes (and bands), so each has rows all over the cloth, as the fixes crowd
+//! near the pins.
 
 use glam::DVec3;
 
@@ -154,6 +156,8 @@ pub struct Provot {
     x1: Vec<DVec3>,
     /// the first round's queue: one bit per slot over the bound
     this_round: Vec<u64>,
+    /// the grid order's regions: their first slots, and how many are stripes
+    regions: (Vec<usize>, usize),
     /// the runs for the single sweep's one pass (`sim.provot_sweeps = 1` on a grid, built
     /// when first needed)
     one: Option<OneSweep>,
@@ -203,11 +207,9 @@ impl Provot {
             self.limit = limit;
         }
         if self.params.sweeps == 1 && self.one.is_none() && !self.runs.is_empty() {
-            // the regions' first slots, as the order starts them on words
-            let r = self.order.regions();
-            let starts = [r[1].start * 64, r[2].start * 64];
             let points = cloth.point_count();
-            let mut one = OneSweep::new(points, &self.runs, starts, &self.wa, &self.wb);
+            let (starts, stripes) = (&self.regions.0[..], self.regions.1);
+            let mut one = OneSweep::new(points, &self.runs, (starts, stripes), &self.wa, &self.wb);
             one.set_bounds(&self.tol2, &self.target);
             self.one = Some(one);
         }
@@ -215,18 +217,22 @@ impl Provot {
 
     fn build_springs(&mut self, cloth: &Cloth) {
         let s = &cloth.springs;
-        let (runs, starts, slots) = match grid_slots(cloth, split_of(self.params.sweeps)) {
-            Some(grid) => grid,
+        let (runs, halves, regions, slots) = match grid_slots(cloth, split_of(self.params.sweeps)) {
+            Some(grid) => {
+                let halves = grid.halves();
+                (grid.runs, halves, (grid.starts, grid.stripes), grid.slots)
+            }
             None => {
                 let order = if s.grid_order().len() == s.len() {
                     s.grid_order().to_vec()
                 } else {
                     (0..s.len() as u32).collect()
                 };
-                (Vec::new(), [order.len(); 3], order)
+                (Vec::new(), [order.len(); 2], (vec![0], 1), order)
             }
         };
         self.runs = runs;
+        self.regions = regions;
         for v in [&mut self.a, &mut self.b, &mut self.spring] {
             v.clear();
         }
@@ -289,8 +295,7 @@ impl Provot {
                 constrained: self.spring[k] != u32::MAX,
             })
             .collect();
-        let starts = [starts[0], starts[1]];
-        self.order = SweepOrder::new(cloth.point_count(), &order, starts, MERGED_MAX_SLOTS);
+        self.order = SweepOrder::new(cloth.point_count(), &order, halves, MERGED_MAX_SLOTS);
         self.one = None;
     }
 

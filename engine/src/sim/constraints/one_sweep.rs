@@ -11,11 +11,11 @@ impl Provot {
     /// limit of a spring it left over the bound ([`Provot::one_left_over`]), a lower bound on the
     /// largest.
     pub(super) fn one_sweep(&mut self, pos: &mut [DVec3]) -> ProvotReport {
-        let parallel = !self.order.regions()[1].is_empty() && rayon::current_num_threads() > 1;
         let one = self
             .one
             .as_mut()
             .expect("refresh builds the single sweep's order");
+        let parallel = one.is_split() && rayon::current_num_threads() > 1;
         one.run(pos, self.params.over_relax, parallel);
         let fixes = one.fix_count() as u64;
         self.one_swept = true;

@@ -12,9 +12,9 @@ pub const MERGED_MAX_SLOTS: usize = 24_576;
 /// more than the halves save).
 pub const SPLIT_MIN_POINTS: usize = 4096;
 
-/// [`SPLIT_MIN_POINTS`] for a limited pass (`sim.provot_sweeps` ≥ 1), whose band is N more sweeps
-/// over a few columns, not rounds to convergence, so the split pays from fewer points (the exact
-/// pass split there lost on one thread; docs/decisions.md).
+/// [`SPLIT_MIN_POINTS`] for a limited pass (`sim.provot_sweeps` ≥ 1), whose bands are N more
+/// sweeps over a few rows, not rounds to convergence, so the split pays from fewer points (the
+/// exact pass split there lost on one thread; docs/decisions.md).
 pub const LIMITED_SPLIT_MIN_POINTS: usize = 2048;
 
 /// From how many points a grid's Provot pass of `sweeps` sweeps (0: the exact pass) is split.
@@ -22,18 +22,27 @@ pub fn split_min_points(sweeps: u32) -> usize {
     split_of(sweeps).from
 }
 
-/// Which way a split grid is cut into halves.
+/// Which way a split grid is cut.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) enum Cut {
     /// left and right of the middle column, the band a few columns wide (the exact pass: a
     /// hanging cloth's sag crosses a row band again and again, 0.58–0.71 × as fast on two
     /// threads at 64²–100², docs/decisions.md)
     Columns,
-    /// below and above the middle row, each half whole rows, as the force pass splits its
-    /// rows across threads (a limited pass: each thread sweeps the points its force pass just
-    /// wrote, and the runs are whole rows)
-    Rows,
+    /// into this many stripes of whole rows (at least [`MIN_STRIPE_ROWS`] each), and a band at
+    /// each cut between two (a limited pass: its runs are whole rows)
+    Rows(usize),
 }
+
+/// Rows a stripe of a row cut holds at least, so that the bands (the springs across a cut,
+/// which reach two rows) never share a point.
+pub(super) const MIN_STRIPE_ROWS: usize = 4;
+
+/// Stripes the single sweep cuts a grid into: more than its two threads, taken alternately, so
+/// each thread gets rows all over the cloth, as the fixes crowd near the pins (on pinned2 four
+/// fifths of them in the top quarter, docs/decisions.md); more would put more springs in the
+/// bands.
+pub(super) const ONE_SWEEP_STRIPES: usize = 8;
 
 /// How a grid's pass of `sweeps` sweeps is split: from how many points, and which way.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,18 +51,23 @@ pub(super) struct Split {
     pub(super) cut: Cut,
 }
 
-/// The split of a pass of `sweeps` sweeps (0: the exact pass).
+/// The split of a pass of `sweeps` sweeps (0: the exact pass): the exact pass in halves of
+/// columns; the single sweep in stripes; other limited passes in two halves of rows, the form
+/// the worklist's rounds take.
 pub(super) fn split_of(sweeps: u32) -> Split {
-    if sweeps == 0 {
-        Split {
+    match sweeps {
+        0 => Split {
             from: SPLIT_MIN_POINTS,
             cut: Cut::Columns,
-        }
-    } else {
-        Split {
+        },
+        1 => Split {
             from: LIMITED_SPLIT_MIN_POINTS,
-            cut: Cut::Rows,
-        }
+            cut: Cut::Rows(ONE_SWEEP_STRIPES),
+        },
+        _ => Split {
+            from: LIMITED_SPLIT_MIN_POINTS,
+            cut: Cut::Rows(2),
+        },
     }
 }
 
@@ -112,62 +126,101 @@ impl CacheKey {
     }
 }
 
-/// Which part of a split grid a region of the sweep order is.
+/// A region of a grid's sweep order: which springs it holds.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Part {
-    /// before the cut: both ends at i < c (a column cut) or j < c (a row cut)
-    Left,
-    /// both ends at i ≥ c, or j ≥ c
-    Right,
-    /// one end on each side
-    Band,
+enum Region {
+    /// every spring (a grid not split)
+    All,
+    /// both ends in columns below c
+    Left(i64),
+    /// both ends in columns from c on
+    Right(i64),
+    /// one end each side of column c
+    Columns(i64),
+    /// both ends in rows lo .. hi
+    Stripe(i64, i64),
+    /// one end each side of row c
+    Rows(i64),
 }
 
-/// The sweep order of a grid: the first half, the second half, the band (each starting on a
-/// 64-slot word, the slots between them empty), and within each, row by row and family by family
-/// over the points whose spring lies in it. Returns the runs with their families, and the
-/// regions' first slots (second half, band) and the total.
+/// The regions a grid's order is split into: its stripes (regions that share no point), then
+/// its bands, and how many stripes.
+fn regions(nx: usize, ny: usize, split: Split) -> (Vec<Region>, usize) {
+    let small = nx * ny < split.from;
+    match split.cut {
+        Cut::Columns if !small && nx >= 8 => {
+            let c = (nx / 2) as i64;
+            (
+                vec![Region::Left(c), Region::Right(c), Region::Columns(c)],
+                2,
+            )
+        }
+        Cut::Rows(parts) if !small && parts.min(ny / MIN_STRIPE_ROWS) >= 2 => {
+            let parts = parts.min(ny / MIN_STRIPE_ROWS);
+            let cut = |m: usize| (m * ny / parts) as i64;
+            let stripes = (0..parts).map(|m| Region::Stripe(cut(m), cut(m + 1)));
+            let bands = (1..parts).map(|m| Region::Rows(cut(m)));
+            (stripes.chain(bands).collect(), parts)
+        }
+        _ => (vec![Region::All], 1),
+    }
+}
+
+/// A grid's sweep order: its regions (see [`regions`]), each starting on a 64-slot word (the
+/// slots between them empty), and within each, row by row and family by family over the points
+/// whose spring lies in it.
+pub(super) struct GridOrder {
+    pub(super) runs: Vec<kernels::Run>,
+    /// each region's first slot, ascending from 0
+    pub(super) starts: Vec<usize>,
+    /// how many of the regions are stripes (the first ones)
+    pub(super) stripes: usize,
+    /// per slot, the spring there (u32::MAX: none)
+    pub(super) slots: Vec<u32>,
+}
+
+impl GridOrder {
+    /// The two halves' first slots (second half, band) for the worklist's order, which takes
+    /// two halves and a band or one region.
+    pub(super) fn halves(&self) -> [usize; 2] {
+        match self.starts[..] {
+            [_, right, band] if self.stripes == 2 => [right, band],
+            _ => [self.slots.len(); 2],
+        }
+    }
+}
+
+/// The runs of a grid's order split as `split` says, with their families, the regions' first
+/// slots and how many are stripes, and the slots in all.
 fn grid_runs(
     nx: usize,
     ny: usize,
     present: [bool; 6],
     split: Split,
-) -> (Vec<(kernels::Run, u8)>, [usize; 3]) {
-    let across = match split.cut {
-        Cut::Columns => nx,
-        Cut::Rows => ny,
-    };
-    let cut = nx * ny >= split.from && across >= 8;
-    let c = if cut { across / 2 } else { across } as i64;
+) -> (Vec<(kernels::Run, u8)>, Vec<usize>, usize, usize) {
+    let (regions, stripes) = regions(nx, ny, split);
     let mut runs = Vec::new();
     let mut first = 0usize;
-    let mut starts = [0usize; 3];
-    for (r, part) in [Part::Left, Part::Right, Part::Band]
-        .into_iter()
-        .enumerate()
-    {
-        if r > 0 {
-            first = first.next_multiple_of(64);
-            starts[r - 1] = first;
-        }
+    let mut starts = Vec::with_capacity(regions.len());
+    for &region in &regions {
+        first = first.next_multiple_of(64);
+        starts.push(first);
         for j in 0..ny as i64 {
             for (f, &(di, dj)) in FAMILY_STEPS.iter().enumerate() {
                 if !present[f] || j < dj {
                     continue;
                 }
-                // a = (i, j), b = (i − di, j − dj) on the grid; a column cut cuts the range of
-                // i, a row cut takes the row or not
+                // a = (i, j), b = (i − di, j − dj) on the grid; a column region cuts the range
+                // of i, a row region takes the row or not
                 let (mut lo, mut hi) = (di.max(0), nx as i64 + di.min(0));
-                match (split.cut, part) {
-                    (Cut::Columns, Part::Left) => hi = hi.min(c + di.min(0)),
-                    (Cut::Columns, Part::Right) => lo = lo.max(c + di.max(0)),
-                    (Cut::Columns, Part::Band) => {
-                        (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0)))
-                    }
-                    (Cut::Rows, Part::Left) if j >= c => continue,
-                    (Cut::Rows, Part::Right) if j - dj < c => continue,
-                    (Cut::Rows, Part::Band) if j < c || j - dj >= c => continue,
-                    (Cut::Rows, _) => {}
+                match region {
+                    Region::All => {}
+                    Region::Left(c) => hi = hi.min(c + di.min(0)),
+                    Region::Right(c) => lo = lo.max(c + di.max(0)),
+                    Region::Columns(c) => (lo, hi) = (lo.max(c + di.min(0)), hi.min(c + di.max(0))),
+                    Region::Stripe(r0, r1) if j - dj < r0 || j >= r1 => continue,
+                    Region::Rows(c) if j < c || j - dj >= c => continue,
+                    Region::Stripe(..) | Region::Rows(_) => {}
                 }
                 if hi <= lo {
                     continue;
@@ -183,17 +236,13 @@ fn grid_runs(
             }
         }
     }
-    starts[2] = first;
-    (runs, starts)
+    (runs, starts, stripes, first)
 }
 
-/// The grid sweep order (`grid_runs`, split as `split` says) and for each of its slots
-/// the spring there (u32::MAX for none), when every spring is a grid spring with its `a` end the
-/// later point and no two share a slot.
-pub(super) fn grid_slots(
-    cloth: &Cloth,
-    split: Split,
-) -> Option<(Vec<kernels::Run>, [usize; 3], Vec<u32>)> {
+/// The grid sweep order (`grid_runs`, split as `split` says) and for each of its slots the
+/// spring there, when every spring is a grid spring with its `a` end the later point and no two
+/// share a slot.
+pub(super) fn grid_slots(cloth: &Cloth, split: Split) -> Option<GridOrder> {
     let (nx, ny, s) = (cloth.nx, cloth.ny, &cloth.springs);
     let n = nx * ny;
     let mut family = vec![0u8; s.len()];
@@ -206,7 +255,7 @@ pub(super) fn grid_slots(
         family[k] = f as u8;
         present[f] = true;
     }
-    let (runs, starts) = grid_runs(nx, ny, present, split);
+    let (runs, starts, stripes, total) = grid_runs(nx, ny, present, split);
     // the slot of (family, a end)
     let mut slot_of = vec![u32::MAX; 6 * n];
     for &(run, f) in &runs {
@@ -214,7 +263,7 @@ pub(super) fn grid_slots(
             slot_of[f as usize * n + (run.a + i) as usize] = run.first + i;
         }
     }
-    let mut slots = vec![u32::MAX; starts[2]];
+    let mut slots = vec![u32::MAX; total];
     for k in 0..s.len() {
         let slot = slot_of[family[k] as usize * n + s.a()[k] as usize];
         if slot == u32::MAX || slots[slot as usize] != u32::MAX {
@@ -222,5 +271,10 @@ pub(super) fn grid_slots(
         }
         slots[slot as usize] = k as u32;
     }
-    Some((runs.into_iter().map(|(r, _)| r).collect(), starts, slots))
+    Some(GridOrder {
+        runs: runs.into_iter().map(|(r, _)| r).collect(),
+        starts,
+        stripes,
+        slots,
+    })
 }

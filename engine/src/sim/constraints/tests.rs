@@ -2,6 +2,7 @@
 
 use std::ops::ControlFlow;
 
+use super::order::ONE_SWEEP_STRIPES;
 use super::*;
 use crate::lab::Lab;
 use crate::sim::build::{build_cloth, SplitMix64};
@@ -300,8 +301,9 @@ fn a_fix_queues_from_one_list_exactly_the_springs_at_its_moving_ends_cut_at_its_
             vec![[0, ny - 1], [nx - 1, ny - 1], [nx / 2 - 1, ny / 2]],
         );
         c.springs.kill(5);
+        // two sweeps: the worklist on halves of rows (a single sweep is one pass, no worklist)
         let mut p = Provot::default();
-        p.set_sweeps(1);
+        p.set_sweeps(2);
         p.refresh(&c, LIMIT);
         let regions = p.order.regions().clone();
         assert_eq!(
@@ -391,8 +393,12 @@ fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops(
             });
             p.refresh(&c, LIMIT);
             let case = format!("{nx}×{ny} on {threads} threads");
-            let split = !p.order.regions()[1].is_empty();
+            let split = p.one.as_ref().expect("a single sweep on a grid").is_split();
             assert_eq!(split, nx * ny >= LIMITED_SPLIT_MIN_POINTS, "{case}");
+            // stripes of whole rows, then the bands between them
+            let (starts, stripes) = &p.regions;
+            let parts = if split { ONE_SWEEP_STRIPES } else { 1 };
+            assert_eq!((starts.len(), *stripes), (2 * parts - 1, parts), "{case}");
             // one forward Gauss–Seidel sweep over the whole order, spring by spring
             let mut reference = c.pos.clone();
             let mut fixes = 0;
@@ -434,11 +440,11 @@ fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_one() {
             let mut p = Provot::default();
             p.set_sweeps(sweeps);
             let r = p.run(&mut c, LIMIT);
-            assert_eq!(
-                p.order.regions()[1].is_empty(),
-                nx * ny < LIMITED_SPLIT_MIN_POINTS,
-                "{nx}×{ny}"
-            );
+            let split = match &p.one {
+                Some(one) if sweeps == 1 => one.is_split(),
+                _ => !p.order.regions()[1].is_empty(),
+            };
+            assert_eq!(split, nx * ny >= LIMITED_SPLIT_MIN_POINTS, "{nx}×{ny}");
             let mut found = Vec::new();
             p.for_each_left_over(&c.pos, |k| {
                 found.push(k);

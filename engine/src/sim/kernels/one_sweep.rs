@@ -17,15 +17,15 @@ use crate::sim::par;
 /// never past a run).
 const LANES: usize = 8;
 
-/// A grid's sweep order as runs, split into two halves and the band between them, with each
-/// slot's bound and shares, and everything [`OneSweep::run`]'s unchecked accesses rely on
-/// checked once in [`OneSweep::new`].
+/// A grid's sweep order as runs, split into regions (stripes that share no point, then bands
+/// that share no point with each other), with each slot's bound and shares, and everything
+/// [`OneSweep::run`]'s unchecked accesses rely on checked once in [`OneSweep::new`].
 #[derive(Clone, Debug, Default)]
 pub struct OneSweep {
     points: usize,
-    regions: [Vec<Run>; 3],
-    /// the points each half's springs join, disjoint: each half's task copies them
-    halves: [Range<usize>; 2],
+    regions: Vec<Region>,
+    /// how many of the regions are stripes (the first ones)
+    stripes: usize,
     /// per slot, ((1 + limit + tolerance) · rest)² (∞ for an empty slot: never over), where a
     /// fix aims, and the share of a correction each end takes
     tol2: Vec<f64>,
@@ -34,8 +34,23 @@ pub struct OneSweep {
     wb: Vec<f64>,
     /// x/y/z copies of the positions for the vector checks
     xyz: [Vec<f64>; 3],
-    /// the latest run's fixes, per region, in order
-    fixes: [Vec<Fixed>; 3],
+    /// the latest run's fixes: region r's, in order, at `[r % 2][r / 2]` (the regions of one
+    /// parity are one thread's)
+    fixes: [Vec<Fixes>; 2],
+}
+
+/// One region's fixes, two cache lines to itself: every fix pushes onto it, and with two
+/// threads' lists on one line the line went back and forth at each push (pinned2 one sweep:
+/// the halves ran slower on two threads than on one, docs/decisions.md).
+#[derive(Clone, Debug, Default)]
+#[repr(align(128))]
+struct Fixes(Vec<Fixed>);
+
+/// One region of the order: its runs, and the points they join (a stripe's task copies them).
+#[derive(Clone, Debug, Default)]
+struct Region {
+    runs: Vec<Run>,
+    hull: Range<usize>,
 }
 
 /// Springs a sweep shortened: lanes `lanes` (bits 0..4) of the four from slot `slot`, lane l
@@ -68,9 +83,9 @@ impl Fixed {
 ///
 /// Invariant (what makes the loops' accesses sound): made only in `OneSweep::run` from the
 /// order's own slices, and indexed only with the ends and slots of the order's runs, which
-/// `OneSweep::new` checked lie inside them; the halves, the only regions swept at once, each
-/// read and write only the points of their own range (copied by their own task), which do not
-/// overlap; the borrows it came from outlive every copy.
+/// `OneSweep::new` checked lie inside them; the regions swept at once (stripes with stripes,
+/// bands with bands) each read and write only the points of their own range, which do not
+/// overlap (a stripe's copied by its own task); the borrows it came from outlive every copy.
 #[derive(Clone, Copy)]
 struct Shared {
     pos: *mut DVec3,
@@ -88,69 +103,98 @@ unsafe impl Send for Shared {}
 unsafe impl Sync for Shared {}
 
 impl OneSweep {
-    /// The runs of an order over `points` points: the first half's from slot 0, the second
-    /// half's from slot `starts[0]`, the band's from `starts[1]` (runs in ascending slots), and
-    /// each slot's shares of a correction (`wa`, `wb`: 0 for an end that does not move). The
-    /// bounds start infinite ([`OneSweep::set_bounds`] sets them).
+    /// The runs of an order over `points` points, in regions from the slots `starts` (the
+    /// first region's 0, ascending), the first `stripes` of them stripes and the rest bands
+    /// (runs in ascending slots), and each slot's shares of a correction (`wa`, `wb`: 0 for an
+    /// end that does not move). The bounds start infinite ([`OneSweep::set_bounds`] sets them).
     ///
-    /// Panics when a run names a point outside the cloth or a slot without shares, the points
-    /// of the two halves' springs are not two separate ranges (a grid cut between rows), or a
-    /// band spring joins a point outside both.
-    pub fn new(points: usize, runs: &[Run], starts: [usize; 2], wa: &[f64], wb: &[f64]) -> Self {
+    /// Panics when a run names a point outside the cloth or a slot without shares, two
+    /// stripes' points, or two bands', are not separate ranges (a grid cut between rows), or a
+    /// band joins a point outside the stripes'.
+    pub fn new(
+        points: usize,
+        runs: &[Run],
+        (starts, stripes): (&[usize], usize),
+        wa: &[f64],
+        wb: &[f64],
+    ) -> Self {
         assert_eq!(wa.len(), wb.len(), "shares for both ends of every slot");
+        assert!(
+            starts.first() == Some(&0) && starts.is_sorted() && stripes <= starts.len(),
+            "regions from slot 0 up, the stripes among them"
+        );
         let slots = wa.len();
-        let mut regions: [Vec<Run>; 3] = Default::default();
-        // the hull of each region's ends
-        let mut hull = [(usize::MAX, 0usize); 3];
+        let mut regions = vec![Region::default(); starts.len()];
+        let mut hulls = vec![(usize::MAX, 0usize); starts.len()];
         for &r in runs {
             let (first, len) = (r.first as usize, r.len as usize);
             assert!(
                 r.offset <= r.a && (r.a as usize) + len <= points && first + len <= slots,
                 "run {r:?} names points outside the cloth's {points} or slots past {slots}"
             );
-            let region = (first >= starts[0]) as usize + (first >= starts[1]) as usize;
+            let region = starts.partition_point(|&s| s <= first) - 1;
             assert!(
-                region == 2 || first + len <= starts[region],
+                starts
+                    .get(region + 1)
+                    .is_none_or(|&next| first + len <= next),
                 "run {r:?} crosses into the next region"
             );
             if len > 0 {
-                let h = &mut hull[region];
+                let h = &mut hulls[region];
                 *h = (
                     h.0.min((r.a - r.offset) as usize),
                     h.1.max(r.a as usize + len),
                 );
             }
-            regions[region].push(r);
+            regions[region].runs.push(r);
         }
-        let range = |(lo, hi): (usize, usize)| if lo < hi { lo..hi } else { 0..0 };
-        let halves = [range(hull[0]), range(hull[1])];
-        assert!(
-            halves[0].end <= halves[1].start || halves[1].end <= halves[0].start,
-            "the halves' points {:?} and {:?} overlap",
-            halves[0],
-            halves[1]
-        );
-        let band = range(hull[2]);
-        let inside = |p: usize| halves.iter().any(|h| h.contains(&p));
-        for r in &regions[2] {
+        for (region, (lo, hi)) in regions.iter_mut().zip(hulls) {
+            region.hull = if lo < hi { lo..hi } else { 0..0 };
+        }
+        let apart = |rs: &[Region], what: &str| {
+            let mut hulls: Vec<Range<usize>> = rs.iter().map(|r| r.hull.clone()).collect();
+            hulls.retain(|h| !h.is_empty());
+            hulls.sort_by_key(|h| h.start);
+            for w in hulls.windows(2) {
+                assert!(
+                    w[0].end <= w[1].start,
+                    "two {what}' points {:?} and {:?} overlap",
+                    w[0],
+                    w[1]
+                );
+            }
+        };
+        apart(&regions[..stripes], "stripes");
+        apart(&regions[stripes..], "bands");
+        let inside = |p: usize| regions[..stripes].iter().any(|r| r.hull.contains(&p));
+        for r in regions[stripes..].iter().flat_map(|r| &r.runs) {
             let (a, b) = (r.a as usize, (r.a - r.offset) as usize);
+            let ends = (a..a + r.len as usize).chain(b..b + r.len as usize);
             assert!(
-                (a..a + r.len as usize)
-                    .chain(b..b + r.len as usize)
-                    .all(inside),
-                "the band's points {band:?} lie outside the halves'"
+                ends.clone().all(inside),
+                "run {r:?} of a band joins points outside the stripes"
             );
         }
+        let count = regions.len();
         OneSweep {
             points,
             regions,
-            halves,
+            stripes,
             tol2: vec![f64::INFINITY; slots],
             target: vec![0.0; slots],
             wa: wa.to_vec(),
             wb: wb.to_vec(),
-            ..OneSweep::default()
+            xyz: Default::default(),
+            fixes: [
+                vec![Fixes::default(); count.div_ceil(2)],
+                vec![Fixes::default(); count / 2],
+            ],
         }
+    }
+
+    /// Whether the order has more than one stripe (what two threads can share).
+    pub fn is_split(&self) -> bool {
+        self.stripes > 1
     }
 
     /// Sets each slot's bound ((1 + limit + tolerance) · rest)² (∞: an empty slot) and the
@@ -167,25 +211,26 @@ impl OneSweep {
         self.target.copy_from_slice(target);
     }
 
+    /// The latest [`OneSweep::run`]'s fixes, region by region in sweep order.
+    fn fixed(&self) -> impl DoubleEndedIterator<Item = &Fixed> + '_ {
+        (0..self.regions.len()).flat_map(|r| &self.fixes[r % 2][r / 2].0)
+    }
+
     /// The latest [`OneSweep::run`]'s fixed slots, in sweep order.
     pub fn fixes(&self) -> impl DoubleEndedIterator<Item = usize> + '_ {
-        let slots = |&f: &Fixed| f.lanes().map(move |l| f.slot as usize + l);
-        self.fixes.iter().flatten().flat_map(slots)
+        self.fixed()
+            .flat_map(|&f| f.lanes().map(move |l| f.slot as usize + l))
     }
 
     /// How many slots the latest [`OneSweep::run`] fixed.
     pub fn fix_count(&self) -> usize {
-        let count = |f: &Vec<Fixed>| {
-            f.iter()
-                .map(|f| f.lanes.count_ones() as usize)
-                .sum::<usize>()
-        };
-        self.fixes.iter().map(count).sum()
+        self.fixed().map(|f| f.lanes.count_ones() as usize).sum()
     }
 
     /// One forward Gauss–Seidel sweep over the order on `pos`, over-relaxed by `over_relax`:
-    /// the two halves (at once when `parallel`, else in turn, with the same result: they share
-    /// no point), then the band.
+    /// the stripes, then the bands; with `parallel` the even regions of each on one thread and
+    /// the odd ones on another (alternate stripes, so each thread has rows all over the cloth),
+    /// else in turn, with the same result: the regions of each share no point.
     ///
     /// Panics when `pos` is not the order's cloth.
     pub fn run(&mut self, pos: &mut [DVec3], over_relax: f64, parallel: bool) {
@@ -214,8 +259,8 @@ impl OneSweep {
             wa: self.wa.as_ptr(),
             wb: self.wb.as_ptr(),
         };
-        // a region's sweep: at AVX2 on the copies, its own points copied first by its own task
-        // (a half's; the band's were, by the halves) and the points it moved written back
+        // a region's sweep: at AVX2 on the copies, a stripe's points copied first by its own
+        // task (a band's were, by the stripes) and the points it moved written back
         let sweep = |runs: &[Run], copied: Range<usize>, out: &mut Vec<Fixed>| {
             out.clear();
             #[cfg(target_arch = "x86_64")]
@@ -233,16 +278,27 @@ impl OneSweep {
             // SAFETY: as above, without the copies, which the scalar loop does not read
             unsafe { sweep_scalar(shared, runs, over_relax, out) }
         };
-        let [f0, f1, fb] = &mut self.fixes;
-        let [first, second, band] = &self.regions;
-        let [h0, h1] = self.halves.clone();
-        if parallel && !second.is_empty() {
-            par::join(|| sweep(first, h0, f0), || sweep(second, h1, f1));
-        } else {
-            sweep(first, h0, f0);
-            sweep(second, h1, f1);
+        let (regions, stripes) = (&self.regions, self.stripes);
+        // the regions `of` of one parity, in order, into that parity's fixes
+        let go = |parity: usize, of: Range<usize>, fixes: &mut Vec<Fixes>| {
+            for r in of.filter(|r| r % 2 == parity) {
+                let copied = if r < stripes {
+                    regions[r].hull.clone()
+                } else {
+                    0..0
+                };
+                sweep(&regions[r].runs, copied, &mut fixes[r / 2].0);
+            }
+        };
+        let [even, odd] = &mut self.fixes;
+        for of in [0..stripes, stripes..regions.len()] {
+            if parallel && of.len() > 1 {
+                par::join(|| go(0, of.clone(), even), || go(1, of.clone(), odd));
+            } else {
+                go(0, of.clone(), even);
+                go(1, of, odd);
+            }
         }
-        sweep(band, 0..0, fb);
     }
 }
 
@@ -593,7 +649,7 @@ mod tests {
             }
         }
         assert!(want_fixes.len() > 10, "{} fixes", want_fixes.len());
-        let mut order = OneSweep::new(n, &runs, [slots, slots], &wa, &wb);
+        let mut order = OneSweep::new(n, &runs, (&[0], 1), &wa, &wb);
         order.set_bounds(&tol2, &target);
         let mut got = pos.clone();
         order.run(&mut got, 1.0, false);
@@ -604,8 +660,8 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "the halves' points 0..5 and 4..8 overlap")]
-    fn halves_that_share_a_point_are_refused() {
+    #[should_panic(expected = "two stripes' points 0..5 and 4..8 overlap")]
+    fn stripes_that_share_a_point_are_refused() {
         let runs = [
             Run {
                 first: 0,
@@ -621,6 +677,6 @@ mod tests {
             },
         ];
         let shares = vec![0.5; 128];
-        OneSweep::new(10, &runs, [64, 128], &shares, &shares);
+        OneSweep::new(10, &runs, (&[0, 64], 2), &shares, &shares);
     }
 }
