@@ -493,3 +493,26 @@ fn a_limited_pass_finds_every_spring_it_left_over_the_bound_and_reports_one() {
         }
     }
 }
+
+#[test]
+fn changing_the_sweeps_live_gives_what_a_fresh_pass_of_that_setting_gives() {
+    // a split grid: each setting has its own order (column halves, row stripes, row halves)
+    let base = {
+        let mut c = cloth(64, 40, vec![[0, 39], [63, 39]]);
+        c.prev = c.pos.clone();
+        c
+    };
+    let mut live = Provot::default();
+    for (step, sweeps) in [1, 2, 1, 0, 1, 3].into_iter().enumerate() {
+        let mut a = base.clone();
+        shake(&mut a, 0.01, 40 + step as u64);
+        let mut b = a.clone();
+        live.set_sweeps(sweeps);
+        let got = live.run(&mut a, LIMIT);
+        let mut fresh = Provot::default();
+        fresh.set_sweeps(sweeps);
+        let want = fresh.run(&mut b, LIMIT);
+        assert_eq!(a.pos, b.pos, "step {step}, {sweeps} sweeps");
+        assert_eq!(got, want, "step {step}, {sweeps} sweeps");
+    }
+}
