@@ -112,30 +112,37 @@ fn the_default_pass_meets_the_bound_on_a_shaken_cloth() {
     assert!(max_excess_strain(&c, LIMIT) <= GUARANTEED_TOLERANCE);
 }
 
+/// One Gauss–Seidel sweep over the slots `order`, spring by spring, as PHYSICS.md writes it
+/// (with the pass's over-relaxation and targets): the fixes.
+fn plain_sweep(p: &Provot, pos: &mut [DVec3], order: impl Iterator<Item = usize>) -> u32 {
+    let mut fixes = 0;
+    for k in order {
+        let (a, b) = (p.a[k] as usize, p.b[k] as usize);
+        let d = pos[b] - pos[a];
+        let l2 = d.length_squared();
+        if l2 > p.tol2[k] {
+            let l = l2.sqrt();
+            let c = d * (p.params.over_relax * (l - p.target[k]) / l);
+            pos[a] += c * p.wa[k];
+            pos[b] += c * -p.wb[k];
+            fixes += 1;
+        }
+    }
+    fixes
+}
+
 /// Alternating full sweeps over the slots `range` of the sweep order until one fixes
 /// nothing, the plain form of the worklist: the sweeps and the fixes.
 fn full_sweeps(p: &Provot, pos: &mut [DVec3], range: std::ops::Range<usize>) -> (u32, u32) {
     let mut fixes = 0;
     for sweep in 1.. {
-        let mut fixed = false;
-        let order: Vec<usize> = if sweep % 2 == 1 {
-            range.clone().collect()
+        let fixed = if sweep % 2 == 1 {
+            plain_sweep(p, pos, range.clone())
         } else {
-            range.clone().rev().collect()
+            plain_sweep(p, pos, range.clone().rev())
         };
-        for k in order {
-            let (a, b) = (p.a[k] as usize, p.b[k] as usize);
-            let d = pos[b] - pos[a];
-            let l2 = d.length_squared();
-            if l2 > p.tol2[k] {
-                let l = l2.sqrt();
-                let c = d * (p.params.over_relax * (l - p.target[k]) / l);
-                pos[a] += c * p.wa[k];
-                pos[b] += c * -p.wb[k];
-                (fixed, fixes) = (true, fixes + 1);
-            }
-        }
-        if !fixed {
+        fixes += fixed;
+        if fixed == 0 {
             return (sweep, fixes);
         }
     }
@@ -401,22 +408,14 @@ fn a_limited_pass_of_one_sweep_moves_every_point_as_one_forward_sweep_and_stops(
             assert_eq!((starts.len(), *stripes), (2 * parts - 1, parts), "{case}");
             // one forward Gauss–Seidel sweep over the whole order, spring by spring
             let mut reference = c.pos.clone();
-            let mut fixes = 0;
-            for k in 0..p.a.len() {
-                let (a, b) = (p.a[k] as usize, p.b[k] as usize);
-                let d = reference[b] - reference[a];
-                let l2 = d.length_squared();
-                if l2 > p.tol2[k] {
-                    let l = l2.sqrt();
-                    let corr = d * (p.params.over_relax * (l - p.target[k]) / l);
-                    reference[a] += corr * p.wa[k];
-                    reference[b] += corr * -p.wb[k];
-                    fixes += 1;
-                }
-            }
+            let fixes = plain_sweep(&p, &mut reference, 0..p.a.len());
             let r = crate::sim::par::with_threads(threads, || p.run(&mut c, LIMIT)).unwrap();
             assert_eq!(c.pos, reference, "{case}");
-            assert_eq!((r.sweeps, r.fallback, r.fixes), (1, None, fixes), "{case}");
+            assert_eq!(
+                (r.sweeps, r.fallback, r.fixes),
+                (1, None, fixes as u64),
+                "{case}"
+            );
             assert!(fixes > 20, "{case}: {fixes} fixes");
             // one sweep does not reach the bound here, and says so
             assert!(
