@@ -13,10 +13,11 @@
 //!    (the rounds live in [`crate::sim::kernels::sweep`]). On `build_cloth`'s grid (from
 //!    [`SPLIT_MIN_POINTS`], [`LIMITED_SPLIT_MIN_POINTS`] for a limited pass) the order is the
 //!    left half of the columns (the lower half of the rows for a limited pass of two sweeps or
-//!    more), the other half, then the band of springs that cross between them; the halves share no point, so on two
-//!    threads they run at once, on one in turn, with the same bits. Within a region the order is
-//!    row by row, family by family, so the first check runs over contiguous slots. Only springs
-//!    beyond the tolerance are touched, so the bound holds exactly when every queue runs dry.
+//!    more), the other half, then the band of springs that cross between them; the halves share
+//!    no point, so on two threads they run at once, on one in turn, with the same bits. Within a
+//!    region the order is row by row, family by family, so the first check runs over contiguous
+//!    slots. Only springs beyond the tolerance are touched, so the bound holds exactly when every
+//!    queue runs dry.
 //!    Corrections aim [`SLACK`] below the limit and are over-relaxed by [`OVER_RELAX`], unlike
 //!    PHYSICS.md's projection to the limit exactly: a spring left on its limit is stretched over
 //!    it again by the next step's gravity (docs/decisions.md has the measurements).
@@ -161,8 +162,8 @@ pub struct Provot {
     /// the runs for the single sweep's one pass (`sim.provot_sweeps = 1` on a grid, built
     /// when first needed)
     one: Option<OneSweep>,
-    /// the latest run was the single sweep's one pass (its left-over springs are queued in
-    /// `this_round` alone)
+    /// the latest run was the single sweep's one pass (the springs it can have left over the
+    /// bound come from its fixes, not from the worklist's queues)
     one_swept: bool,
 }
 
@@ -295,7 +296,14 @@ impl Provot {
                 constrained: self.spring[k] != u32::MAX,
             })
             .collect();
-        self.order = SweepOrder::new(cloth.point_count(), &order, halves, MERGED_MAX_SLOTS);
+        // the single sweep's one pass reads only the order's per-point lists, not the rounds'
+        // per-slot ones (2.7 MB at 50²)
+        let merged_max = if self.params.sweeps == 1 {
+            0
+        } else {
+            MERGED_MAX_SLOTS
+        };
+        self.order = SweepOrder::new(cloth.point_count(), &order, halves, merged_max);
         self.one = None;
     }
 

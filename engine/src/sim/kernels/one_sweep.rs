@@ -1,9 +1,12 @@
 //! The course's single Provot sweep (`sim.provot_sweeps = 1`) over a grid's sweep order in one
 //! pass: at AVX2 eight springs' squared lengths are checked at once on x/y/z copies of the
-//! positions, and each spring over its bound is shortened in order before the springs after it
-//! in its eight are checked again. Every spring is thus checked with the positions of its turn:
-//! one forward Gauss–Seidel sweep, with the bits of the scalar loop (the same IEEE operations
-//! in the same order, no FMA), without the worklist's first check, queues and rounds.
+//! positions; along x (ends one or two points apart) each spring over its bound is shortened
+//! before the springs after it in its eight are checked again, elsewhere the eight share no
+//! point and those over their bounds are shortened at once. Every spring is thus checked with
+//! the positions of its turn: one forward Gauss–Seidel sweep, with the bits of the scalar loop
+//! (the same IEEE operations in the same order, no FMA), without the worklist's first check,
+//! queues and rounds. The order's regions (stripes of rows, then the bands between them) share
+//! no point within each kind, so two threads sweep alternate stripes, then alternate bands.
 
 use std::ops::Range;
 
