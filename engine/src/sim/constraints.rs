@@ -162,9 +162,6 @@ pub struct Provot {
     /// the runs for the single sweep's one pass (`sim.provot_sweeps = 1` on a grid, built
     /// when first needed)
     one: Option<OneSweep>,
-    /// the latest run was the single sweep's one pass (the springs it can have left over the
-    /// bound come from its fixes, not from the worklist's queues)
-    one_swept: bool,
 }
 
 impl Provot {
@@ -334,12 +331,11 @@ impl Provot {
     /// Runs the pass on `cloth`, taking `cloth.prev` as the start-of-step positions.
     pub fn run(&mut self, cloth: &mut Cloth, limit: f64) -> ProvotReport {
         self.refresh(cloth, limit);
-        if self.params.sweeps == 1 && self.one.is_some() {
+        if self.one_pass() {
             let report = self.one_sweep(&mut cloth.pos);
             self.last = report;
             return report;
         }
-        self.one_swept = false;
         let mut report = ProvotReport::default();
         self.first_check(&mut cloth.pos, &mut report);
         let limited = self.params.sweeps > 0;

@@ -38,7 +38,7 @@ impl Provot {
         pos: &[DVec3],
         mut f: impl FnMut(usize) -> ControlFlow<()>,
     ) {
-        if !self.one_swept {
+        if !self.one_pass() {
             return self.order.for_each_left_over(pos, &self.this_round, f);
         }
         for (w, &queued) in self.one_left_over_queue().iter().enumerate() {

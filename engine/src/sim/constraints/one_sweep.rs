@@ -7,6 +7,13 @@ use glam::DVec3;
 use super::{Provot, ProvotReport};
 
 impl Provot {
+    /// Whether the pass is the single sweep's one pass (`refresh` builds its order for every
+    /// grid at one sweep), whose left-over springs come from its fixes, not the worklist's
+    /// queues.
+    pub(super) fn one_pass(&self) -> bool {
+        self.params.sweeps == 1 && self.one.is_some()
+    }
+
     /// One forward sweep over the grid's order, reporting as `max_excess` the strain over the
     /// limit of a spring it left over the bound ([`Provot::one_left_over`]), a lower bound on the
     /// largest.
@@ -18,7 +25,6 @@ impl Provot {
         let parallel = one.is_split() && rayon::current_num_threads() > 1;
         one.run(pos, self.params.over_relax, parallel);
         let fixes = one.fix_count() as u64;
-        self.one_swept = true;
         let left_over = self.one_left_over(pos);
         ProvotReport {
             sweeps: 1,
