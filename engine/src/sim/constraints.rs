@@ -36,8 +36,8 @@
 //! runs are whole rows), and on a grid the single sweep is one straight pass over the order
 //! ([`crate::sim::kernels::one_sweep`]): a worklist saves nothing when every spring is checked
 //! once anyway. Its order is eight stripes of rows, then the bands between them; two threads
-//! take alternate stripes (and bands), so each has rows all over the cloth, as the fixes crowd
-//! near the pins.
+//! take the stripes longest first and each band once its stripes are swept, so they even out
+//! although the fixes crowd near the pins.
 
 use glam::DVec3;
 

@@ -38,8 +38,8 @@ pub(super) enum Cut {
 /// which reach two rows) never share a point.
 pub(super) const MIN_STRIPE_ROWS: usize = 4;
 
-/// Stripes the single sweep cuts a grid into: more than its two threads, taken alternately, so
-/// each thread gets rows all over the cloth, as the fixes crowd near the pins (on pinned2 three
+/// Stripes the single sweep cuts a grid into: more than its two threads, handed out longest
+/// first, so the two even out although the fixes crowd near the pins (on pinned2 three
 /// quarters of them in the top quarter, docs/decisions.md); more would put more springs in the
 /// bands.
 pub(super) const ONE_SWEEP_STRIPES: usize = 8;

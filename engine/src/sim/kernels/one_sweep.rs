@@ -6,15 +6,20 @@
 //! the positions of its turn: one forward Gauss–Seidel sweep, with the bits of the scalar loop
 //! (the same IEEE operations in the same order, no FMA), without the worklist's first check,
 //! queues and rounds. The order's regions (stripes of rows, then the bands between them) share
-//! no point within each kind, so two threads sweep alternate stripes, then alternate bands.
+//! no point within each kind, so two threads share the stripes, and each band as soon as the
+//! stripes it joins are swept ([`claims`]).
 
 use std::ops::Range;
+use std::time::Instant;
 
 use glam::DVec3;
 
+use self::claims::Claims;
 use super::provot::Run;
 use super::upto;
 use crate::sim::par;
+
+mod claims;
 
 /// Runs shorter than this are swept spring by spring (the vector loop reads whole eights,
 /// never past a run).
@@ -37,9 +42,10 @@ pub struct OneSweep {
     wb: Vec<f64>,
     /// x/y/z copies of the positions for the vector checks
     xyz: [Vec<f64>; 3],
-    /// the latest run's fixes: region r's, in order, at `[r % 2][r / 2]` (the regions of one
-    /// parity are one thread's)
-    fixes: [Vec<Fixes>; 2],
+    /// the latest run's fixes, region by region
+    fixes: Vec<Fixes>,
+    /// which thread sweeps which region, on two threads
+    claims: Claims,
 }
 
 /// One region's fixes, two cache lines to itself: every fix pushes onto it, and with two
@@ -47,7 +53,35 @@ pub struct OneSweep {
 /// the halves ran slower on two threads than on one, docs/decisions.md).
 #[derive(Clone, Debug, Default)]
 #[repr(align(128))]
-struct Fixes(Vec<Fixed>);
+struct Fixes {
+    list: Vec<Fixed>,
+    /// how long the region's latest sweep on two threads took (what the stripes are handed
+    /// out by)
+    nanos: u64,
+}
+
+/// The regions' fixes, for the thread that took a region to write its own.
+///
+/// Invariant: made in `OneSweep::run` from its `fixes`, which outlive it; each region's entry
+/// is reached only by the one thread [`Claims`] handed that region to.
+#[derive(Clone, Copy)]
+struct FixesOf(*mut Fixes);
+
+// SAFETY: threads reach disjoint entries (the invariant above)
+unsafe impl Send for FixesOf {}
+unsafe impl Sync for FixesOf {}
+
+impl FixesOf {
+    /// Region r's fixes.
+    ///
+    /// # Safety
+    /// r is a region of the run and the caller's alone (the invariant of `FixesOf`).
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn region(&self, r: usize) -> &mut Fixes {
+        // SAFETY: the caller's contract
+        unsafe { &mut *self.0.add(r) }
+    }
+}
 
 /// One region of the order: its runs, and the points they join (a stripe's task copies them).
 #[derive(Clone, Debug, Default)]
@@ -178,7 +212,8 @@ impl OneSweep {
                 "run {r:?} of a band joins points outside the stripes"
             );
         }
-        let count = regions.len();
+        let hulls: Vec<Range<usize>> = regions.iter().map(|r| r.hull.clone()).collect();
+        let claims = Claims::new(&hulls[..stripes], &hulls[stripes..]);
         OneSweep {
             points,
             regions,
@@ -188,10 +223,8 @@ impl OneSweep {
             wa: wa.to_vec(),
             wb: wb.to_vec(),
             xyz: Default::default(),
-            fixes: [
-                vec![Fixes::default(); count.div_ceil(2)],
-                vec![Fixes::default(); count / 2],
-            ],
+            fixes: vec![Fixes::default(); hulls.len()],
+            claims,
         }
     }
 
@@ -216,7 +249,7 @@ impl OneSweep {
 
     /// The latest [`OneSweep::run`]'s fixes, region by region in sweep order.
     fn fixed(&self) -> impl DoubleEndedIterator<Item = &Fixed> + '_ {
-        (0..self.regions.len()).flat_map(|r| &self.fixes[r % 2][r / 2].0)
+        self.fixes.iter().flat_map(|f| &f.list)
     }
 
     /// The latest [`OneSweep::run`]'s fixed slots, in sweep order.
@@ -231,9 +264,10 @@ impl OneSweep {
     }
 
     /// One forward Gauss–Seidel sweep over the order on `pos`, over-relaxed by `over_relax`:
-    /// the stripes, then the bands; with `parallel` the even regions of each on one thread and
-    /// the odd ones on another (alternate stripes, so each thread has rows all over the cloth),
-    /// else in turn, with the same result: the regions of each share no point.
+    /// the stripes, then the bands; with `parallel` on two threads, which take the stripes
+    /// longest first and each band once the stripes it joins are swept, else in turn, with the
+    /// same result: the stripes share no point, nor do the bands, and a band joins only points
+    /// of swept stripes.
     ///
     /// Panics when `pos` is not the order's cloth.
     pub fn run(&mut self, pos: &mut [DVec3], over_relax: f64, parallel: bool) {
@@ -262,12 +296,19 @@ impl OneSweep {
             wa: self.wa.as_ptr(),
             wb: self.wb.as_ptr(),
         };
-        // a region's sweep: at AVX2 on the copies, a stripe's points copied first by its own
+        let (regions, stripes) = (&self.regions, self.stripes);
+        // region r's sweep: at AVX2 on the copies, a stripe's points copied first by its own
         // task (a band's were, by the stripes) and the points it moved written back
-        let sweep = |runs: &[Run], copied: Range<usize>, out: &mut Vec<Fixed>| {
+        let sweep = |r: usize, out: &mut Vec<Fixed>| {
             out.clear();
+            let runs = &regions[r].runs;
             #[cfg(target_arch = "x86_64")]
             if avx2 {
+                let copied = if r < stripes {
+                    regions[r].hull.clone()
+                } else {
+                    0..0
+                };
                 // SAFETY: the CPU has AVX2 (the level); `copied` is this task's own range of
                 // points (or empty), inside the cloth and the copies; every run's points and
                 // slots were checked (the invariant of `Shared`), and the fixes a sweep records
@@ -281,27 +322,30 @@ impl OneSweep {
             // SAFETY: as above, without the copies, which the scalar loop does not read
             unsafe { sweep_scalar(shared, runs, over_relax, out) }
         };
-        let (regions, stripes) = (&self.regions, self.stripes);
-        // the regions `of` of one parity, in order, into that parity's fixes
-        let go = |parity: usize, of: Range<usize>, fixes: &mut Vec<Fixes>| {
-            for r in of.filter(|r| r % 2 == parity) {
-                let copied = if r < stripes {
-                    regions[r].hull.clone()
-                } else {
-                    0..0
-                };
-                sweep(&regions[r].runs, copied, &mut fixes[r / 2].0);
+        if !(parallel && self.is_split()) {
+            for (r, f) in self.fixes.iter_mut().enumerate() {
+                sweep(r, &mut f.list);
+            }
+            return;
+        }
+        let fixes = &mut self.fixes;
+        self.claims.reset(|s| fixes[s].nanos);
+        let (claims, of) = (&self.claims, FixesOf(fixes.as_mut_ptr()));
+        let work = || {
+            while let Some(s) = claims.next_stripe() {
+                let started = Instant::now();
+                // SAFETY: stripe s is this thread's alone (`FixesOf`)
+                let f = unsafe { of.region(s) };
+                sweep(s, &mut f.list);
+                f.nanos = started.elapsed().as_nanos() as u64;
+                claims.finish_stripe(s);
+            }
+            while let Some(b) = claims.next_band() {
+                // SAFETY: band b is this thread's alone (`FixesOf`)
+                sweep(stripes + b, unsafe { &mut of.region(stripes + b).list });
             }
         };
-        let [even, odd] = &mut self.fixes;
-        for of in [0..stripes, stripes..regions.len()] {
-            if parallel && of.len() > 1 {
-                par::join(|| go(0, of.clone(), even), || go(1, of.clone(), odd));
-            } else {
-                go(0, of.clone(), even);
-                go(1, of, odd);
-            }
-        }
+        par::join(work, work);
     }
 }
 
