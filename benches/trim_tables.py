@@ -1,13 +1,16 @@
 """Every shipped lab's trim tables, written into docs/trim.md: the tables section's generator.
 
     python3 benches/trim_tables.py [--bin target/release/clothlab] [--jobs 1]
-        [--tolerances 1e-2,1e-3] [--lab pinned2 ...] [--write docs/trim.md]
+        [--tolerances 1e-2,1e-3] [--lab pinned2 ...] [--keep DIR | --from DIR]
+        [--write docs/trim.md]
 
 Runs `clothlab trim labs/LAB.toml --tolerance E --json` for every lab and tolerance (`--jobs`
 at a time), timing each, and prints the section "## The tables" as markdown: when the trims
 ran, how long each took, the Provot rows of every lab side by side, and each lab's full table.
 With `--write FILE` it replaces everything from FILE's line "## The tables" to its end (the
 prose above it is kept) by a temp file renamed over FILE, so FILE is never half-written.
+`--keep DIR` also saves each trim's JSON, wall time and exit status there; `--from DIR` writes
+the section from those instead of running the trims again.
 Errors and verdicts are results; costs are one run's timings on the machine as loaded.
 """
 
@@ -29,6 +32,14 @@ LABS = ["pinned2", "pinned4", "wind", "warp_bench", "stiff", "self_collision", "
 HEADING = "## The tables"
 
 
+def made_with(binary):
+    """The commit and the binary's version the trims ran with."""
+    version = subprocess.run([binary, "--version"], capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
+                            capture_output=True, text=True).stdout.strip()
+    return {"commit": commit, "version": version, "date": str(datetime.date.today())}
+
+
 def trim(binary, lab, tolerance):
     cmd = [binary, "trim", os.path.join(ROOT, "labs", lab + ".toml"), "--tolerance", tolerance,
            "--json"]
@@ -41,6 +52,11 @@ def trim(binary, lab, tolerance):
         sys.exit(f"{' '.join(cmd)} exited {done.returncode} without JSON:\n{done.stderr}")
     return {"lab": lab, "tolerance": tolerance, "rc": done.returncode, "wall": wall,
             "result": result}
+
+
+def own_error(reference):
+    """The reference's own error as trim judges it: the larger of the end time's and the frames'."""
+    return max(reference["error"], reference["error_frames"])
 
 
 def num(x):
@@ -75,7 +91,7 @@ def lab_table(run):
     out = [f"### {run['lab']} at {run['tolerance']}", ""]
     out.append(
         f"Reference {ref['method']} at dt {ref['dt']:.3e} s over {r['until']:g} s "
-        f"({r['samples']} samples), its own error {ref['error']:.2g}; compared by "
+        f"({r['samples']} samples), its own error {own_error(ref):.2g}; compared by "
         f"{'statistics' if by_stats else 'trajectories'}; the trim took {run['wall']:.0f} s "
         f"(rc={run['rc']}).")
     out.append("")
@@ -97,13 +113,11 @@ def lab_table(run):
     return out
 
 
-def section(runs, binary, jobs):
-    version = subprocess.run([binary, "--version"], capture_output=True, text=True).stdout.strip()
-    commit = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"],
-                            capture_output=True, text=True).stdout.strip()
+def section(runs):
+    made, jobs = runs[0]["made"], runs[0]["jobs"]
     out = [HEADING, "",
            f"Made by `python3 benches/trim_tables.py --jobs {jobs} --write docs/trim.md` "
-           f"on {datetime.date.today()} at {commit} ({version}, {platform.machine()}, "
+           f"on {made['date']} at {made['commit']} ({made['version']}, {platform.machine()}, "
            f"{os.cpu_count()} cores, {jobs} trim(s) at a time, each on 1 thread). Errors and "
            f"verdicts are results; costs are one run's timings.", "",
            "### Time each trim took", "",
@@ -125,11 +139,11 @@ def section(runs, binary, jobs):
         exact, one = provot_rows(r["rows"])
         base = num(r["rows"][0]["error"])
         if exact is None:
-            out.append(f"| {name} | {r['reference']['error']:.2e} | {base} | (no pass) | | | |")
+            out.append(f"| {name} | {own_error(r['reference']):.2e} | {base} | (no pass) | | | |")
             continue
         ratio = ("—" if None in (one["cost"], exact["cost"])
                  else f"{one['cost'] / exact['cost']:.2f}")
-        out.append(f"| {name} | {r['reference']['error']:.2e} | {base} | {num(exact['error'])} "
+        out.append(f"| {name} | {own_error(r['reference']):.2e} | {base} | {num(exact['error'])} "
                    f"| {num(one['error'])} | {one['verdict']} | {ratio} |")
     out.append("")
     for run in runs:
@@ -155,17 +169,32 @@ def main():
     p.add_argument("--jobs", type=int, default=1)
     p.add_argument("--tolerances", default="1e-2,1e-3")
     p.add_argument("--lab", action="append", help="a lab's name without .toml (default: all)")
+    p.add_argument("--keep", metavar="DIR", help="save each trim's result in DIR")
+    p.add_argument("--from", dest="source", metavar="DIR", help="the results --keep saved")
     p.add_argument("--write", metavar="FILE")
     a = p.parse_args()
     cases = [(lab, t) for lab in (a.lab or LABS) for t in a.tolerances.split(",")]
-    with concurrent.futures.ThreadPoolExecutor(a.jobs) as pool:
-        futures = [pool.submit(trim, a.bin, lab, t) for lab, t in cases]
+    saved = lambda d, lab, t: os.path.join(d, f"{lab}-{t}.json")
+    if a.source:
         runs = []
-        for (lab, t), fut in zip(cases, futures):
-            runs.append(fut.result())
-            print(f"{lab} at {t}: {runs[-1]['wall']:.0f} s (rc={runs[-1]['rc']})",
-                  file=sys.stderr, flush=True)
-    text = section(runs, a.bin, a.jobs)
+        for lab, t in cases:
+            with open(saved(a.source, lab, t)) as f:
+                runs.append(json.load(f))
+    else:
+        if a.keep:
+            os.makedirs(a.keep, exist_ok=True)
+        made = made_with(a.bin)
+        with concurrent.futures.ThreadPoolExecutor(a.jobs) as pool:
+            futures = [pool.submit(trim, a.bin, lab, t) for lab, t in cases]
+            runs = []
+            for (lab, t), fut in zip(cases, futures):
+                runs.append(dict(fut.result(), made=made, jobs=a.jobs))
+                if a.keep:
+                    with open(saved(a.keep, lab, t), "w") as f:
+                        json.dump(runs[-1], f)
+                print(f"{lab} at {t}: {runs[-1]['wall']:.0f} s (rc={runs[-1]['rc']})",
+                      file=sys.stderr, flush=True)
+    text = section(runs)
     if a.write:
         write(a.write, text)
     else:

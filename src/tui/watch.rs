@@ -1,5 +1,6 @@
 //! Watching the lab file: the parent folder is watched (editors that save by rename end a watch
-//! on the file itself), events are filtered on the file name and debounced into one reload.
+//! on the file itself), and for a symbolic link the folder of the file it points to as well;
+//! events are filtered on the file names and debounced into one reload.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -27,7 +28,10 @@ pub struct LabWatcher {
 impl LabWatcher {
     /// Watches `file`; once the file has had no change for `debounce` after a change, calls
     /// `send` once with its text. An empty or missing file (VS Code truncates before it writes; a
-    /// rename-save briefly removes the name) is not reported: the next change will be.
+    /// rename-save briefly removes the name) is not reported: the next change will be. When
+    /// `file` is a symbolic link, a save of the file it points to at the start counts too (an
+    /// editor opening the link saves that file; clothlab's own saves replace it, keeping the
+    /// link).
     ///
     /// The quiet period restarts at every change, however long the burst: a debouncer that
     /// expires each event `debounce` after it happened (notify-debouncer-full does) reports a
@@ -38,14 +42,23 @@ impl LabWatcher {
         send: impl Fn(WatchEvent) + Send + 'static,
     ) -> Result<LabWatcher, String> {
         let file: PathBuf = std::path::absolute(file).map_err(|e| e.to_string())?;
-        let name = file
-            .file_name()
-            .ok_or_else(|| format!("{} is not a file", file.display()))?
-            .to_os_string();
-        let dir = file
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_else(|| PathBuf::from("."));
+        if file.file_name().is_none() {
+            return Err(format!("{} is not a file", file.display()));
+        }
+        // the paths whose changes are the lab's: the name given, and what a link points to
+        let mut paths = vec![file.clone()];
+        let is_link = std::fs::symlink_metadata(&file).is_ok_and(|m| m.file_type().is_symlink());
+        if let Some(target) = is_link.then(|| std::fs::canonicalize(&file).ok()).flatten() {
+            paths.push(target);
+        }
+        let mut dirs: Vec<PathBuf> = paths
+            .iter()
+            .map(|p| {
+                p.parent()
+                    .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+            })
+            .collect();
+        dirs.dedup();
         // The text last reported (initially what is on disk): a touch or a rewrite with the same
         // bytes is no change.
         let last = std::fs::read_to_string(&file).unwrap_or_default();
@@ -54,31 +67,49 @@ impl LabWatcher {
         let mut watcher = notify::recommended_watcher(move |res| {
             let _ = tx.send(res);
         })
-        .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
-        watcher
-            .watch(&dir, RecursiveMode::NonRecursive)
-            .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
+        .map_err(|e| format!("cannot watch {}: {e}", dirs[0].display()))?;
+        for dir in &dirs {
+            watcher
+                .watch(dir, RecursiveMode::NonRecursive)
+                .map_err(|e| format!("cannot watch {}: {e}", dir.display()))?;
+        }
         std::thread::Builder::new()
             .name("lab-watch".into())
-            .spawn(move || settle_and_report(rx, debounce, &file, &name, last, send))
+            .spawn(move || {
+                let names = paths
+                    .iter()
+                    .filter_map(|p| p.file_name())
+                    .map(Into::into)
+                    .collect();
+                settle_and_report(rx, debounce, &paths[0], names, last, send)
+            })
             .map_err(|e| format!("cannot start the lab watcher: {e}"))?;
         Ok(LabWatcher { _watcher: watcher })
     }
 }
 
-/// The debouncing loop: waits for a change to the file, then for `debounce` without one, then
-/// reads the file. Returns when the watcher is dropped.
+/// The debouncing loop: waits for a change to an entry named as one of `names` (the lab's, and
+/// what it links to) in the watched folders, then for `debounce` without one, then reads the
+/// lab `file`. Returns when the watcher is dropped.
 fn settle_and_report(
     rx: mpsc::Receiver<notify::Result<Event>>,
     debounce: Duration,
     file: &Path,
-    name: &OsString,
+    names: Vec<OsString>,
     mut last: String,
     send: impl Fn(WatchEvent),
 ) {
-    // Whether a raw event may have changed the file; watcher errors are reported as they come.
+    // Whether a raw event may have changed the file (by name: some back ends report canonical
+    // paths, not the folder as watched; an entry of the same name in the other folder only costs
+    // a read that finds the text unchanged); watcher errors are reported as they come.
     let concerns = |res: &notify::Result<Event>| match res {
-        Ok(ev) => is_write(&ev.kind) && ev.paths.iter().any(|p| p.file_name() == Some(name)),
+        Ok(ev) => {
+            is_write(&ev.kind)
+                && ev
+                    .paths
+                    .iter()
+                    .any(|p| p.file_name().is_some_and(|n| names.iter().any(|m| m == n)))
+        }
         Err(e) => {
             send(WatchEvent::Error(format!("watching the lab: {e}")));
             false

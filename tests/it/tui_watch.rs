@@ -113,3 +113,33 @@ fn an_emptied_file_is_not_reported() {
         [WatchEvent::Changed("[cloth]\nks = 2.0\n".into())]
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn a_save_of_the_file_a_link_points_to_is_a_reload() {
+    let dir = tempfile::tempdir().unwrap();
+    let (labs, elsewhere) = (dir.path().join("labs"), dir.path().join("elsewhere"));
+    std::fs::create_dir(&labs).unwrap();
+    std::fs::create_dir(&elsewhere).unwrap();
+    let real = elsewhere.join("real.toml");
+    std::fs::write(&real, "[cloth]\nks = 5000.0\n").unwrap();
+    let link = labs.join("lab.toml");
+    std::os::unix::fs::symlink(&real, &link).unwrap();
+    let (_w, rx) = start(&link, DEBOUNCE);
+
+    // an editor that opened the link saves the file it points to, by rename
+    let tmp = elsewhere.join(".real.toml.swp");
+    std::fs::write(&tmp, "[cloth]\nks = 800.0\n").unwrap();
+    std::fs::rename(&tmp, &real).unwrap();
+    assert_eq!(
+        settle(&rx, DEBOUNCE),
+        [WatchEvent::Changed("[cloth]\nks = 800.0\n".into())]
+    );
+
+    // and a write in place
+    std::fs::write(&real, "[cloth]\nks = 900.0\n").unwrap();
+    assert_eq!(
+        settle(&rx, DEBOUNCE),
+        [WatchEvent::Changed("[cloth]\nks = 900.0\n".into())]
+    );
+}

@@ -46,7 +46,11 @@ impl Claims {
         let overlaps = |a: &Range<usize>, b: &Range<usize>| a.start < b.end && b.start < a.end;
         let deps = bands
             .iter()
-            .map(|band| (0..stripes.len()).filter(|&s| overlaps(&stripes[s], band)).collect())
+            .map(|band| {
+                (0..stripes.len())
+                    .filter(|&s| overlaps(&stripes[s], band))
+                    .collect()
+            })
             .collect();
         Claims {
             order: (0..stripes.len()).collect(),
