@@ -17,7 +17,10 @@ use crate::tui::{study_view, trim_view};
 pub const MIN_WIDTH: u16 = 80;
 pub const MIN_HEIGHT: u16 = 24;
 const PANEL_WIDTH: u16 = 40;
+/// The two charts with their borders; below this they are drawn as one labelled row each.
 const CHART_HEIGHT: u16 = 8;
+/// The two charts as one row each: what a short window (80 × 24) leaves beside the numbers.
+const COMPACT_CHART_HEIGHT: u16 = 2;
 /// The statistics lines plus the block's borders.
 const STATS_HEIGHT: u16 = 21;
 /// Height of the error banner (borders included).
@@ -46,8 +49,14 @@ fn areas_with(area: Rect, stats_height: u16) -> Option<Areas> {
     let [main, status] = Layout::vertical([Constraint::Min(1), Constraint::Length(1)]).areas(area);
     let [preview, side] =
         Layout::horizontal([Constraint::Min(1), Constraint::Length(PANEL_WIDTH)]).areas(main);
-    // The numbers get the room they need; the charts take whatever is left, at least their minimum.
-    let stats_h = stats_height.min(side.height.saturating_sub(CHART_HEIGHT));
+    // The numbers get the room they need; the charts take whatever is left: their full height
+    // when it is left, else one row each (so 24 rows show every number), never less.
+    let charts = if side.height >= stats_height + CHART_HEIGHT {
+        CHART_HEIGHT
+    } else {
+        COMPACT_CHART_HEIGHT
+    };
+    let stats_h = stats_height.min(side.height.saturating_sub(charts));
     let [stats, chart] =
         Layout::vertical([Constraint::Length(stats_h), Constraint::Min(1)]).areas(side);
     Some(Areas {
@@ -411,6 +420,29 @@ fn bars(v: &std::collections::VecDeque<f64>, width: usize) -> Vec<u64> {
 fn draw_chart(f: &mut Frame, app: &App, area: Rect) {
     let [e, r] = Layout::vertical([Constraint::Fill(1), Constraint::Fill(1)]).areas(area);
     let peak = |v: &std::collections::VecDeque<f64>| v.iter().copied().fold(0.0, f64::max);
+    if area.height < CHART_HEIGHT {
+        // one row each, a label where the title was (the numbers above give the values)
+        let series = [
+            (" kinetic E ", &app.energy_history, Color::LightYellow, e),
+            (" steps/s   ", &app.rate_history, Color::LightCyan, r),
+        ];
+        for (label, history, color, row) in series {
+            let [l, bars_at] = Layout::horizontal([
+                Constraint::Length(label.chars().count() as u16),
+                Constraint::Fill(1),
+            ])
+            .areas(row);
+            f.render_widget(Paragraph::new(label).fg(Color::Gray), l);
+            f.render_widget(
+                Sparkline::default()
+                    .data(bars(history, bars_at.width as usize))
+                    .max(100)
+                    .style(Style::new().fg(color)),
+                bars_at,
+            );
+        }
+        return;
+    }
     let w = area.width.saturating_sub(2) as usize;
     f.render_widget(
         Sparkline::default()

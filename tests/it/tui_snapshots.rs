@@ -527,6 +527,23 @@ fn study_view_shows_its_progress_while_it_runs() {
 }
 
 #[test]
+fn at_80_by_24_every_number_shows_beside_one_row_charts() {
+    let s = text(&draw(&app(), 80, 24));
+    assert!(!s.contains("more in a taller window"), "{s}");
+    for line in [
+        "│ sim time    1.000 s",
+        "│ self pairs  3 now · 41 peak",
+        "│ edits       0 unsaved",
+    ] {
+        assert!(s.contains(line), "{line}\n{s}");
+    }
+    // the charts as a label and a row of bars each, no borders
+    assert!(s.contains("│ kinetic E  ▁▂▃▄▅▆▇█"), "{s}");
+    assert!(s.contains(" steps/s   ▇▇▇█"), "{s}");
+    assert!(!s.contains("┌ kinetic energy"), "{s}");
+}
+
+#[test]
 fn at_80_by_24_the_panel_puts_a_divergence_first_and_says_what_it_hides() {
     let mut a = app();
     a.stats.diverged = Some(clothlab::sim::Divergence {
@@ -550,17 +567,18 @@ fn at_80_by_24_the_panel_puts_a_divergence_first_and_says_what_it_hides() {
     );
     let (div, time) = (s.find("diverged at").unwrap(), s.find("sim time").unwrap());
     assert!(div < time, "{s}");
-    // 3 rows of reason and 19 numbers in 13 rows: the reason and 9 numbers, then a row for
-    // the 10 left out
+    // 3 rows of reason and 19 numbers in 19 rows (the charts one row each): the reason and 15
+    // numbers, then a row for the 4 left out
     assert!(
-        s.contains("│ dt          370.4 µs                 │"),
+        s.contains("│ wind        off                      │"),
         "{s}"
     );
     assert!(
-        s.contains("│ … 10 more in a taller window         │"),
+        s.contains("│ … 4 more in a taller window          │"),
         "{s}"
     );
     assert!(!s.contains("edits"), "{s}");
+    assert!(s.contains("│ kinetic E  ▁▂▃"), "{s}");
     // 33 rows leave the charts their 8 and the numbers their 22: all shown, nothing said
     let s = text(&draw(&a, 100, 33));
     assert!(!s.contains("more in a taller window"), "{s}");
