@@ -11,6 +11,7 @@ use glam::DVec3;
 use crate::lab::ProvotVelocity;
 use crate::sim::collide::{self, self_collision, NearList};
 use crate::sim::kernels::vector::{coords, coords_mut, scaled_difference};
+use crate::sim::scene::ProvotScene;
 use crate::sim::stats::{self, EnergyBudget};
 use crate::sim::wind::WindShares;
 use crate::sim::{constraints, forces, integrate, tear, Cloth, Divergence, Scene, Stats};
@@ -116,56 +117,12 @@ impl Stepper {
 
         // 6. Provot
         if let Some(provot) = scene.provot {
-            let keep = provot.velocity == ProvotVelocity::Keep;
-            if keep {
-                self.before_provot.clone_from(&cloth.pos);
-            }
-            if self.provot.params.sweeps != provot.sweeps {
-                self.provot.set_sweeps(provot.sweeps);
-            }
-            let r = self.provot.run(cloth, provot.limit);
-            if keep {
-                // the correction moves the state the next step's velocity comes from with it
-                let base = if velocity_state {
-                    &mut self.integrated
-                } else {
-                    &mut cloth.prev
-                };
-                for ((b, &p), &q) in base.iter_mut().zip(&cloth.pos).zip(&self.before_provot) {
-                    *b += p - q;
-                }
-            }
-            stats.provot_sweeps = r.sweeps;
-            stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
-            stats.provot_sweeps_total += r.sweeps as u64;
-            stats.provot_spring_checks_total += r.spring_checks;
-            stats.provot_fixes_total += r.fixes;
-            if let Some(t) = r.fallback {
-                stats.provot_fallbacks += 1;
-                stats.provot_fallback_t_min =
-                    Some(stats.provot_fallback_t_min.map_or(t, |m| m.min(t)));
-            }
-            if !r.converged {
-                stats.provot_cap_hits += 1;
-            }
+            self.provot_stage(cloth, provot, velocity_state, stats);
             stats.stage.constraints += lap(&mut t);
         }
 
         // velocities after the corrections
-        let inv_dt = 1.0 / scene.dt;
-        if velocity_state {
-            if corrects {
-                for k in 0..n {
-                    let moved = cloth.pos[k] - self.integrated[k];
-                    if moved != DVec3::ZERO {
-                        cloth.vel[k] += moved * inv_dt;
-                    }
-                }
-            }
-        } else {
-            let out = coords_mut(&mut cloth.vel);
-            scaled_difference(coords(&cloth.pos), coords(&cloth.prev), inv_dt, out);
-        }
+        self.velocities(cloth, scene.dt, velocity_state, corrects);
         stats.stage.integrate += lap(&mut t);
 
         stats.steps += 1;
@@ -177,6 +134,67 @@ impl Stepper {
             .is_multiple_of(scene.steps_per_frame.max(1) as u64)
         {
             self.publish(cloth, scene, stats);
+        }
+    }
+
+    /// The Provot pass of `provot` on `cloth`, its report into `stats`; with `keep`, the
+    /// correction moved with the state the next step's velocity comes from.
+    fn provot_stage(
+        &mut self,
+        cloth: &mut Cloth,
+        provot: ProvotScene,
+        velocity_state: bool,
+        stats: &mut Stats,
+    ) {
+        let keep = provot.velocity == ProvotVelocity::Keep;
+        if keep {
+            self.before_provot.clone_from(&cloth.pos);
+        }
+        if self.provot.params.sweeps != provot.sweeps {
+            self.provot.set_sweeps(provot.sweeps);
+        }
+        let r = self.provot.run(cloth, provot.limit);
+        if keep {
+            // the correction moves the state the next step's velocity comes from with it
+            let base = if velocity_state {
+                &mut self.integrated
+            } else {
+                &mut cloth.prev
+            };
+            for ((b, &p), &q) in base.iter_mut().zip(&cloth.pos).zip(&self.before_provot) {
+                *b += p - q;
+            }
+        }
+        stats.provot_sweeps = r.sweeps;
+        stats.provot_sweeps_max = stats.provot_sweeps_max.max(r.sweeps);
+        stats.provot_sweeps_total += r.sweeps as u64;
+        stats.provot_spring_checks_total += r.spring_checks;
+        stats.provot_fixes_total += r.fixes;
+        if let Some(t) = r.fallback {
+            stats.provot_fallbacks += 1;
+            stats.provot_fallback_t_min = Some(stats.provot_fallback_t_min.map_or(t, |m| m.min(t)));
+        }
+        if !r.converged {
+            stats.provot_cap_hits += 1;
+        }
+    }
+
+    /// The velocities after the step's corrections: a method with velocity state adds what the
+    /// corrections moved (over dt) to its own; Verlet's are (x − x_prev) / dt.
+    fn velocities(&self, cloth: &mut Cloth, dt: f64, velocity_state: bool, corrects: bool) {
+        let inv_dt = 1.0 / dt;
+        if velocity_state {
+            if corrects {
+                for k in 0..cloth.point_count() {
+                    let moved = cloth.pos[k] - self.integrated[k];
+                    if moved != DVec3::ZERO {
+                        cloth.vel[k] += moved * inv_dt;
+                    }
+                }
+            }
+        } else {
+            let out = coords_mut(&mut cloth.vel);
+            scaled_difference(coords(&cloth.pos), coords(&cloth.prev), inv_dt, out);
         }
     }
 
