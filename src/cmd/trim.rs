@@ -11,12 +11,6 @@ use crate::out::progress::Progress;
 use crate::study::trim::{self, Hooks, Row, Settings};
 use crate::study::{with_threads, Options};
 
-/// The most simulated seconds compared unless --until says otherwise (the lab's
-/// `sim.duration` when shorter): long enough for a dropped cloth to reach its collider (the
-/// shipped ones fall 0.6 to 1 m, 0.35 to 0.45 s), short enough that every shipped lab trims in
-/// minutes on 2 cores.
-pub const DEFAULT_UNTIL_S: f64 = 1.0;
-
 #[derive(clap::Args, Debug)]
 pub struct Args {
     pub lab: PathBuf,
@@ -54,9 +48,7 @@ pub fn main(args: Args) -> CmdResult {
         return Err(CmdError(format!("--until {until}: must be > 0")));
     }
     let lab = lab::load(&args.lab).map_err(|e| CmdError(e.to_string()))?;
-    let until = args
-        .until
-        .unwrap_or_else(|| lab.sim.duration.min(DEFAULT_UNTIL_S));
+    let until = args.until.unwrap_or_else(|| trim::default_until(&lab));
     let settings = Settings {
         tolerance: args.tolerance,
         opts: Options {

@@ -30,6 +30,19 @@ use crate::out::progress::Progress;
 pub type Drop = (&'static str, &'static str, &'static str, fn(&Lab) -> bool);
 
 /// The droppable parts, in the order their rows are shown.
+/// The most simulated seconds a trim compares unless told otherwise (the lab's `sim.duration`
+/// when shorter): long enough for a dropped cloth to reach its collider (the shipped ones fall
+/// 0.6 to 1 m, 0.35 to 0.45 s) and for a hanging one to swing (at 0.1 s pinned2 had fallen 5 cm
+/// and every model, 4 × 4 without springs included, read within 1e-2), short enough that every
+/// shipped lab trims in under a minute on one thread.
+pub const DEFAULT_UNTIL_S: f64 = 1.0;
+
+/// The simulated seconds a trim of `lab` compares by default: its `sim.duration`, at most
+/// [`DEFAULT_UNTIL_S`].
+pub fn default_until(lab: &Lab) -> f64 {
+    lab.sim.duration.min(DEFAULT_UNTIL_S)
+}
+
 pub const DROPS: &[Drop] = &[
     ("structural springs off", "cloth.structural", "false", |l| {
         l.cloth.structural

@@ -3,9 +3,10 @@
 //! cancellable between runs, its table filling as rows arrive; `a` applies the chosen
 //! combination as unsaved edits.
 //!
-//! Rows are `clothlab::study::trim`'s (same reference, error and verdicts); only the horizon is
-//! shorter than `clothlab trim`'s and tune's method search is left to the command, so the pane
-//! ends in seconds on a small grid.
+//! Rows are `clothlab trim --tolerance 1e-2`'s (the same horizon, reference, error and
+//! verdicts); tune's method search is left to the command, so the pane ends within a minute on
+//! the shipped labs. (Its horizon was 0.1 s once: the cloths had barely moved, and every model,
+//! 4 × 4 without springs included, read as droppable.)
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, TryRecvError};
@@ -19,14 +20,11 @@ use ratatui::Frame;
 
 use crate::lab::Lab;
 use crate::out::progress::Progress;
-use crate::study::trim::{trim, Hooks, Row, Settings, Trim};
+use crate::study::trim::{default_until, trim, Hooks, Row, Settings, Trim};
 use crate::study::{with_threads, Options};
 
 /// The error tolerance the pane trims to (`clothlab trim --tolerance` for any other).
 pub const TOLERANCE: f64 = 1e-2;
-/// Simulated seconds and sampled frames: short, so a 50² lab finishes in a minute or so.
-pub const UNTIL_S: f64 = 0.1;
-pub const SAMPLES: usize = 4;
 
 /// News from the trim thread.
 #[derive(Clone, Debug)]
@@ -49,18 +47,20 @@ pub enum TrimState {
 pub struct TrimView {
     /// the lab file's name, for the title
     pub label: String,
+    /// the simulated seconds compared
+    pub until: f64,
     pub state: TrimState,
     cancel: Arc<AtomicBool>,
     rx: Option<Receiver<News>>,
 }
 
-/// What the pane runs: `TOLERANCE` over `UNTIL_S`, no method search.
-pub fn settings() -> Settings {
+/// What the pane runs on `lab`: `clothlab trim --tolerance 1e-2`'s settings but tune's method
+/// search.
+pub fn settings(lab: &Lab) -> Settings {
     Settings {
         tolerance: TOLERANCE,
         opts: Options {
-            until: UNTIL_S,
-            samples: SAMPLES,
+            until: default_until(lab),
             ..Options::default()
         },
         threads: 1,
@@ -73,6 +73,8 @@ impl TrimView {
     pub fn start(lab: &Lab, label: &str) -> TrimView {
         let cancel = Arc::new(AtomicBool::new(false));
         let (tx, rx) = mpsc::channel::<News>();
+        let settings = settings(lab);
+        let until = settings.opts.until;
         let (lab, c) = (lab.clone(), cancel.clone());
         let spawned = std::thread::Builder::new()
             .name("clothlab-trim".into())
@@ -85,7 +87,7 @@ impl TrimView {
                     cancel: Some(&c),
                     on_row: &on_row,
                 };
-                match with_threads(1, || trim(&lab, &settings(), &hooks)) {
+                match with_threads(1, || trim(&lab, &settings, &hooks)) {
                     Ok(Some(t)) => {
                         let _ = tx.send(News::Done(Box::new(t)));
                     }
@@ -101,6 +103,7 @@ impl TrimView {
         };
         TrimView {
             label: label.to_string(),
+            until,
             state,
             cancel,
             rx: Some(rx),
@@ -111,6 +114,7 @@ impl TrimView {
     pub fn finished(label: &str, t: Trim) -> TrimView {
         TrimView {
             label: label.to_string(),
+            until: t.until,
             state: TrimState::Done(Box::new(t)),
             cancel: Arc::new(AtomicBool::new(false)),
             rx: None,
@@ -197,8 +201,8 @@ fn row_line(r: &Row) -> Line<'static> {
 pub fn draw(f: &mut Frame, view: &TrimView, area: Rect) {
     f.render_widget(Clear, area);
     let block = Block::bordered().title(format!(
-        " trim of {} to {TOLERANCE:.0e} (t = {UNTIL_S} s, 1 thread) ",
-        view.label
+        " trim of {} to {TOLERANCE:.0e} (t = {} s, 1 thread) ",
+        view.label, view.until
     ));
     let inner = block.inner(area);
     f.render_widget(block, area);

@@ -57,6 +57,11 @@ fn t_trims_the_lab_in_the_background_and_a_applies_the_choice_as_unsaved_edits()
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     assert_eq!(t.tolerance, trim_view::TOLERANCE);
+    // over `clothlab trim`'s horizon: the lab's duration, at most 1 s (not 0.1 s, where a
+    // hanging cloth has barely moved and every model reads as droppable)
+    assert_eq!(t.until, before.sim.duration.min(1.0));
+    assert_eq!(t.until, clothlab::study::trim::default_until(&before));
+    assert_eq!(t.samples, clothlab::study::Options::default().samples);
     assert!(t.rows.iter().any(|r| r.change == "bending springs off"));
     // the pane shows the table and offers to apply it
     let mut term = Terminal::new(TestBackend::new(100, 30)).unwrap();
@@ -105,7 +110,7 @@ fn esc_closes_the_pane_and_a_cancelled_trim_stops_after_the_run_in_progress() {
         cancel: Some(&cancel),
         on_row: &on_row,
     };
-    assert!(trim(&lab, &trim_view::settings(), &hooks).is_none());
+    assert!(trim(&lab, &trim_view::settings(&lab), &hooks).is_none());
     assert_eq!(
         *rows.lock().unwrap(),
         1,
