@@ -39,18 +39,6 @@ pub struct Args {
     pub set: Vec<String>,
 }
 
-/// Microseconds per step spent in each stage.
-#[derive(Clone, Debug, Default, Serialize, PartialEq)]
-pub struct StageMicros {
-    pub forces: f64,
-    pub integrate: f64,
-    pub hash: f64,
-    pub self_collide: f64,
-    pub collide: f64,
-    pub constraints: f64,
-    pub tear: f64,
-}
-
 /// What a timing was measured on, so tables from two machines can be told apart: the CPU's
 /// model name (from /proc/cpuinfo where there is one, else the architecture), its logical
 /// cores, and the vector unit the kernels use.
@@ -106,8 +94,8 @@ pub struct BenchRow {
     pub real_time_factor: f64,
     /// every repeat's steps/s, in order
     pub repeats: Vec<f64>,
-    /// of the median repeat
-    pub stage_us_per_step: StageMicros,
+    /// of the median repeat: microseconds per step spent in each stage
+    pub stage_us_per_step: StageTimes,
     /// mean Provot sweeps per timed step (0 without Provot)
     pub provot_sweeps_mean: f64,
     /// mean springs the Provot pass shortened per timed step (0 without Provot)
@@ -212,7 +200,7 @@ fn measure_here(lab: &Lab, threads: usize, steps: Option<u64>, repeats: usize) -
         ns_per_spring_step: 1e9 / rates[mid] / springs.max(1) as f64,
         real_time_factor: rates[mid] * run.scene.dt,
         repeats: rates.clone(),
-        stage_us_per_step: stages[mid].clone(),
+        stage_us_per_step: stages[mid],
         provot_sweeps_mean: sweeps[mid],
         provot_fixes_mean: fixes[mid],
         diverged: run.stats.diverged.is_some(),
@@ -224,17 +212,8 @@ fn step(run: &mut Run) {
     run.stepper.step(&mut run.cloth, &run.scene, &mut run.stats);
 }
 
-fn per_step_micros(before: &StageTimes, after: &StageTimes, steps: u64) -> StageMicros {
-    let us = |a: f64, b: f64| (b - a) * 1e6 / steps.max(1) as f64;
-    StageMicros {
-        forces: us(before.forces, after.forces),
-        integrate: us(before.integrate, after.integrate),
-        hash: us(before.hash, after.hash),
-        self_collide: us(before.self_collide, after.self_collide),
-        collide: us(before.collide, after.collide),
-        constraints: us(before.constraints, after.constraints),
-        tear: us(before.tear, after.tear),
-    }
+fn per_step_micros(before: &StageTimes, after: &StageTimes, steps: u64) -> StageTimes {
+    before.zip_with(after, |a, b| (b - a) * 1e6 / steps.max(1) as f64)
 }
 
 pub fn main(args: Args) -> CmdResult {

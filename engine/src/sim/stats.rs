@@ -31,6 +31,22 @@ pub struct StageTimes {
     pub tear: f64,
 }
 
+impl StageTimes {
+    /// Stage by stage, `f(this stage's time, the same stage's in other)`: e.g. the time a
+    /// stretch of steps took per step, from the sums before and after it.
+    pub fn zip_with(&self, other: &StageTimes, f: impl Fn(f64, f64) -> f64) -> StageTimes {
+        StageTimes {
+            forces: f(self.forces, other.forces),
+            integrate: f(self.integrate, other.integrate),
+            hash: f(self.hash, other.hash),
+            self_collide: f(self.self_collide, other.self_collide),
+            collide: f(self.collide, other.collide),
+            constraints: f(self.constraints, other.constraints),
+            tear: f(self.tear, other.tear),
+        }
+    }
+}
+
 /// Why and when a run stopped making sense.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub struct Divergence {
