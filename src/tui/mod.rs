@@ -10,6 +10,7 @@ pub mod event;
 pub mod graphics;
 pub mod keymap;
 pub mod kitty_plain;
+pub mod news;
 pub mod preview;
 pub mod prompt;
 pub mod signals;

@@ -6,7 +6,7 @@
 //! error estimate); only the plan is smaller than `clothlab study`'s, so it ends in seconds.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, Sender, TryRecvError};
+use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::Arc;
 
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -21,6 +21,7 @@ use crate::study::precision::{score, Reference, Study};
 use crate::study::{
     cloth_size, compared_by_statistics, errors, trajectory, with_threads, Options, Trajectory,
 };
+use crate::tui::news::{lost, take_news, Taken};
 
 /// The methods the pane compares: the explicit pair and two that stay stable at large steps.
 pub const METHODS: [Integrator; 4] = [
@@ -241,33 +242,23 @@ impl StudyView {
 
     /// Takes the thread's news; call once per UI frame.
     pub fn poll(&mut self) {
-        let Some(rx) = &self.rx else { return };
-        loop {
-            match rx.try_recv() {
-                Ok(Progress::Step { done, total, next }) => {
-                    self.state = StudyState::Running { done, total, next }
-                }
-                Ok(Progress::Done(s)) => {
-                    self.state = StudyState::Done(s);
-                    self.rx = None;
-                    return;
-                }
-                Ok(Progress::Failed(why)) => {
-                    self.state = StudyState::Failed(why);
-                    self.rx = None;
-                    return;
-                }
-                Err(TryRecvError::Empty) => return,
-                Err(TryRecvError::Disconnected) => {
-                    if matches!(self.state, StudyState::Running { .. }) {
-                        self.state = StudyState::Failed(
-                            "the study thread stopped without a result (a bug: see stderr)".into(),
-                        );
-                    }
-                    self.rx = None;
-                    return;
-                }
+        let state = &mut self.state;
+        let gone = take_news(&mut self.rx, |news| match news {
+            Progress::Step { done, total, next } => {
+                *state = StudyState::Running { done, total, next };
+                Taken::More
             }
+            Progress::Done(s) => {
+                *state = StudyState::Done(s);
+                Taken::Last
+            }
+            Progress::Failed(why) => {
+                *state = StudyState::Failed(why);
+                Taken::Last
+            }
+        });
+        if gone && self.is_running() {
+            self.state = StudyState::Failed(lost("study"));
         }
     }
 

@@ -9,7 +9,7 @@
 //! 4 × 4 without springs included, read as droppable.)
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{self, Receiver, TryRecvError};
+use std::sync::mpsc::{self, Receiver};
 use std::sync::Arc;
 
 use ratatui::layout::{Constraint, Layout, Rect};
@@ -22,6 +22,7 @@ use crate::lab::Lab;
 use crate::out::progress::Progress;
 use crate::study::trim::{default_until, trim, Hooks, Row, Settings, Trim};
 use crate::study::{with_threads, Options};
+use crate::tui::news::{lost, take_news, Taken};
 
 /// The error tolerance the pane trims to (`clothlab trim --tolerance` for any other).
 pub const TOLERANCE: f64 = 1e-2;
@@ -123,35 +124,25 @@ impl TrimView {
 
     /// Takes the thread's news; call once per UI frame.
     pub fn poll(&mut self) {
-        let Some(rx) = &self.rx else { return };
-        loop {
-            match rx.try_recv() {
-                Ok(News::Row(r)) => {
-                    if let TrimState::Running(rows) = &mut self.state {
-                        rows.push(*r);
-                    }
+        let state = &mut self.state;
+        let gone = take_news(&mut self.rx, |news| match news {
+            News::Row(r) => {
+                if let TrimState::Running(rows) = state {
+                    rows.push(*r);
                 }
-                Ok(News::Done(t)) => {
-                    self.state = TrimState::Done(t);
-                    self.rx = None;
-                    return;
-                }
-                Ok(News::Failed(why)) => {
-                    self.state = TrimState::Failed(why);
-                    self.rx = None;
-                    return;
-                }
-                Err(TryRecvError::Empty) => return,
-                Err(TryRecvError::Disconnected) => {
-                    if matches!(self.state, TrimState::Running(_)) {
-                        self.state = TrimState::Failed(
-                            "the trim thread stopped without a result (a bug: see stderr)".into(),
-                        );
-                    }
-                    self.rx = None;
-                    return;
-                }
+                Taken::More
             }
+            News::Done(t) => {
+                *state = TrimState::Done(t);
+                Taken::Last
+            }
+            News::Failed(why) => {
+                *state = TrimState::Failed(why);
+                Taken::Last
+            }
+        });
+        if gone && matches!(self.state, TrimState::Running(_)) {
+            self.state = TrimState::Failed(lost("trim"));
         }
     }
 
