@@ -102,11 +102,13 @@ impl CacheKey {
         // eight pin flags at a time (this runs every step): a count and a hash of where they are
         let (mut pins, mut pin_hash) = (0, 0u64);
         let flags: &[u8] = bytemuck::cast_slice(&cloth.pinned);
-        for (w, eight) in flags.chunks(8).enumerate() {
-            // flag i in byte i (a short last chunk padded with zeros): one load, not a shift per flag
-            let mut bytes = [0u8; 8];
-            bytes[..eight.len()].copy_from_slice(eight);
-            let word = u64::from_le_bytes(bytes);
+        let whole = flags.chunks_exact(8);
+        let mut last = [0u8; 8];
+        last[..whole.remainder().len()].copy_from_slice(whole.remainder());
+        // flag i in byte i (the short last chunk padded with zeros): one load, not a shift per
+        // flag, and whole chunks of a length the compiler knows (not a copy call per chunk)
+        let words = whole.map(|eight| u64::from_le_bytes(eight.try_into().expect("8 bytes")));
+        for (w, word) in words.chain([u64::from_le_bytes(last)]).enumerate() {
             if word != 0 {
                 pins += word.count_ones() as usize;
                 pin_hash =

@@ -515,3 +515,19 @@ fn changing_the_sweeps_live_gives_what_a_fresh_pass_of_that_setting_gives() {
         assert_eq!(got, want, "step {step}, {sweeps} sweeps");
     }
 }
+
+#[test]
+fn the_cache_key_follows_every_pin_the_last_short_chunk_included() {
+    // 15 × 11 = 165 points: twenty whole chunks of eight flags and five in the last
+    let c = cloth(15, 11, vec![[0, 10], [14, 10]]);
+    let key = super::order::CacheKey::of(&c);
+    assert!(
+        key == super::order::CacheKey::of(&c.clone()),
+        "the same cloth, the same key"
+    );
+    for p in [0, 7, 8, 100, 159, 160, 164] {
+        let mut moved = c.clone();
+        moved.pinned[p] = !moved.pinned[p];
+        assert!(super::order::CacheKey::of(&moved) != key, "pin {p} toggled");
+    }
+}
