@@ -29,7 +29,6 @@ use crate::out::progress::Progress;
 /// Provot's sweeps are judged with the pass on (`provot_rows`).
 pub type Drop = (&'static str, &'static str, &'static str, fn(&Lab) -> bool);
 
-/// The droppable parts, in the order their rows are shown.
 /// The most simulated seconds a trim compares unless told otherwise (the lab's `sim.duration`
 /// when shorter): long enough for a dropped cloth to reach its collider (the shipped ones fall
 /// 0.6 to 1 m, 0.35 to 0.45 s) and for a hanging one to swing (at 0.1 s pinned2 had fallen 5 cm
@@ -43,6 +42,7 @@ pub fn default_until(lab: &Lab) -> f64 {
     lab.sim.duration.min(DEFAULT_UNTIL_S)
 }
 
+/// The droppable parts, in the order their rows are shown.
 pub const DROPS: &[Drop] = &[
     ("structural springs off", "cloth.structural", "false", |l| {
         l.cloth.structural

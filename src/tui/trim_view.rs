@@ -5,8 +5,7 @@
 //!
 //! Rows are `clothlab trim --tolerance 1e-2`'s (the same horizon, reference, error and
 //! verdicts); tune's method search is left to the command, so the pane ends within a minute on
-//! the shipped labs. (Its horizon was 0.1 s once: the cloths had barely moved, and every model,
-//! 4 × 4 without springs included, read as droppable.)
+//! the shipped labs.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver};
