@@ -22,7 +22,7 @@ impl Provot {
             .one
             .as_mut()
             .expect("refresh builds the single sweep's order");
-        let parallel = one.is_split() && rayon::current_num_threads() > 1;
+        let parallel = rayon::current_num_threads() > 1;
         one.run(pos, self.params.over_relax, parallel);
         let fixes = one.fix_count() as u64;
         let left_over = self.one_left_over(pos);

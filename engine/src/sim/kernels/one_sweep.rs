@@ -264,8 +264,9 @@ impl OneSweep {
     }
 
     /// One forward Gauss–Seidel sweep over the order on `pos`, over-relaxed by `over_relax`:
-    /// the stripes, then the bands; with `parallel` on two threads, which take the stripes
-    /// longest first and each band once the stripes it joins are swept, else in turn, with the
+    /// the stripes, then the bands; with `parallel` and more than one stripe on two threads,
+    /// which take the stripes longest first and each band once the stripes it joins are swept,
+    /// else in turn, with the
     /// same result: the stripes share no point, nor do the bands, and a band joins only points
     /// of swept stripes.
     ///
